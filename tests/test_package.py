@@ -42,5 +42,5 @@ def test_report_has_sections_metrics_and_figures(tmp_path):
 
 def test_report_refuses_a_missing_figure(tmp_path):
     section = Section(title="x", summary="y", figures=[Figure("missing.png", "z")])
-    with pytest.raises(FileNotFoundError, match="missing.png"):
+    with pytest.raises(FileNotFoundError, match=r"missing\.png"):
         write_report([section], tmp_path)
