@@ -1,0 +1,347 @@
+"""Kalman filtering of a ballistic dart: pure predict / update functions on NumPy arrays.
+
+State ``x = (x, y, z, vx, vy, vz)`` in the world frame [m, m/s]; gravity enters as a known
+control input, as in Linderoth et al., "Vision Based Tracker for Dart-Catching Robot"
+(Sec. 4, the discretised particle ``x_{k+1} = F x_k + G g``). Time steps vary with the frame
+timestamps. Optional quadratic air drag ``a = g - k |v| v`` turns the prediction into an
+extended Kalman filter step.
+
+Three measurement models (Sec. 4.2 and this toolkit's third):
+
+* :func:`point_rows` - a triangulated 3D point (the midpoint of the shortest segment between
+  the two viewlines) with the covariance of a least-squares ray intersection.
+* :func:`plane_rows` - no explicit triangulation: a camera's normalised measurement
+  ``(x_n, y_n)`` gives two planes through its focal point, ``(r1 - x_n r3) . (p - c) = 0``
+  and ``(r2 - y_n r3) . (p - c) = 0``; their rows stack for any number of cameras and one
+  camera alone still counts.
+* :func:`pinhole_rows` - the extended Kalman update on undistorted pixels through the
+  pinhole projection.
+
+:func:`update` gates every update on the normalised innovation squared (NIS) against a
+chi-square threshold (:func:`gate_threshold`), the paper's confidence ellipsoid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "STANDARD_GRAVITY",
+    "CameraGeometry",
+    "FilterOptions",
+    "Update",
+    "camera_geometry",
+    "control_matrix",
+    "gate_threshold",
+    "initial_state",
+    "pinhole_rows",
+    "plane_rows",
+    "point_rows",
+    "predict",
+    "process_noise",
+    "transition_matrix",
+    "triangulate_rays",
+    "update",
+]
+
+STANDARD_GRAVITY = 9.80665  # [m/s^2]
+
+
+@dataclass(frozen=True)
+class FilterOptions:
+    """Options of the dart filter."""
+
+    gravity: tuple[float, float, float] = (0.0, -STANDARD_GRAVITY, 0.0)  # world g [m/s^2]
+    accel_noise: float = 0.5  # spectral density q of white-noise acceleration [m^2/s^3]
+    drag_per_m: float = 0.0  # quadratic drag constant k, a = -k |v| v [1/m]; 0: no drag
+    pixel_sigma_px: float = 0.8  # standard deviation of a measured dart position [px]
+    gate_probability: float = 0.9999  # chi-square confidence of the NIS gate; 1: no gate
+    max_gap_m: float = 0.03  # triangulation: longest accepted segment between viewlines [m]
+    init_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # prior mean velocity [m/s]
+    init_velocity_sigma: float = 8.0  # prior standard deviation of each velocity [m/s]
+    init_position_sigma_m: float = 0.0  # extra prior position sigma; 0: from the measurement
+
+    def __post_init__(self) -> None:
+        g = np.asarray(self.gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ValueError(f"gravity: expected 3 finite values, got {self.gravity}")
+        if not (self.accel_noise >= 0 and np.isfinite(self.accel_noise)):
+            raise ValueError(f"accel_noise: expected >= 0, got {self.accel_noise}")
+        if not self.drag_per_m >= 0:
+            raise ValueError(f"drag_per_m: expected >= 0, got {self.drag_per_m}")
+        if not self.pixel_sigma_px > 0:
+            raise ValueError(f"pixel_sigma_px: expected > 0, got {self.pixel_sigma_px}")
+        if not 0 < self.gate_probability <= 1:
+            raise ValueError(f"gate_probability: expected in (0, 1], got {self.gate_probability}")
+        if not self.max_gap_m > 0:
+            raise ValueError(f"max_gap_m: expected > 0, got {self.max_gap_m}")
+        if not self.init_velocity_sigma > 0:
+            raise ValueError(f"init_velocity_sigma: expected > 0, got {self.init_velocity_sigma}")
+
+    @property
+    def g(self) -> NDArray[np.float64]:
+        return np.asarray(self.gravity, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Update:
+    """The result of one measurement update."""
+
+    x: NDArray[np.float64]  # (6,) posterior mean (the prior where rejected)
+    P: NDArray[np.float64]  # (6, 6) posterior covariance (the prior where rejected)
+    nis: float  # normalised innovation squared
+    accepted: bool  # whether the NIS lay inside the gate
+    dof: int  # measurement dimension
+
+
+@lru_cache(maxsize=256)
+def gate_threshold(dof: int, probability: float) -> float:
+    """The chi-square quantile with ``dof`` degrees of freedom (inf for probability 1)."""
+    if probability >= 1:
+        return float("inf")
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(probability, dof))
+
+
+def transition_matrix(dt: float) -> NDArray[np.float64]:
+    """F (6, 6) of the constant-velocity particle over ``dt`` seconds."""
+    F = np.eye(6)
+    F[0, 3] = F[1, 4] = F[2, 5] = dt
+    return F
+
+
+def control_matrix(dt: float) -> NDArray[np.float64]:
+    """G (6, 3): the effect of a constant acceleration (gravity) over ``dt``."""
+    return np.vstack([0.5 * dt * dt * np.eye(3), dt * np.eye(3)])
+
+
+def process_noise(dt: float, q: float) -> NDArray[np.float64]:
+    """Q (6, 6) of continuous white-noise acceleration with spectral density ``q``."""
+    a, b, c = q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt
+    Q = np.zeros((6, 6))
+    Q[0, 0] = Q[1, 1] = Q[2, 2] = a
+    Q[3, 3] = Q[4, 4] = Q[5, 5] = c
+    Q[0, 3] = Q[1, 4] = Q[2, 5] = Q[3, 0] = Q[4, 1] = Q[5, 2] = b
+    return Q
+
+
+def predict(x: NDArray[np.float64], P: NDArray[np.float64], dt: float,
+            gravity: NDArray[np.float64], q: float, drag_per_m: float = 0.0,
+            ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Propagate the state ``dt`` seconds ahead with gravity as the control input.
+
+    Without drag: ``x' = F x + G g``, ``P' = F P F^T + Q`` (exact for a ballistic particle).
+    With drag ``k``: the midpoint rule for the mean and its Jacobian for the covariance
+    (extended Kalman filter).
+
+    Parameters
+    ----------
+    x : ndarray of shape (6,)
+    P : ndarray of shape (6, 6)
+    dt : float
+        Seconds, >= 0.
+    gravity : ndarray of shape (3,)
+    q : float
+        Spectral density of the acceleration noise [m^2/s^3].
+    drag_per_m : float
+
+    Returns
+    -------
+    x, P, F : the predicted mean (6,), covariance (6, 6) and the transition Jacobian (6, 6).
+    """
+    p, v = x[:3], x[3:]
+    if drag_per_m == 0.0:
+        xn = np.empty(6)
+        xn[:3] = p + dt * v + (0.5 * dt * dt) * gravity
+        xn[3:] = v + dt * gravity
+        F = transition_matrix(dt)
+    else:
+        k = drag_per_m
+
+        def acc(vel):
+            return gravity - k * np.linalg.norm(vel) * vel
+
+        vm = v + 0.5 * dt * acc(v)
+        xn = np.concatenate([p + dt * vm, v + dt * acc(vm)])
+        speed = float(np.linalg.norm(vm))
+        A = -k * (speed * np.eye(3) + (np.outer(vm, vm) / speed if speed > 0 else 0.0))
+        F = np.eye(6)
+        F[:3, 3:] = dt * np.eye(3) + 0.5 * dt * dt * A
+        F[3:, 3:] = np.eye(3) + dt * A + 0.5 * dt * dt * (A @ A)
+    Pn = F @ P @ F.T
+    if q > 0:
+        Pn += process_noise(dt, q)
+    return xn, Pn, F
+
+
+def update(x: NDArray[np.float64], P: NDArray[np.float64], residual: NDArray[np.float64],
+           H: NDArray[np.float64], R: NDArray[np.float64], gate: float = float("inf")
+           ) -> Update:
+    """The Kalman update with innovation ``residual = z - h(x)`` (m,), rows ``H`` (m, 6) and
+    noise ``R`` (m, m), accepted only when the NIS ``y^T S^-1 y`` is at most ``gate``."""
+    S = H @ P @ H.T + R
+    try:
+        Si = np.linalg.inv(S)
+    except np.linalg.LinAlgError:
+        return Update(x, P, float("inf"), False, residual.shape[0])
+    nis = float(residual @ Si @ residual)
+    if not nis <= gate:  # NaN fails too
+        return Update(x, P, nis, False, residual.shape[0])
+    PHt = P @ H.T
+    K = PHt @ Si
+    xn = x + K @ residual
+    Pn = P - K @ PHt.T
+    Pn = 0.5 * (Pn + Pn.T)
+    return Update(xn, Pn, nis, True, residual.shape[0])
+
+
+@dataclass(frozen=True)
+class CameraGeometry:
+    """One camera's pose and intrinsics as plain arrays (for the per-frame maths)."""
+
+    R: NDArray[np.float64]  # (3, 3) world-to-camera rotation
+    t: NDArray[np.float64]  # (3,) world-to-camera translation
+    center: NDArray[np.float64]  # (3,) optical centre in the world
+    f: NDArray[np.float64]  # (2,) fx, fy [px]
+    c: NDArray[np.float64]  # (2,) cx, cy [px]
+
+
+def camera_geometry(rig) -> tuple[CameraGeometry, ...]:
+    """The :class:`CameraGeometry` of every camera of a :class:`~sensorimotor.camera.CameraRig`."""
+    out = []
+    for i, cam in enumerate(rig.cameras):
+        T = np.linalg.inv(rig.cam2world[i])
+        out.append(CameraGeometry(R=T[:3, :3].copy(), t=T[:3, 3].copy(),
+                                  center=rig.cam2world[i][:3, 3].copy(),
+                                  f=np.array([cam.fx, cam.fy]), c=np.array([cam.cx, cam.cy])))
+    return tuple(out)
+
+
+def point_rows(point: NDArray[np.float64], cov: NDArray[np.float64], x: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Residual (3,), rows H (3, 6) and noise R (3, 3) of a measured 3D point."""
+    H = np.zeros((3, 6))
+    H[0, 0] = H[1, 1] = H[2, 2] = 1.0
+    return point - x[:3], H, cov
+
+
+def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[np.float64],
+               sigma_px: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                         NDArray[np.float64]]:
+    """Two plane rows per camera from undistorted normalised measurements ``xy`` (C, 2).
+
+    Camera ``i`` with world-to-camera rotation rows ``r1, r2, r3`` and centre ``c`` measures
+    ``n . p = n . c`` for ``n = r1 - x_n r3`` and ``n = r2 - y_n r3``. The plane distance
+    error is the depth times the angular error, so the noise uses the depth predicted
+    from the prior: ``sigma = z sigma_px / f``.
+
+    Returns
+    -------
+    residual (2C,), H (2C, 6), R (2C, 2C)
+    """
+    C = len(cams)
+    H = np.zeros((2 * C, 6))
+    res = np.empty(2 * C)
+    var = np.empty(2 * C)
+    p = x[:3]
+    for i, (cam, m) in enumerate(zip(cams, xy, strict=True)):
+        r1, r2, r3 = cam.R
+        n1 = r1 - m[0] * r3
+        n2 = r2 - m[1] * r3
+        H[2 * i, :3] = n1
+        H[2 * i + 1, :3] = n2
+        d = p - cam.center
+        res[2 * i] = -(n1 @ d)
+        res[2 * i + 1] = -(n2 @ d)
+        z = max(float(r3 @ d), 1e-3)
+        var[2 * i] = (z * sigma_px / cam.f[0]) ** 2
+        var[2 * i + 1] = (z * sigma_px / cam.f[1]) ** 2
+    return res, H, np.diag(var)
+
+
+def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray[np.float64],
+                 sigma_px: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                           NDArray[np.float64]]:
+    """Extended-Kalman rows on undistorted pixels ``uv`` (C, 2) through the pinhole model.
+
+    ``h(p) = f * (X / Z, Y / Z) + c`` with ``(X, Y, Z) = R p + t``; its Jacobian is
+    ``f / Z [[1, 0, -X/Z], [0, 1, -Y/Z]] R``.
+
+    Returns
+    -------
+    residual (2C,), H (2C, 6), R (2C, 2C)
+    """
+    C = len(cams)
+    H = np.zeros((2 * C, 6))
+    res = np.empty(2 * C)
+    p = x[:3]
+    for i, (cam, m) in enumerate(zip(cams, uv, strict=True)):
+        X, Y, Z = cam.R @ p + cam.t
+        Z = max(Z, 1e-3)
+        xn, yn = X / Z, Y / Z
+        res[2 * i] = m[0] - (cam.f[0] * xn + cam.c[0])
+        res[2 * i + 1] = m[1] - (cam.f[1] * yn + cam.c[1])
+        J = np.array([[1.0, 0.0, -xn], [0.0, 1.0, -yn]]) @ cam.R
+        H[2 * i, :3] = cam.f[0] / Z * J[0]
+        H[2 * i + 1, :3] = cam.f[1] / Z * J[1]
+    return res, H, np.eye(2 * C) * sigma_px ** 2
+
+
+def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_px: float
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """The point nearest to the viewlines of normalised measurements ``xy`` (C, 2), C >= 2.
+
+    For two cameras this is the midpoint of the shortest segment between the viewlines
+    (Linderoth et al., Sec. 4.1). The covariance is that of the least-squares ray
+    intersection, ``(sum_i (I - d_i d_i^T) / s_i^2)^-1`` with ``s_i = range_i sigma_px / f_i``.
+
+    Returns
+    -------
+    point : ndarray of shape (3,)
+    cov : ndarray of shape (3, 3)
+    gap : float
+        For two cameras the length of the shortest segment, else twice the RMS distance
+        of the point to the viewlines [m].
+    """
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    dirs = []
+    for cam, m in zip(cams, xy, strict=True):
+        d = cam.R.T @ np.array([m[0], m[1], 1.0])
+        d /= np.linalg.norm(d)
+        M = np.eye(3) - np.outer(d, d)
+        A += M
+        b += M @ cam.center
+        dirs.append(d)
+    try:
+        point = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return np.full(3, np.nan), np.full((3, 3), np.nan), float("inf")
+    info = np.zeros((3, 3))
+    dist2 = 0.0
+    for cam, d in zip(cams, dirs, strict=True):
+        w = point - cam.center
+        rng = float(np.linalg.norm(w))
+        s = rng * sigma_px / float(np.mean(cam.f))
+        M = np.eye(3) - np.outer(d, d)
+        info += M / (s * s)
+        dist2 += float(w @ M @ w)
+    cov = np.linalg.inv(info)
+    gap = 2.0 * np.sqrt(dist2 / len(cams))  # two cameras: exactly the segment length
+    return point, cov, gap
+
+
+def initial_state(point: NDArray[np.float64], point_cov: NDArray[np.float64],
+                  options: FilterOptions) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A new track's mean (6,) and covariance (6, 6) from a first 3D point and its covariance."""
+    x = np.concatenate([np.asarray(point, dtype=float), np.asarray(options.init_velocity,
+                                                                   dtype=float)])
+    P = np.zeros((6, 6))
+    P[:3, :3] = point_cov + np.eye(3) * options.init_position_sigma_m ** 2
+    P[3:, 3:] = np.eye(3) * options.init_velocity_sigma ** 2
+    return x, P

@@ -1,0 +1,435 @@
+"""Several dart trajectories at once: gating, association, confirmation and deletion.
+
+Linderoth et al. (Sec. 4.4) keep one filter per trajectory so that one false measurement
+cannot block the tracker: measurements that match no trajectory start a new one, and
+trajectories without measurements for a while are dropped. This layer does that with the
+standard multi-target parts (Blackman and Popoli, "Design and Analysis of Modern Tracking
+Systems", 1999, ch. 6-7):
+
+* per camera, the NIS of every detection against every trajectory's predicted pixel,
+  gated at a chi-square threshold, and global nearest-neighbour association
+  (:func:`scipy.optimize.linear_sum_assignment`);
+* the associated detections of all cameras update the trajectory with one of three
+  measurement models (``"triangulate"``, ``"planes"``, ``"pinhole"``), gated again on
+  the NIS of the joint update;
+* detections left over start tentative trajectories (triangulated from pairs of
+  cameras, or along the viewline at a prior depth with one camera), confirmed after M
+  hits in N frames and deleted after missed frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from sensorimotor.tracking import kalman
+from sensorimotor.tracking.impact import Board, Impact, NoImpact, predict_impact
+from sensorimotor.tracking.orientation import axis_from_views
+
+__all__ = ["METHODS", "CameraObservation", "ManagerOptions", "StepResult", "Track",
+           "TrackReport", "TrajectoryManager"]
+
+METHODS = ("triangulate", "planes", "pinhole")
+
+
+@dataclass(frozen=True)
+class ManagerOptions:
+    """Options of the trajectory layer."""
+
+    method: str = "planes"  # measurement model: "triangulate", "planes" or "pinhole"
+    confirm_hits: int = 3  # M: updates needed ...
+    confirm_window: int = 4  # N: ... within this many frames to confirm a trajectory
+    max_misses: int = 6  # a confirmed trajectory is deleted after this many misses in a row
+    tentative_max_misses: int = 1  # a tentative one after this many
+    max_tracks: int = 16  # most trajectories kept at once
+    min_speed: float = 2.0  # slower confirmed trajectories are not reported [m/s]
+    orientation: bool = False  # correct the tail point to the centre of mass
+    tail_to_centre_m: float = 0.07  # distance from the tracked tail point to the CoM [m]
+    init_depth_m: float = 2.0  # one camera: prior depth of a new trajectory [m]
+    init_depth_sigma_m: float = 1.0  # one camera: its standard deviation [m]
+    horizon_s: float = 2.0  # hits later than this are not predicted [s]
+    keep_history: bool = False  # store every posterior (for smoothing and plots)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
+        if not 1 <= self.confirm_hits <= self.confirm_window:
+            raise ValueError(f"confirm_hits: expected 1..confirm_window, "
+                             f"got {self.confirm_hits} of {self.confirm_window}")
+        if self.max_misses < 0 or self.tentative_max_misses < 0:
+            raise ValueError("max_misses, tentative_max_misses: expected >= 0")
+        if self.max_tracks < 1:
+            raise ValueError(f"max_tracks: expected >= 1, got {self.max_tracks}")
+        if not self.init_depth_m > 0 or not self.init_depth_sigma_m > 0:
+            raise ValueError("init_depth_m, init_depth_sigma_m: expected > 0")
+
+
+@dataclass(frozen=True)
+class CameraObservation:
+    """What one camera saw at one instant.
+
+    Attributes
+    ----------
+    uv : ndarray of shape (K, 2)
+        Detected dart positions (distorted pixels, column/row); K may be 0.
+    axis_uv : ndarray of shape (K, 2), optional
+        Unit image direction of each dart's axis (NaN where unknown).
+    """
+
+    uv: NDArray[np.float64]
+    axis_uv: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        uv = np.asarray(self.uv, dtype=np.float64).reshape(-1, 2)
+        object.__setattr__(self, "uv", uv)
+        if self.axis_uv is not None:
+            ax = np.asarray(self.axis_uv, dtype=np.float64).reshape(-1, 2)
+            if ax.shape != uv.shape:
+                raise ValueError(f"axis_uv: expected shape {uv.shape}, got {ax.shape}")
+            object.__setattr__(self, "axis_uv", ax)
+
+
+@dataclass
+class Track:
+    """One trajectory's persistent state (mutable; owned by the manager)."""
+
+    id: int
+    x: NDArray[np.float64]
+    P: NDArray[np.float64]
+    t: float
+    born: float
+    hits: list[bool] = field(default_factory=list)  # last confirm_window frames
+    updates: int = 1
+    misses: int = 0
+    confirmed: bool = False
+    history: list[tuple[float, NDArray[np.float64], NDArray[np.float64]]] = field(
+        default_factory=list)
+
+
+@dataclass(frozen=True)
+class TrackReport:
+    """A trajectory after one step."""
+
+    id: int
+    confirmed: bool
+    x: NDArray[np.float64]  # (6,) state at the step's time
+    P: NDArray[np.float64]  # (6, 6)
+    updated: bool  # whether a measurement updated it in this step
+    updates: int  # measurements used so far
+    impact: Impact | NoImpact
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """All trajectories after one step, and what happened to the measurements."""
+
+    t: float
+    tracks: tuple[TrackReport, ...]
+    rejected: int  # associated measurements rejected by the update gate
+    used: int  # measurements used by updates
+    spawned: int  # new trajectories started
+    skipped: str = ""  # non-empty: the step was skipped, and why
+
+    @property
+    def primary(self) -> TrackReport | None:
+        """The reported trajectory: confirmed, fast enough, most updates, with a hit."""
+        good = [tr for tr in self.tracks if tr.confirmed and tr.impact]
+        if not good:
+            return None
+        return max(good, key=lambda tr: (tr.updates, -tr.id))
+
+
+class TrajectoryManager:
+    """Keeps one Kalman filter per dart trajectory (a ``step()`` automaton).
+
+    Parameters
+    ----------
+    rig : sensorimotor.camera.CameraRig
+    board : Board
+    filter_options : kalman.FilterOptions
+    options : ManagerOptions
+    """
+
+    def __init__(self, rig, board: Board, filter_options: kalman.FilterOptions =
+                 kalman.FilterOptions(), options: ManagerOptions = ManagerOptions()) -> None:
+        self.rig = rig
+        self.board = board
+        self.fopt = filter_options
+        self.options = options
+        self.geom = kalman.camera_geometry(rig)
+        self.g = filter_options.g
+        self.tracks: list[Track] = []
+        self.t: float | None = None
+        self._next_id = 0
+        self._gate2 = kalman.gate_threshold(2, filter_options.gate_probability)
+        self.deleted: list[Track] = []
+
+    # -- helpers ----------------------------------------------------------------------
+    def _normalize(self, i: int, uv: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self.rig.cameras[i].normalize(uv)
+
+    def predicted_pixels(self, track: Track, i: int
+                         ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Predicted undistorted pixel (2,) of a track in camera ``i`` and its innovation
+        covariance S (2, 2)."""
+        cam = self.geom[i]
+        res, H, R = kalman.pinhole_rows([cam], np.zeros((1, 2)), track.x,
+                                        self.fopt.pixel_sigma_px)
+        S = H @ track.P @ H.T + R
+        return -res, S
+
+    def _spawn(self, t: float, point: NDArray[np.float64], cov: NDArray[np.float64]) -> None:
+        x, P = kalman.initial_state(point, cov, self.fopt)
+        tr = Track(id=self._next_id, x=x, P=P, t=t, born=t, hits=[True])
+        if self.options.keep_history:
+            tr.history.append((t, x.copy(), P.copy()))
+        self._next_id += 1
+        self.tracks.append(tr)
+
+    # -- the automaton ----------------------------------------------------------------
+    def step(self, t: float, observations: list[CameraObservation | None]) -> StepResult:
+        """Predict every trajectory to ``t``, associate, update, confirm, delete, spawn.
+
+        Parameters
+        ----------
+        t : float
+            Timestamp [s]; a step at or before the previous one is skipped (reported).
+        observations : list of CameraObservation or None
+            One entry per rig camera; None where the camera delivered no frame.
+        """
+        opt = self.options
+        if len(observations) != len(self.geom):
+            raise ValueError(f"observations: expected {len(self.geom)} entries, "
+                             f"got {len(observations)}")
+        if not np.isfinite(t):
+            return StepResult(float(t), self._reports(set()), 0, 0, 0,
+                              skipped="timestamp is not finite")
+        if self.t is not None and t <= self.t:
+            why = "duplicate timestamp" if t == self.t else "timestamp out of order"
+            return StepResult(float(t), self._reports(set()), 0, 0, 0, skipped=why)
+        self.t = t
+        # predict
+        for tr in self.tracks:
+            dt = t - tr.t
+            tr.x, tr.P, _ = kalman.predict(tr.x, tr.P, dt, self.g, self.fopt.accel_noise,
+                                           self.fopt.drag_per_m)
+            tr.t = t
+        # per-camera measurements in normalised / undistorted pixel coordinates
+        xy: list[NDArray[np.float64] | None] = []
+        axes: list[NDArray[np.float64] | None] = []
+        for i, ob in enumerate(observations):
+            if ob is None or ob.uv.shape[0] == 0:
+                xy.append(None)
+                axes.append(None)
+                continue
+            finite = np.all(np.isfinite(ob.uv), axis=1)
+            uv = ob.uv[finite]
+            xy.append(self._normalize(i, uv) if uv.shape[0] else None)
+            if ob.axis_uv is not None and uv.shape[0]:
+                axes.append(self._normalize(i, uv + 5.0 * ob.axis_uv[finite]))
+            else:
+                axes.append(None)
+        # association, camera by camera
+        assigned: dict[int, dict[int, int]] = {tr.id: {} for tr in self.tracks}
+        free = [np.ones(0 if m is None else m.shape[0], dtype=bool) for m in xy]
+        for i, m in enumerate(xy):
+            if m is None or not self.tracks:
+                continue
+            cam = self.geom[i]
+            upx = m * cam.f + cam.c
+            cost = np.full((len(self.tracks), m.shape[0]), np.inf)
+            for r, tr in enumerate(self.tracks):
+                z = (cam.R @ tr.x[:3] + cam.t)[2]
+                if z <= 1e-3:
+                    continue
+                pred, S = self.predicted_pixels(tr, i)
+                d = upx - pred
+                try:
+                    Si = np.linalg.inv(S)
+                except np.linalg.LinAlgError:
+                    continue
+                cost[r] = np.einsum("ki,ij,kj->k", d, Si, d)
+            gated = np.where(cost <= self._gate2, cost, 1e12)
+            rows, cols = linear_sum_assignment(gated)
+            for r, c in zip(rows, cols, strict=True):
+                if gated[r, c] < 1e12:
+                    assigned[self.tracks[r].id][i] = int(c)
+                    free[i][c] = False
+        # updates
+        rejected = used = 0
+        updated: set[int] = set()
+        for tr in self.tracks:
+            a = assigned[tr.id]
+            if not a:
+                continue
+            cams = sorted(a)
+            meas = np.array([xy[i][a[i]] for i in cams])
+            if opt.orientation and len(cams) >= 2:
+                meas = self._orientation_corrected(tr, cams, meas,
+                                                   [None if axes[i] is None else axes[i][a[i]]
+                                                    for i in cams])
+            ok = self._update(tr, cams, meas)
+            if ok:
+                updated.add(tr.id)
+                used += len(cams)
+            else:
+                rejected += len(cams)
+                for i in cams:  # rejected measurements may start a trajectory
+                    free[i][a[i]] = True
+        # bookkeeping: confirmation and deletion
+        keep = []
+        for tr in self.tracks:
+            hit = tr.id in updated
+            if tr.born != t:
+                tr.hits.append(hit)
+                tr.hits = tr.hits[-opt.confirm_window:]
+            if hit:
+                tr.updates += 1
+                tr.misses = 0
+            elif tr.born != t:
+                tr.misses += 1
+            if not tr.confirmed and sum(tr.hits) >= opt.confirm_hits:
+                tr.confirmed = True
+            limit = opt.max_misses if tr.confirmed else opt.tentative_max_misses
+            too_old = (not tr.confirmed and len(tr.hits) >= opt.confirm_window)
+            if tr.misses > limit or too_old or not np.all(np.isfinite(tr.x)):
+                self.deleted.append(tr)
+                continue
+            if opt.keep_history:
+                tr.history.append((t, tr.x.copy(), tr.P.copy()))
+            keep.append(tr)
+        self.tracks = keep
+        spawned = self._spawn_from(t, xy, free)
+        return StepResult(float(t), self._reports(updated), rejected, used, spawned)
+
+    def _orientation_corrected(self, tr: Track, cams: list[int], meas: NDArray[np.float64],
+                               second: list[NDArray[np.float64] | None]) -> NDArray[np.float64]:
+        """Measurements moved from the tail to the centre of mass along the 3D axis."""
+        if any(s is None or not np.all(np.isfinite(s)) for s in second):
+            return meas
+        G = [self.geom[i] for i in cams]
+        ra = np.array([g.R.T @ np.array([m[0], m[1], 1.0]) for g, m in zip(G, meas,
+                                                                          strict=True)])
+        rb = np.array([g.R.T @ np.array([s[0], s[1], 1.0]) for g, s in zip(G, second,
+                                                                          strict=True)])
+        axis = axis_from_views(np.array([g.center for g in G]), ra, rb)
+        if not np.all(np.isfinite(axis)):
+            return meas
+        if axis @ tr.x[3:] < 0:
+            axis = -axis
+        point, _, _ = kalman.triangulate_rays(G, meas, self.fopt.pixel_sigma_px)
+        if not np.all(np.isfinite(point)):
+            return meas
+        shift = self.options.tail_to_centre_m * axis
+        out = meas.copy()
+        for k, g in enumerate(G):
+            a = g.R @ point + g.t
+            b = g.R @ (point + shift) + g.t
+            if a[2] <= 1e-3 or b[2] <= 1e-3:
+                return meas
+            out[k] = meas[k] + (b[:2] / b[2] - a[:2] / a[2])
+        return out
+
+    def _update(self, tr: Track, cams: list[int], meas: NDArray[np.float64]) -> bool:
+        G = [self.geom[i] for i in cams]
+        sigma = self.fopt.pixel_sigma_px
+        method = self.options.method
+        if method == "triangulate":
+            if len(cams) < 2:
+                return False
+            point, cov, gap = kalman.triangulate_rays(G, meas, sigma)
+            if not gap <= self.fopt.max_gap_m:
+                return False
+            res, H, R = kalman.point_rows(point, cov, tr.x)
+        elif method == "planes":
+            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma)
+        else:
+            upx = np.array([m * g.f + g.c for g, m in zip(G, meas, strict=True)])
+            res, H, R = kalman.pinhole_rows(G, upx, tr.x, sigma)
+        gate = kalman.gate_threshold(res.shape[0], self.fopt.gate_probability)
+        up = kalman.update(tr.x, tr.P, res, H, R, gate)
+        if up.accepted:
+            tr.x, tr.P = up.x, up.P
+        return up.accepted
+
+    def _spawn_from(self, t: float, xy: list[NDArray[np.float64] | None],
+                    free: list[NDArray[np.bool_]]) -> int:
+        opt = self.options
+        n0 = len(self.tracks)
+        cams = [i for i, m in enumerate(xy) if m is not None and free[i].any()]
+        sigma = self.fopt.pixel_sigma_px
+        if len(self.geom) == 1:
+            if cams:
+                g = self.geom[0]
+                for k in np.nonzero(free[0])[0]:
+                    if len(self.tracks) >= opt.max_tracks:
+                        break
+                    m = xy[0][k]
+                    d = g.R.T @ np.array([m[0], m[1], 1.0])
+                    d /= np.linalg.norm(d)
+                    point = g.center + opt.init_depth_m * d
+                    s_lat = opt.init_depth_m * sigma / float(np.mean(g.f))
+                    cov = (np.eye(3) - np.outer(d, d)) * s_lat ** 2 \
+                        + np.outer(d, d) * opt.init_depth_sigma_m ** 2
+                    self._spawn(t, point, cov)
+            return len(self.tracks) - n0
+        for ai in range(len(cams)):
+            for bi in range(ai + 1, len(cams)):
+                a, b = cams[ai], cams[bi]
+                ka = np.nonzero(free[a])[0]
+                kb = np.nonzero(free[b])[0]
+                if not ka.size or not kb.size:
+                    continue
+                ga, gb = self.geom[a], self.geom[b]
+                da = np.c_[xy[a][ka], np.ones(ka.size)] @ ga.R  # rows: R^T d
+                db = np.c_[xy[b][kb], np.ones(kb.size)] @ gb.R
+                da /= np.linalg.norm(da, axis=1, keepdims=True)
+                db /= np.linalg.norm(db, axis=1, keepdims=True)
+                gap, s1, s2 = _pair_gaps(ga.center, da, gb.center, db)
+                ok = (gap <= self.fopt.max_gap_m) & (s1 > 0) & (s2 > 0)
+                while ok.any() and len(self.tracks) < opt.max_tracks:
+                    flat = np.where(ok, gap, np.inf)
+                    r, c = np.unravel_index(int(np.argmin(flat)), flat.shape)
+                    meas = np.array([xy[a][ka[r]], xy[b][kb[c]]])
+                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma)
+                    if np.all(np.isfinite(point)) and self.board.signed_distance(point)[0] > 0:
+                        self._spawn(t, point, cov)
+                    free[a][ka[r]] = False
+                    free[b][kb[c]] = False
+                    ok[r, :] = False
+                    ok[:, c] = False
+        return len(self.tracks) - n0
+
+    def _reports(self, updated: set[int]) -> tuple[TrackReport, ...]:
+        out = []
+        for tr in self.tracks:
+            speed = float(np.linalg.norm(tr.x[3:]))
+            if speed < self.options.min_speed:
+                imp: Impact | NoImpact = NoImpact(f"trajectory too slow ({speed:.2f} m/s)")
+            else:
+                imp = predict_impact(tr.x, tr.P, self.board, self.g,
+                                     drag_per_m=self.fopt.drag_per_m,
+                                     horizon_s=self.options.horizon_s)
+            out.append(TrackReport(tr.id, tr.confirmed, tr.x.copy(), tr.P.copy(),
+                                   tr.id in updated, tr.updates, imp))
+        return tuple(out)
+
+
+def _pair_gaps(o1, d1, o2, d2):
+    """Gaps (Ka, Kb) and ray parameters of the shortest segments between all ray pairs."""
+    w0 = o1 - o2
+    b = d1 @ d2.T  # (Ka, Kb)
+    d = d1 @ w0  # (Ka,)
+    e = d2 @ w0  # (Kb,)
+    denom = 1.0 - b * b
+    safe = np.where(denom > 1e-12, denom, 1.0)
+    s1 = (b * e[None, :] - d[:, None]) / safe
+    s2 = (e[None, :] - b * d[:, None]) / safe
+    p1 = o1 + s1[..., None] * d1[:, None, :]
+    p2 = o2 + s2[..., None] * d2[None, :, :]
+    gap = np.linalg.norm(p1 - p2, axis=-1)
+    gap = np.where(denom > 1e-12, gap, np.inf)
+    return gap, s1, s2

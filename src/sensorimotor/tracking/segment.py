@@ -1,0 +1,386 @@
+"""Dart segmentation: HSV pixel classes, the Bayer-artefact filter and the integral-image search.
+
+The stages follow Linderoth et al., "Vision Based Tracker for Dart-Catching Robot" (Sec. 3):
+
+1. :func:`classify_hsv` - a pixel is a dart pixel when its hue lies in a band, its
+   saturation above a floor and its value in a range.
+2. :func:`filter_bayer_artefacts` - keep only dart pixels at the centre of a 3x3 box with
+   at least 7 of 9 dart pixels (isolated colour fringes from demosaicing disappear).
+3. :func:`integral_image` and :func:`recursive_search` - a rectangle holding fewer dart
+   pixels than a dart needs is discarded, otherwise it is split in half and each half
+   examined.
+4. :func:`select_darts` - the dart position is the centre of the 5x5 box holding the most
+   dart pixels; tied boxes are averaged (centre of gravity of the tied centres). This
+   toolkit keeps going after the first dart (several darts per frame) by suppressing a
+   disc around each found dart.
+
+:func:`detect_darts` chains them for one colour or raw Bayer frame, on the full frame or
+inside a region of interest (ROI mode, the paper's proposal for speed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "BAYER_PATTERNS",
+    "Detections",
+    "SegmentOptions",
+    "box_counts",
+    "classify_hsv",
+    "demosaic",
+    "detect_darts",
+    "exhaustive_candidates",
+    "filter_bayer_artefacts",
+    "integral_image",
+    "rect_sums",
+    "recursive_candidates",
+    "recursive_search",
+    "segment_mask",
+    "select_darts",
+]
+
+# OpenCV's demosaicing codes by the colour order of the top-left 2x2 block, row by row
+# (``"BGGR"``: blue at (0, 0), green at (0, 1) and (1, 0), red at (1, 1)).
+BAYER_PATTERNS = {
+    "BGGR": cv2.COLOR_BayerRG2BGR,
+    "RGGB": cv2.COLOR_BayerBG2BGR,
+    "GBRG": cv2.COLOR_BayerGR2BGR,
+    "GRBG": cv2.COLOR_BayerGB2BGR,
+}
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    """Thresholds of the segmentation (Linderoth et al., Sec. 3)."""
+
+    hue_deg: tuple[float, float] = (2.0, 40.0)  # hue band of the dart [deg, 0..360]; lo > hi wraps
+    saturation_min: float = 0.55  # lowest saturation of a dart pixel, fraction of full scale
+    value_range: tuple[float, float] = (0.30, 1.0)  # value (brightness) band, fractions
+    min_neighbours: int = 7  # Bayer filter: dart pixels needed in the 3x3 box (of 9)
+    box_px: int = 5  # side of the box whose dart-pixel count locates a dart [px]
+    min_box_count: int = 8  # fewest dart pixels in the best box for a dart [pixels]
+    leaf_px: int = 24  # the subdivision stops at rectangles this small [px]
+    max_darts: int = 4  # most darts reported per frame
+    separation_px: float = 12.0  # darts closer than this are one dart [px]
+    bayer_pattern: str | None = None  # raw frames: colour order of the top-left 2x2 block
+
+    def __post_init__(self) -> None:
+        lo, hi = self.hue_deg
+        if not (0 <= lo <= 360 and 0 <= hi <= 360):
+            raise ValueError(f"hue_deg: expected angles in [0, 360], got {self.hue_deg}")
+        if not 0 <= self.saturation_min <= 1:
+            raise ValueError(f"saturation_min: expected a fraction, got {self.saturation_min}")
+        vlo, vhi = self.value_range
+        if not 0 <= vlo <= vhi <= 1:
+            raise ValueError(f"value_range: expected 0 <= lo <= hi <= 1, got {self.value_range}")
+        if not 1 <= self.min_neighbours <= 9:
+            raise ValueError(f"min_neighbours: expected 1..9, got {self.min_neighbours}")
+        if self.box_px < 1 or self.box_px % 2 == 0:
+            raise ValueError(f"box_px: expected an odd size >= 1, got {self.box_px}")
+        if not 1 <= self.min_box_count <= self.box_px ** 2:
+            raise ValueError(f"min_box_count: expected 1..{self.box_px ** 2}, "
+                             f"got {self.min_box_count}")
+        if self.leaf_px < 2 * self.box_px:
+            raise ValueError(f"leaf_px: expected >= 2 * box_px = {2 * self.box_px}, "
+                             f"got {self.leaf_px}")
+        if self.max_darts < 1:
+            raise ValueError(f"max_darts: expected >= 1, got {self.max_darts}")
+        if self.separation_px < 0:
+            raise ValueError(f"separation_px: expected >= 0, got {self.separation_px}")
+        if self.bayer_pattern is not None and self.bayer_pattern not in BAYER_PATTERNS:
+            raise ValueError(f"bayer_pattern: expected one of {sorted(BAYER_PATTERNS)}, "
+                             f"got {self.bayer_pattern!r}")
+
+
+@dataclass(frozen=True)
+class Detections:
+    """The darts found in one frame.
+
+    Attributes
+    ----------
+    uv : ndarray of shape (K, 2)
+        Dart positions (column, row) in full-frame pixels; K may be 0.
+    count : ndarray of shape (K,)
+        Dart pixels in each dart's best box.
+    mask : ndarray of shape (h, w), uint8
+        The filtered dart-pixel mask (0/1) of the analysed region.
+    offset : tuple of int
+        (column, row) of the analysed region's top-left pixel in the full frame.
+    """
+
+    uv: NDArray[np.float64]
+    count: NDArray[np.int64]
+    mask: NDArray[np.uint8]
+    offset: tuple[int, int] = (0, 0)
+
+    def __post_init__(self) -> None:
+        uv = np.asarray(self.uv, dtype=np.float64).reshape(-1, 2)
+        count = np.asarray(self.count, dtype=np.int64).ravel()
+        if count.shape[0] != uv.shape[0]:
+            raise ValueError(f"count: expected {uv.shape[0]} values, got {count.shape[0]}")
+        object.__setattr__(self, "uv", uv)
+        object.__setattr__(self, "count", count)
+
+    def __len__(self) -> int:
+        return self.uv.shape[0]
+
+
+def demosaic(raw: NDArray[np.uint8], pattern: str) -> NDArray[np.uint8]:
+    """Colour (H, W, 3) BGR from a raw Bayer frame (H, W) with OpenCV's bilinear demosaicing."""
+    if pattern not in BAYER_PATTERNS:
+        raise ValueError(f"pattern: expected one of {sorted(BAYER_PATTERNS)}, got {pattern!r}")
+    raw = np.asarray(raw)
+    if raw.ndim != 2:
+        raise ValueError(f"raw: expected a single-channel (H, W) frame, got shape {raw.shape}")
+    return cv2.cvtColor(raw, BAYER_PATTERNS[pattern])
+
+
+def classify_hsv(image_bgr: NDArray[np.uint8], options: SegmentOptions = SegmentOptions()
+                 ) -> NDArray[np.uint8]:
+    """Dart pixels (0/1 mask of shape (H, W)) of a BGR image (H, W, 3) by HSV thresholds."""
+    image = np.asarray(image_bgr)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise ValueError(f"image_bgr: expected uint8 (H, W, 3), got {image.dtype} {image.shape}")
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    return hsv_mask(hsv, options)
+
+
+def hsv_mask(hsv: NDArray[np.uint8], options: SegmentOptions) -> NDArray[np.uint8]:
+    """The 0/1 dart mask of an OpenCV HSV image (hue in 0..179)."""
+    lo, hi = options.hue_deg
+    s = int(np.ceil(options.saturation_min * 255))
+    v0 = int(np.ceil(options.value_range[0] * 255))
+    v1 = int(np.floor(options.value_range[1] * 255))
+    h0, h1 = int(np.ceil(lo / 2)), int(np.floor(hi / 2))
+    if lo <= hi:
+        mask = cv2.inRange(hsv, (h0, s, v0), (h1, 255, v1))
+    else:  # the band wraps through red
+        mask = cv2.inRange(hsv, (h0, s, v0), (180, 255, v1))
+        mask |= cv2.inRange(hsv, (0, s, v0), (h1, 255, v1))
+    return cv2.threshold(mask, 0, 1, cv2.THRESH_BINARY)[1]
+
+
+def filter_bayer_artefacts(mask: NDArray[np.uint8], min_neighbours: int = 7
+                           ) -> NDArray[np.uint8]:
+    """Keep dart pixels at the centre of a 3x3 box with ``min_neighbours`` dart pixels.
+
+    Parameters
+    ----------
+    mask : ndarray of shape (H, W), uint8 0/1
+    min_neighbours : int
+        Dart pixels needed among the 9 of the box (the centre included); outside the
+        image counts as background.
+    """
+    mask = np.ascontiguousarray(mask, dtype=np.uint8)
+    counts = cv2.boxFilter(mask, cv2.CV_8U, (3, 3), normalize=False,
+                           borderType=cv2.BORDER_CONSTANT)
+    keep = np.greater_equal(counts, min_neighbours).view(np.uint8)
+    keep &= mask
+    return keep
+
+
+def segment_mask(image: NDArray[np.uint8], options: SegmentOptions = SegmentOptions()
+                 ) -> NDArray[np.uint8]:
+    """Stages 1-2: the filtered 0/1 dart mask of a BGR (H, W, 3) or raw Bayer (H, W) frame."""
+    image = np.asarray(image)
+    if image.ndim == 2:
+        if options.bayer_pattern is None:
+            raise ValueError("image: a single-channel frame needs options.bayer_pattern")
+        image = demosaic(image, options.bayer_pattern)
+    return filter_bayer_artefacts(classify_hsv(image, options), options.min_neighbours)
+
+
+def integral_image(mask: NDArray[np.uint8]) -> NDArray[np.int32]:
+    """Summed-area table (H + 1, W + 1): ``ii[r, c]`` = dart pixels above and left of (r, c)."""
+    return cv2.integral(np.ascontiguousarray(mask, dtype=np.uint8), sdepth=cv2.CV_32S)
+
+
+def rect_sums(ii: NDArray[np.int32], rects: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Dart pixels in rectangles ``(x0, y0, x1, y1)`` (N, 4), end exclusive, from ``ii``."""
+    x0, y0, x1, y1 = rects.T
+    return (ii[y1, x1].astype(np.int64) - ii[y0, x1] - ii[y1, x0] + ii[y0, x0])
+
+
+def box_counts(ii: NDArray[np.int32], box_px: int = 5) -> NDArray[np.int32]:
+    """Dart pixels of every ``box_px`` box, indexed by its top-left pixel: (H-b+1, W-b+1)."""
+    b = box_px
+    return ii[b:, b:] - ii[:-b, b:] - ii[b:, :-b] + ii[:-b, :-b]
+
+
+def recursive_search(ii: NDArray[np.int32], min_count: int, box_px: int = 5,
+                     leaf_px: int = 24) -> NDArray[np.int64]:
+    """The recursive binary subdivision of the image (Linderoth et al., Sec. 3.3).
+
+    A rectangle holding fewer than ``min_count`` dart pixels cannot hold a box of
+    ``min_count`` and is discarded; otherwise it is halved along its longer side, the
+    halves overlapping by ``box_px - 1`` pixels so that every box lies whole in one half.
+    The recursion runs breadth-first on arrays of rectangles and stops at rectangles no
+    longer than ``leaf_px``.
+
+    Returns
+    -------
+    ndarray of shape (N, 4)
+        The surviving leaf rectangles ``(x0, y0, x1, y1)``, end exclusive.
+    """
+    h, w = ii.shape[0] - 1, ii.shape[1] - 1
+    if h < box_px or w < box_px:
+        return np.zeros((0, 4), dtype=np.int64)
+    rects = np.array([[0, 0, w, h]], dtype=np.int64)
+    leaves = []
+    overlap = box_px - 1
+    while rects.shape[0]:
+        rects = rects[rect_sums(ii, rects) >= min_count]
+        width = rects[:, 2] - rects[:, 0]
+        height = rects[:, 3] - rects[:, 1]
+        small = np.maximum(width, height) <= leaf_px
+        leaves.append(rects[small])
+        rects, width, height = rects[~small], width[~small], height[~small]
+        if not rects.shape[0]:
+            break
+        split_x = width >= height
+        mid = np.where(split_x, rects[:, 0] + width // 2, rects[:, 1] + height // 2)
+        first = rects.copy()
+        second = rects.copy()
+        first[split_x, 2] = np.minimum(mid[split_x] + overlap, rects[split_x, 2])
+        second[split_x, 0] = mid[split_x]
+        sy = ~split_x
+        first[sy, 3] = np.minimum(mid[sy] + overlap, rects[sy, 3])
+        second[sy, 1] = mid[sy]
+        rects = np.concatenate([first, second])
+    return np.concatenate(leaves) if leaves else np.zeros((0, 4), dtype=np.int64)
+
+
+def recursive_candidates(ii: NDArray[np.int32], options: SegmentOptions
+                         ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every box inside a surviving leaf: (top-left (K, 2) as (col, row), counts (K,)),
+    sorted by raster order, restricted to counts >= ``options.min_box_count``."""
+    b = options.box_px
+    leaves = recursive_search(ii, options.min_box_count, b, options.leaf_px)
+    width_b = ii.shape[1] - b  # boxes per row
+    if not leaves.shape[0]:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    span = options.leaf_px + b  # a leaf is at most leaf_px (+ overlap) wide
+    off = np.arange(span)
+    ax = leaves[:, 0, None] + off[None, :]  # (N, span)
+    ay = leaves[:, 1, None] + off[None, :]
+    okx = ax <= (leaves[:, 2, None] - b)
+    oky = ay <= (leaves[:, 3, None] - b)
+    valid = oky[:, :, None] & okx[:, None, :]
+    lin = (ay[:, :, None] * width_b + ax[:, None, :])[valid]
+    lin = np.unique(lin)
+    ys, xs = np.divmod(lin, width_b)
+    counts = box_counts_at(ii, xs, ys, b)
+    keep = counts >= options.min_box_count
+    return np.stack([xs[keep], ys[keep]], axis=1), counts[keep]
+
+
+def box_counts_at(ii: NDArray[np.int32], xs: NDArray[np.int64], ys: NDArray[np.int64],
+                  box_px: int) -> NDArray[np.int64]:
+    """Counts of the boxes with top-left pixels (xs, ys)."""
+    b = box_px
+    return (ii[ys + b, xs + b].astype(np.int64) - ii[ys, xs + b] - ii[ys + b, xs]
+            + ii[ys, xs])
+
+
+def exhaustive_candidates(ii: NDArray[np.int32], options: SegmentOptions
+                          ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The same as :func:`recursive_candidates` by scanning every box (the reference)."""
+    counts = box_counts(ii, options.box_px)
+    ys, xs = np.nonzero(counts >= options.min_box_count)
+    return np.stack([xs, ys], axis=1).astype(np.int64), counts[ys, xs].astype(np.int64)
+
+
+def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
+                 options: SegmentOptions) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The darts among candidate boxes (raster order), best first.
+
+    The best box (most dart pixels; the first in raster order among equals) gives a dart
+    at the centre of gravity of the centres of all boxes with the same count within
+    ``separation_px`` of it; boxes within ``separation_px`` are then suppressed and the
+    next dart sought, up to ``max_darts``.
+
+    Returns
+    -------
+    uv : ndarray of shape (K, 2)
+        Box centres (column, row).
+    count : ndarray of shape (K,)
+    """
+    half = (options.box_px - 1) / 2.0
+    centres = top_left.astype(np.float64) + half
+    counts = counts.astype(np.int64).copy()
+    r2 = options.separation_px ** 2
+    out_uv, out_n = [], []
+    while len(out_uv) < options.max_darts and counts.size:
+        k = int(np.argmax(counts))
+        best = counts[k]
+        if best < options.min_box_count:
+            break
+        d2 = np.sum((centres - centres[k]) ** 2, axis=1)
+        near = d2 <= r2
+        tied = near & (counts == best)
+        out_uv.append(centres[tied].mean(axis=0))
+        out_n.append(best)
+        counts[near] = -1
+    if not out_uv:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    return np.array(out_uv), np.array(out_n, dtype=np.int64)
+
+
+def _roi_slices(roi: tuple[int, int, int, int], shape: tuple[int, ...], even: bool
+                ) -> tuple[int, int, int, int]:
+    x0, y0, x1, y1 = (int(np.round(v)) for v in roi)
+    h, w = shape[0], shape[1]
+    x0, y0 = max(0, x0), max(0, y0)
+    if even:  # keep the Bayer phase
+        x0 -= x0 % 2
+        y0 -= y0 % 2
+    x1, y1 = min(w, x1), min(h, y1)
+    return x0, y0, x1, y1
+
+
+def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOptions(),
+                 roi: tuple[int, int, int, int] | None = None, *,
+                 exhaustive: bool = False) -> Detections:
+    """Find darts in a BGR (H, W, 3) or raw Bayer (H, W) frame.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W, 3) or (H, W), uint8
+        A colour frame (BGR) or, with ``options.bayer_pattern``, a raw Bayer frame.
+    options : SegmentOptions
+    roi : tuple of int, optional
+        ``(x0, y0, x1, y1)`` (end exclusive, full-frame pixels): analyse only this window
+        (clipped to the image; a Bayer window starts on an even pixel).
+    exhaustive : bool
+        Scan every box instead of the recursive search (the reference; same result).
+
+    Returns
+    -------
+    Detections
+        Positions in full-frame pixels; empty when no dart is in view.
+    """
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or image.ndim not in (2, 3):
+        raise ValueError(f"image: expected a uint8 frame, got {image.dtype} {image.shape}")
+    x0 = y0 = 0
+    if roi is not None:
+        x0, y0, x1, y1 = _roi_slices(roi, image.shape, image.ndim == 2)
+        if x1 - x0 < options.box_px + 2 or y1 - y0 < options.box_px + 2:
+            return Detections(np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
+                              np.zeros((0, 0), dtype=np.uint8), (x0, y0))
+        image = image[y0:y1, x0:x1]
+    mask = segment_mask(image, options)
+    ii = integral_image(mask)
+    if exhaustive:
+        tl, counts = exhaustive_candidates(ii, options)
+    else:
+        tl, counts = recursive_candidates(ii, options)
+    uv, n = select_darts(tl, counts, options)
+    if uv.shape[0]:
+        uv = uv + np.array([x0, y0], dtype=np.float64)
+    return Detections(uv, n, mask, (x0, y0))
