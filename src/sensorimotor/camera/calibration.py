@@ -149,6 +149,9 @@ class DetectionOptions:
     # Flag sets for findChessboardCornersSB, tried in order until one finds the board.
     sb_flags: tuple[str, ...] = ("ACCURACY|NORMALIZE_IMAGE", "ACCURACY",
                                  "ACCURACY|EXHAUSTIVE", "ACCURACY|EXHAUSTIVE|NORMALIZE_IMAGE")
+    # Refine the SB corners with cornerSubPix too: on tilted, blurred boards SB's own
+    # estimate is biased by a tenth of a pixel, enough to bias the focal length by ~0.5 %.
+    refine_subpix: bool = True
     # Fall back to the classic findChessboardCorners + cornerSubPix when SB fails.
     classic_fallback: bool = True
     # Largest cornerSubPix half-window, pixels (it is also kept below a third of a square).
@@ -261,6 +264,22 @@ def _canonical_order(corners: NDArray[np.float64], board: BoardSpec) -> NDArray[
     return corners
 
 
+def _subpix(gray: NDArray[np.uint8], corners: NDArray[np.float64], board: BoardSpec,
+            options: DetectionOptions) -> NDArray[np.float64]:
+    """``cv2.cornerSubPix`` with a window kept under a third of the smallest corner spacing
+    (so that it never reaches a neighbouring corner)."""
+    import cv2
+
+    grid = corners.reshape(board.rows, board.cols, 2)
+    spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=2).min(),
+                  np.linalg.norm(np.diff(grid, axis=0), axis=2).min())
+    half = int(max(1, min(options.subpix_half_window_px, spacing / 3.0)))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
+    refined = cv2.cornerSubPix(gray, corners.astype(np.float32).reshape(-1, 1, 2),
+                               (half, half), (-1, -1), criteria)
+    return refined.reshape(-1, 2).astype(np.float64)
+
+
 def _hull_area(uv: NDArray[np.float64]) -> float:
     import cv2
 
@@ -302,20 +321,16 @@ def detect_chessboard(image: ArrayLike, board: BoardSpec,
         if ok and found is not None and found.shape[0] == board.n_corners:
             corners, method = found.reshape(-1, 2).astype(np.float64), f"sb {spec}"
             break
+    if corners is not None and options.refine_subpix:
+        corners = _subpix(gray, corners, board, options)
+        method += "+subpix"
     if corners is None and options.classic_fallback:
         flags = (cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
                  | cv2.CALIB_CB_FILTER_QUADS)
         ok, found = cv2.findChessboardCorners(gray, board.pattern_size, flags=flags)
         if ok and found is not None and found.shape[0] == board.n_corners:
-            pts = found.reshape(-1, 2)
-            grid = pts.reshape(board.rows, board.cols, 2)
-            spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=2).min(),
-                          np.linalg.norm(np.diff(grid, axis=0), axis=2).min())
-            half = int(max(1, min(options.subpix_half_window_px, spacing / 3.0)))
-            criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
-            refined = cv2.cornerSubPix(gray, found.astype(np.float32), (half, half), (-1, -1),
-                                       criteria)
-            corners, method = refined.reshape(-1, 2).astype(np.float64), "classic+subpix"
+            corners = _subpix(gray, found.reshape(-1, 2).astype(np.float64), board, options)
+            method = "classic+subpix"
     if corners is None:
         tried = "findChessboardCornersSB" + (" and findChessboardCorners"
                                              if options.classic_fallback else "")
