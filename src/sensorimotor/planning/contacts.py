@@ -1,0 +1,91 @@
+"""Several contacts at once, distance keeping and the rule for a pocket with no free tangent.
+
+Cheung and Lumelsky (1988, section IV): every sensing pair that sees an obstacle gives a
+local tangent; the arm follows the one that moves away from (or keeps its distance to)
+every other contact in the prescribed local direction, and distance keeping turns that
+tangent slightly towards or away from its obstacle to hold the nominal distance. Where no
+tangent is free (a pocket narrower than twice the nominal distance: every tangent runs
+into another contact) the arm takes the least-approaching tangent without turning towards
+any obstacle, which makes it turn back at the pocket's mouth as if the pocket were solid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sensorimotor.planning.tangent import rot90
+
+__all__ = ["FollowChoice", "follow_direction", "keep_clear"]
+
+_SAME_CONTACT_COS = np.cos(np.deg2rad(25.0))  # normals this close belong to one contact
+
+
+@dataclass(frozen=True)
+class FollowChoice:
+    """The direction chosen for one boundary-following step."""
+
+    direction: np.ndarray  # (2,) unit vector in (t1, t2)
+    contact: int  # index of the contact whose tangent was followed
+    free: bool  # False where no tangent was free (the pocket rule)
+
+
+def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, nominal: float,
+                     gain: float, tolerance: float, max_turn: float = 0.7) -> FollowChoice:
+    """Choose the direction of one boundary-following step.
+
+    Parameters
+    ----------
+    normals : ndarray of shape (A, 2)
+        Configuration-space normals ``J^T n`` of the active contacts (non-zero rows).
+    distances : ndarray of shape (A,)
+        Their sensed distances, m.
+    side : +1 or -1
+        Local direction: the obstacle on the left (+1) or right (-1) in the (t1, t2) plane.
+    nominal : float
+        Distance to keep, m.
+    gain : float
+        Distance keeping: the tangent turns by ``gain (nominal - d) / nominal`` rad
+        (clipped to ``max_turn``) away from the obstacle.
+    tolerance : float
+        A tangent is free if it approaches no other contact faster than this (cosine).
+    """
+    norm = np.linalg.norm(normals, axis=1, keepdims=True)
+    g = normals / norm
+    t = side * rot90(g)
+    approach = g @ t.T  # [j, k]: rate at which tangent k changes contact j's distance
+    # constraints: other contacts (not the same one seen twice) already at the nominal distance
+    other = ((g @ g.T) < _SAME_CONTACT_COS) & (distances <= nominal)[:, None]
+    worst = np.where(other, approach, np.inf).min(axis=0)  # (A,)
+    free = worst >= -tolerance
+    if np.any(free):
+        k = int(np.argmin(np.where(free, distances, np.inf)))
+        turn = np.clip(gain * (nominal - distances[k]) / nominal, -max_turn, max_turn)
+        is_free = True
+    else:
+        k = int(np.argmax(worst))
+        turn = np.clip(gain * (nominal - distances[k]) / nominal, 0.0, max_turn)
+        is_free = False
+    v = np.cos(turn) * t[k] + np.sin(turn) * g[k]
+    v = keep_clear(v, g, distances, nominal)
+    return FollowChoice(v, k, is_free)
+
+
+def keep_clear(v: np.ndarray, g: np.ndarray, distances: np.ndarray, nominal: float) -> np.ndarray:
+    """Remove from ``v`` (2,) any component that approaches a contact already closer than
+    ``nominal`` (unit normals ``g`` (A, 2)); fall back to backing away along their mean
+    normal where nothing is left."""
+    close = distances < nominal
+    if not np.any(close):
+        return v
+    out = v.copy()
+    for j in np.flatnonzero(close)[np.argsort(distances[close])]:
+        rate = float(g[j] @ out)
+        if rate < 0:
+            out = out - rate * g[j]
+    if np.any((g[close] @ out) < -1e-9) or np.linalg.norm(out) < 1e-6:
+        out = g[close].sum(axis=0)
+        if np.linalg.norm(out) < 1e-9:
+            out = g[np.argmin(distances)]
+    return out / np.linalg.norm(out)

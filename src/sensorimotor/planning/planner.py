@@ -1,0 +1,384 @@
+"""Bug2 in configuration space, as a ``step()`` automaton, with Lumelsky's torus rules.
+
+The arm, a point in (t1, t2), moves along an M-line from S towards T until the skin senses
+an obstacle closer than the nominal distance (a hit point), then follows the boundary of
+the obstacle's image in the prescribed local direction, keeping the nominal distance, until
+it meets the M-line closer to T than the hit point with T's direction free (a leave point)
+(Lumelsky and Stepanov, "Path-planning strategies for a point mobile automaton moving
+amidst unknown obstacles of arbitrary shape", Algorithmica 2, 1987; Cheung and Lumelsky
+1988). Joint limits are walls, sensed through the encoders.
+
+On the torus (Lumelsky, IEEE J. Robot. Autom. 3(3), 1987) an obstacle image can wrap
+around without enclosing T, so there are four M-lines: the straight segments from S to the
+four nearest images of T in the plane that covers the torus (the direct one and its
+complements around t1, t2 or both). Boundary following counts the change of t1 and t2 on
+the way: a loop back to the hit point with winding (0, 0) encloses S or T (the verdict is
+"unreachable"); a loop with non-zero winding is a band around the torus: the arm follows
+it once more the other way round, and if that finds no leave point either, the band cuts
+this M-line and the arm switches to the next one. When every M-line is cut, T is
+unreachable.
+
+The planner reads the obstacles only through the skin (:class:`ProximitySkin`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sensorimotor.planning.arm import TWO_PI, Arm, cspace_gradients, motion_bound, wrap_angle
+from sensorimotor.planning.contacts import follow_direction
+from sensorimotor.planning.skin import ProximitySkin
+
+__all__ = ["Bug2Planner", "Event", "PlanResult", "PlannerOptions", "fuse_readings", "mline_targets",
+           "plan"]
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Settings of the sensor-based planner."""
+
+    nominal_distance: float = 0.04  # m, distance kept from obstacles while following them
+    band: float = 0.03  # m, contacts up to nominal + band take part in choosing a tangent
+    safety_distance: float = 0.02  # m, no body point may be driven closer than this
+    step: float = 0.02  # rad, length of one step in (t1, t2)
+    gain: float = 0.8  # rad of tangent turn per unit relative distance error
+    side: int = 1  # local direction: +1 obstacle on the left in (t1, t2), -1 on the right
+    free_tolerance: float = 0.17  # cosine: a tangent approaching another contact faster is not free
+    limit_scale: float = 0.864  # m/rad, converts the angle to a joint limit into a distance
+    max_steps: int = 40000  # the step cap; a run that reaches it ends without a verdict
+
+    def __post_init__(self) -> None:
+        for name in ("nominal_distance", "safety_distance", "step", "limit_scale"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: need a finite value > 0, got {v!r}")
+        if not self.safety_distance < self.nominal_distance:
+            raise ValueError("safety_distance: must be smaller than nominal_distance")
+        if self.side not in (1, -1):
+            raise ValueError(f"side: need +1 or -1, got {self.side!r}")
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps: need at least 1, got {self.max_steps!r}")
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened on the way: ``hit``, ``leave``, ``reverse``, ``switch``."""
+
+    kind: str
+    index: int  # index into the path
+    theta: np.ndarray  # (2,) configuration (in the covering plane), rad
+    mline: int  # the M-line in use
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The outcome of one run. Falsy unless the target was reached."""
+
+    status: str  # "reached", "unreachable" or "step_cap" (no verdict)
+    reason: str  # why the run ended
+    path: np.ndarray  # (N, 2) configurations in the covering plane (continuous), rad
+    events: tuple[Event, ...]
+    mlines: np.ndarray  # (M, 2) M-line targets in the covering plane, rad
+    steps: int
+    min_sensed: float  # smallest distance the skin reported, m
+
+    def __bool__(self) -> bool:
+        return self.status == "reached"
+
+    @property
+    def wrapped_path(self) -> np.ndarray:
+        """The path (N, 2) with periodic angles wrapped into [-pi, pi)."""
+        return wrap_angle(self.path)
+
+    @property
+    def length(self) -> float:
+        """Path length in (t1, t2), rad."""
+        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+
+    def to_dict(self) -> dict:
+        return {"status": self.status, "reason": self.reason, "steps": self.steps,
+                "length_rad": self.length, "min_sensed_m": self.min_sensed,
+                "hits": sum(e.kind == "hit" for e in self.events),
+                "mline_switches": sum(e.kind == "switch" for e in self.events),
+                "events": [{"kind": e.kind, "index": e.index, "theta": e.theta.tolist(),
+                            "mline": e.mline} for e in self.events],
+                "final": self.path[-1].tolist()}
+
+
+def mline_targets(arm: Arm, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Images of ``goal`` (M, 2) in the covering plane that the M-lines from ``start`` aim
+    at, shortest first: the direct one and, for each joint without limits, its complement
+    around that joint (four on the torus, two on the cylinder, one on the square)."""
+    d = np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
+    options = []
+    for j in range(2):
+        if arm.periodic[j]:
+            dj = float(wrap_angle(d[j]))
+            options.append([dj, dj - TWO_PI if dj >= 0 else dj + TWO_PI])
+        else:
+            options.append([float(d[j])])
+    deltas = np.array([(a, b) for a in options[0] for b in options[1]])
+    order = np.argsort(np.linalg.norm(deltas, axis=1), kind="stable")
+    return np.asarray(start, dtype=float) + deltas[order]
+
+
+def fuse_readings(link: np.ndarray, offset: np.ndarray, toward: np.ndarray, distance: np.ndarray,
+                  tolerance: float = 0.015) -> tuple[np.ndarray, ...]:
+    """Merge the readings of sensors at one body point that see one surface.
+
+    Sensors whose cones overlap (the elbow ring, the tip fan) all see a wall whose normal
+    lies in their cones at about the same distance, each along its own axis. At every body
+    point the closest reading leads; readings within ``tolerance`` m of it from sensors
+    looking the same way (axes less than about 70 degrees apart) are merged into it and
+    its direction becomes their mean axis, an estimate of the surface normal. Readings from
+    sensors looking elsewhere (the other side of the link) stay contacts of their own.
+
+    Returns ``link, offset, toward, distance`` of the contacts, (C,) and (C, 2).
+    """
+    key = link * 1e3 + np.round(offset, 9)
+    _, gid = np.unique(key, return_inverse=True)
+    order = np.lexsort((distance, gid))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = gid[order][1:] != gid[order][:-1]
+    lead_of_group = np.empty(gid.max() + 1, dtype=int)
+    lead_of_group[gid[order][first]] = order[first]
+    lead = lead_of_group[gid]
+    cos = np.einsum("ij,ij->i", toward, toward[lead])
+    merged = (cos > 0.3) & (distance <= distance[lead] + tolerance)
+    summed = np.zeros((len(lead_of_group), 2))
+    np.add.at(summed, gid[merged], toward[merged])
+    keep = ~merged | (np.arange(len(lead)) == lead)
+    out_toward = toward.copy()
+    leaders = lead_of_group
+    out_toward[leaders] = summed / np.linalg.norm(summed, axis=1, keepdims=True)
+    return link[keep], offset[keep], out_toward[keep], distance[keep]
+
+
+@dataclass
+class _Follow:
+    hit: np.ndarray  # hit point, covering plane
+    hit_dist: float  # its distance to the M-line's target
+    side: int
+    reversed: bool = False
+    left: bool = False  # has the arm left the neighbourhood of the hit point yet
+    travelled: float = 0.0
+
+
+@dataclass
+class Bug2Planner:
+    """Sensor-based Bug2 for the two-link arm. Call :meth:`step` until it returns a verdict,
+    or :meth:`run`.
+
+    Parameters
+    ----------
+    arm : the arm (its kinematics and joint limits; the planner knows its own body)
+    skin : anything with ``read(theta) -> SkinReading``
+    start, goal : (2,) joint angles, rad
+    """
+
+    arm: Arm
+    skin: ProximitySkin
+    start: np.ndarray
+    goal: np.ndarray
+    options: PlannerOptions = field(default_factory=PlannerOptions)
+
+    def __post_init__(self) -> None:
+        self.start = self.arm.check_configuration(self.start, "start")
+        self.goal = self.arm.check_configuration(self.goal, "goal")
+        self.targets = mline_targets(self.arm, self.start, self.goal)
+        self.theta = self.start.copy()
+        self.path = [self.theta.copy()]
+        self.events: list[Event] = []
+        self.mline = 0
+        self.anchor = self.start.copy()
+        self.blocked: set[int] = set()
+        self.follow: _Follow | None = None
+        self.status = "running"
+        self.reason = ""
+        self.steps = 0
+        self.min_sensed = np.inf
+        self._periodic = np.array(self.arm.periodic)
+
+    # --- helpers ------------------------------------------------------------------------
+    def _torus_diff(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        d = a - b
+        return np.where(self._periodic, wrap_angle(d), d)
+
+    def _contacts(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Normals (A, 2) and distances (A,) of sensed contacts plus joint-limit walls, and
+        the clearance the skin reports (m)."""
+        reading = self.skin.read(self.theta)
+        seen = np.isfinite(reading.distance)
+        clearance = reading.range
+        opt = self.options
+        if np.any(seen):
+            d = reading.distance[seen]
+            clearance = float(min(d.min(), reading.range))
+            self.min_sensed = min(self.min_sensed, clearance)
+            link, offset, toward, d = fuse_readings(reading.link[seen], reading.offset[seen],
+                                                    reading.toward[seen], d)
+            g = cspace_gradients(self.arm, self.theta, link, offset, -toward)
+            near = d <= opt.nominal_distance + opt.band
+            g, d = g[near], d[near]
+            ok = np.hypot(g[:, 0], g[:, 1]) > 1e-9
+            g, d = g[ok], d[ok]
+        else:
+            g, d = np.zeros((0, 2)), np.zeros(0)
+        walls_g, walls_d = [], []
+        for j, lim in enumerate(self.arm.limits):
+            if lim is None:
+                continue
+            e = np.zeros(2)
+            e[j] = opt.limit_scale
+            for dist, sign in ((self.theta[j] - lim[0], 1.0), (lim[1] - self.theta[j], -1.0)):
+                dist_m = dist * opt.limit_scale
+                if dist_m <= opt.nominal_distance + opt.band:
+                    walls_g.append(sign * e)
+                    walls_d.append(dist_m)
+        if walls_g:
+            g = np.concatenate([g, np.array(walls_g)])
+            d = np.concatenate([d, np.array(walls_d)])
+        return g, d, clearance
+
+    def _safe_scale(self, dtheta: np.ndarray, clearance: float) -> float:
+        """Largest fraction of ``dtheta`` that keeps every body point ``safety_distance``
+        away from what the skin reported (the arm's Lipschitz bound)."""
+        reach = motion_bound(self.arm, dtheta)
+        room = clearance - self.options.safety_distance
+        if reach <= room:
+            return 1.0
+        return max(room, 0.0) / reach
+
+    def _move(self, dtheta: np.ndarray) -> None:
+        new = self.theta + dtheta
+        for j, lim in enumerate(self.arm.limits):
+            if lim is not None:
+                new[j] = min(max(new[j], lim[0]), lim[1])
+        self.theta = new
+        self.path.append(new.copy())
+
+    def _event(self, kind: str) -> None:
+        self.events.append(Event(kind, len(self.path) - 1, self.theta.copy(), self.mline))
+
+    def _finish(self, status: str, reason: str) -> str:
+        self.status = status
+        self.reason = reason
+        return status
+
+    # --- the automaton ------------------------------------------------------------------
+    def step(self) -> str:
+        """One step: read the skin, choose a motion, move. Returns the status
+        (``'running'`` until a verdict)."""
+        if self.status != "running":
+            return self.status
+        if self.steps >= self.options.max_steps:
+            return self._finish("step_cap", f"no verdict after {self.steps} steps")
+        self.steps += 1
+        opt = self.options
+        g, d, clearance = self._contacts()
+        target = self.targets[self.mline]
+        to_goal = self._torus_diff(self.goal, self.theta)
+        if np.linalg.norm(to_goal) <= opt.step:
+            if self._safe_scale(to_goal, clearance) >= 1.0:
+                self._move(to_goal)
+                return self._finish("reached", "reached the goal")
+        to_target = target - self.theta
+        dist_target = float(np.linalg.norm(to_target))
+        direction = to_target / max(dist_target, 1e-12)
+        gn = g / np.linalg.norm(g, axis=1, keepdims=True) if len(g) else g
+        if self.follow is None:
+            blocking = (d <= opt.nominal_distance) & ((gn @ direction) < 0) if len(g) else []
+            if not np.any(blocking):
+                dtheta = direction * min(opt.step, dist_target)
+                self._move(dtheta * self._safe_scale(dtheta, clearance))
+                return self.status
+            self.follow = _Follow(self.theta.copy(), dist_target, opt.side)
+            self._event("hit")
+        return self._follow_step(g, gn, d, clearance, target, direction)
+
+    def _follow_step(self, g, gn, d, clearance, target, direction) -> str:
+        opt = self.options
+        f = self.follow
+        assert f is not None
+        if len(g) == 0:  # lost the obstacle (a convex corner): turn towards it
+            last = self.path[-1] - self.path[-2] if len(self.path) > 1 else direction
+            heading = last / max(np.linalg.norm(last), 1e-12)
+            c, s = np.cos(f.side * 0.5), np.sin(f.side * 0.5)
+            v = np.array([c * heading[0] - s * heading[1], s * heading[0] + c * heading[1]])
+        else:
+            v = follow_direction(g, d, f.side, opt.nominal_distance, opt.gain,
+                                 opt.free_tolerance).direction
+        dtheta = v * opt.step
+        old = self.theta.copy()
+        self._move(dtheta * self._safe_scale(dtheta, clearance))
+        f.travelled += float(np.linalg.norm(self.theta - old))
+        # leave point: the M-line crossed closer to the target, with the target's way free
+        a = self.anchor
+        m = target - a
+        s_old = m[0] * (old[1] - a[1]) - m[1] * (old[0] - a[0])
+        s_new = m[0] * (self.theta[1] - a[1]) - m[1] * (self.theta[0] - a[0])
+        if s_old * s_new <= 0 and s_old != s_new:
+            q = old + (self.theta - old) * (s_old / (s_old - s_new))
+            u = float((q - a) @ m) / float(m @ m)
+            q_dist = float(np.linalg.norm(target - q))
+            if 0 <= u <= 1 and q_dist < f.hit_dist - opt.step:
+                free = not len(g) or not np.any(
+                    (d <= opt.nominal_distance + 0.5 * opt.band)
+                    & ((gn @ direction) < -opt.free_tolerance))
+                if free:
+                    self.follow = None
+                    self._event("leave")
+                    return self.status
+        # back at the hit point?
+        gap = float(np.linalg.norm(self._torus_diff(self.theta, f.hit)))
+        radius = 2.0 * opt.step
+        if not f.left and gap > 3 * radius:
+            f.left = True
+        if f.left and gap < radius:
+            winding = np.where(self._periodic, np.round((self.theta - f.hit) / TWO_PI), 0.0)
+            if not np.any(winding):
+                return self._finish(
+                    "unreachable",
+                    f"the obstacle met at hit point ({f.hit[0]:.3f}, {f.hit[1]:.3f}) rad closes "
+                    "around it with winding (0, 0) and no leave point: the goal (or the start) "
+                    "is enclosed")
+            self.theta = self.theta - TWO_PI * winding
+            self.path.append(self.theta.copy())
+            if not f.reversed:
+                f.reversed = True
+                f.side = -f.side
+                f.left = False
+                self._event("reverse")
+                return self.status
+            self.blocked.add(self.mline)
+            free_lines = [i for i in range(len(self.targets)) if i not in self.blocked]
+            if not free_lines:
+                w = winding.astype(int).tolist()
+                return self._finish(
+                    "unreachable",
+                    f"all {len(self.targets)} M-lines are cut by obstacle images that wrap "
+                    f"around the configuration space (last winding {w})")
+            self.mline = free_lines[0]
+            self.anchor = self.theta.copy()
+            self.follow = None
+            self._event("switch")
+        return self.status
+
+    def run(self) -> PlanResult:
+        """Step until a verdict (or the step cap) and return the result."""
+        while self.step() == "running":
+            pass
+        return self.result()
+
+    def result(self) -> PlanResult:
+        return PlanResult(self.status, self.reason, np.array(self.path), tuple(self.events),
+                          self.targets.copy(), self.steps, float(self.min_sensed))
+
+
+def plan(arm: Arm, skin: ProximitySkin, start: np.ndarray, goal: np.ndarray,
+         options: PlannerOptions | None = None) -> PlanResult:
+    """Run :class:`Bug2Planner` from ``start`` to ``goal`` (2,) rad and return its result."""
+    return Bug2Planner(arm, skin, np.asarray(start, dtype=float), np.asarray(goal, dtype=float),
+                       options or PlannerOptions()).run()

@@ -1,0 +1,259 @@
+"""A proximity-sensing skin: infrared sensor pairs along both links, the elbow and the tip.
+
+The planner reads the skin only through :class:`ProximitySkin` (one method, ``read``), so
+a real skin can stand in for :class:`SimulatedSkin`. Each reading names the body point of
+every sensor ``(link, offset)`` (see :mod:`sensorimotor.planning.arm`), the distance it
+measured (``inf`` where it sensed nothing within range) and the workspace direction in
+which it looks (or, for an ideal skin, the exact direction to the nearest obstacle point).
+
+The sensor model follows Cheung and Lumelsky's skin of infrared pairs (range about five
+inches, 0.127 m): a beam cone, the intensity of the return scaled by the surface's
+reflectivity (an intensity sensor reads ``d / sqrt(rho)``), additive Gaussian noise, a
+quantised output and optionally dead sensors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from sensorimotor.errors import InputError
+from sensorimotor.planning.arm import Arm, body_points
+from sensorimotor.planning.world import World, point_edge_distances
+
+__all__ = ["ProximitySkin", "SensorLayout", "SimulatedSkin", "SkinOptions", "SkinReading",
+           "cone_distances", "sensor_layout"]
+
+
+@dataclass(frozen=True)
+class SkinReading:
+    """One reading of every sensor at one instant."""
+
+    link: np.ndarray  # (K,) int: 0 upper arm, 1 forearm
+    offset: np.ndarray  # (K,) m along the link from its proximal joint
+    distance: np.ndarray  # (K,) m, inf where nothing was sensed within range
+    toward: np.ndarray  # (K, 2) unit workspace vectors from the sensor towards the obstacle
+    range: float  # m, the sensors' useful range
+
+    def __post_init__(self) -> None:
+        k = len(self.link)
+        if (self.offset.shape != (k,) or self.distance.shape != (k,)
+                or self.toward.shape != (k, 2)):
+            raise ValueError("SkinReading: link, offset, distance (K,) and toward (K, 2) "
+                             "must agree")
+
+
+@runtime_checkable
+class ProximitySkin(Protocol):
+    """What the planner needs from a skin: the readings at the current joint angles."""
+
+    def read(self, theta: np.ndarray) -> SkinReading:
+        """Read every sensor with the arm at ``theta`` (2,), rad (from the joint encoders)."""
+        ...
+
+
+@dataclass(frozen=True)
+class SkinOptions:
+    """How the skin is laid out and how its sensors behave."""
+
+    spacing: float = 0.025  # m between sensor pairs along each link
+    range: float = 0.127  # m, useful range of one sensor (five inches)
+    cone_half_angle: float = np.deg2rad(60.0)  # rad, half the beam cone (at most pi / 2)
+    noise_std: float = 0.002  # m, standard deviation of additive Gaussian noise
+    quantization: float = 0.001  # m, output resolution (0 = continuous)
+    dead_fraction: float = 0.0  # fraction of sensors that never report (0 to < 1)
+    ideal: bool = False  # exact omnidirectional distances: no cone, noise or dead sensors
+    elbow_angles: tuple[float, ...] = tuple(np.deg2rad([0.0, 45.0, -45.0, 90.0, -90.0, 135.0,
+                                                        -135.0]))  # rad, rel. to link 1
+    tip_angles: tuple[float, ...] = tuple(np.deg2rad([0.0, 45.0, -45.0, 90.0, -90.0]))
+    # rad, sensor axes at the tip relative to link 2
+
+    def __post_init__(self) -> None:
+        for name in ("spacing", "range"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: need a finite value > 0 m, got {v!r}")
+        if not 0 < float(self.cone_half_angle) <= np.pi / 2:
+            raise ValueError(f"cone_half_angle: need a value in (0, pi/2] rad, got "
+                             f"{self.cone_half_angle!r}")
+        for name in ("noise_std", "quantization"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: need a finite value >= 0 m, got {v!r}")
+        if not 0 <= float(self.dead_fraction) <= 1:
+            raise ValueError(f"dead_fraction: need a value in [0, 1], got {self.dead_fraction!r}")
+        if float(self.dead_fraction) >= 1:
+            raise ValueError("dead_fraction: a skin with all sensors dead senses nothing")
+        object.__setattr__(self, "elbow_angles", tuple(float(a) for a in self.elbow_angles))
+        object.__setattr__(self, "tip_angles", tuple(float(a) for a in self.tip_angles))
+
+    @classmethod
+    def load(cls, path: str | Path) -> SkinOptions:
+        """Options from a YAML file whose keys are this class's field names (angles in rad;
+        ``cone_half_angle_deg`` is accepted too)."""
+        import yaml
+
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise InputError(f"{path}: not valid YAML ({exc})") from None
+        if not isinstance(data, dict):
+            raise InputError(f"{path}: need a mapping of skin options")
+        data = dict(data)
+        if "cone_half_angle_deg" in data:
+            data["cone_half_angle"] = np.deg2rad(float(data.pop("cone_half_angle_deg")))
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise InputError(f"{path}: unknown skin option(s) {', '.join(unknown)}")
+        try:
+            return cls(**data)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{path}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class SensorLayout:
+    """Where the sensors sit on the arm and where they look."""
+
+    link: np.ndarray  # (K,) int
+    offset: np.ndarray  # (K,) m from the link's proximal joint
+    axis_angle: np.ndarray  # (K,) rad, beam axis relative to the direction of the sensor's link
+
+
+def sensor_layout(arm: Arm, options: SkinOptions) -> SensorLayout:
+    """Sensor pairs (one looking to each side) every ``spacing`` along both links, a ring of
+    sensors at the elbow and a fan at the tip."""
+    link, offset, angle = [], [], []
+    for j, length in enumerate(arm.link_lengths):
+        n = max(int(np.floor(length / options.spacing + 1e-9)), 1)
+        pos = np.linspace(length / (n + 1) if j == 0 else length / n, length, n,
+                          endpoint=j == 0)
+        if j == 1:
+            pos = np.arange(1, n) * (length / n)
+        for s in pos:
+            for side in (np.pi / 2, -np.pi / 2):
+                link.append(j)
+                offset.append(float(s))
+                angle.append(side)
+    for a in options.elbow_angles:
+        link.append(0)
+        offset.append(arm.l1)
+        angle.append(a)
+    for a in options.tip_angles:
+        link.append(1)
+        offset.append(arm.l2)
+        angle.append(a)
+    return SensorLayout(np.array(link), np.array(offset), np.array(angle))
+
+
+def cone_distances(points: np.ndarray, axis: np.ndarray, half_angle: float, a: np.ndarray,
+                   b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (K, E) from sensors at ``points`` (K, 2) looking along ``axis`` (K,) rad to
+    the parts of edges ``a``-``b`` (E, 2) inside their beam cones (inf where none is), and
+    the closest points (K, E, 2).
+
+    The cone ``{x : angle(x - p, axis) <= half_angle}`` is clipped out of each edge's
+    parameter interval by its two bounding half-planes (``half_angle <= pi / 2``).
+    """
+    lo_dir = np.stack([np.cos(axis - half_angle), np.sin(axis - half_angle)], axis=1)
+    hi_dir = np.stack([np.cos(axis + half_angle), np.sin(axis + half_angle)], axis=1)
+    ab = b - a  # (E, 2)
+    ap = a[None] - points[:, None]  # (K, E, 2)
+    # cross(lo, a - p + t ab) >= 0 and cross(a - p + t ab, hi) >= 0
+    c0_lo = lo_dir[:, None, 0] * ap[..., 1] - lo_dir[:, None, 1] * ap[..., 0]
+    c1_lo = lo_dir[:, None, 0] * ab[None, :, 1] - lo_dir[:, None, 1] * ab[None, :, 0]
+    c0_hi = ap[..., 0] * hi_dir[:, None, 1] - ap[..., 1] * hi_dir[:, None, 0]
+    c1_hi = ab[None, :, 0] * hi_dir[:, None, 1] - ab[None, :, 1] * hi_dir[:, None, 0]
+    t_lo = np.zeros(c0_lo.shape)
+    t_hi = np.ones(c0_lo.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for c0, c1 in ((c0_lo, c1_lo), (c0_hi, c1_hi)):
+            r = -c0 / c1
+            t_lo = np.where(c1 > 0, np.maximum(t_lo, r), t_lo)
+            t_hi = np.where(c1 < 0, np.minimum(t_hi, r), t_hi)
+            t_hi = np.where((c1 == 0) & (c0 < 0), -1.0, t_hi)
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-24)
+    t = -(ap[..., 0] * ab[None, :, 0] + ap[..., 1] * ab[None, :, 1]) / ab2
+    t = np.minimum(np.maximum(t, t_lo), t_hi)
+    q = a[None] + t[..., None] * ab[None]
+    d = np.hypot(q[..., 0] - points[:, None, 0], q[..., 1] - points[:, None, 1])
+    return np.where(t_lo <= t_hi, d, np.inf), q
+
+
+class SimulatedSkin:
+    """The skin of :class:`SkinOptions` on ``arm`` among ``world``'s obstacles.
+
+    Parameters
+    ----------
+    arm, world : the arm carrying the skin and the obstacles it senses (the simulator's
+        truth; the planner never sees ``world``).
+    options : layout and sensor behaviour.
+    rng : draws the dead sensors (once) and the noise (every reading).
+    """
+
+    def __init__(self, arm: Arm, world: World, options: SkinOptions | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.arm = arm
+        self.world = world
+        self.options = options or SkinOptions()
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.layout = sensor_layout(arm, self.options)
+        k = len(self.layout.link)
+        self.alive = np.ones(k, dtype=bool)
+        if not self.options.ideal and self.options.dead_fraction > 0:
+            n_dead = int(round(self.options.dead_fraction * k))
+            if n_dead >= k:
+                raise ValueError("dead_fraction: a skin with all sensors dead senses nothing")
+            self.alive[self.rng.choice(k, size=n_dead, replace=False)] = False
+        self._link = self.layout.link[self.alive]
+        self._offset = self.layout.offset[self.alive]
+        self._axis = self.layout.axis_angle[self.alive]
+        self._inv_sqrt_refl = 1.0 / np.sqrt(world.edge_reflectivity)
+        self.n_reads = 0
+
+    @property
+    def n_sensors(self) -> int:
+        return int(self.alive.sum())
+
+    def read(self, theta: np.ndarray) -> SkinReading:
+        """Read all live sensors at ``theta`` (2,)."""
+        self.n_reads += 1
+        opt = self.options
+        pts = body_points(self.arm, theta, self._link, self._offset)
+        k = len(pts)
+        w = self.world
+        if w.n_edges == 0:
+            return SkinReading(self._link, self._offset, np.full(k, np.inf),
+                               np.zeros((k, 2)), opt.range)
+        link_dir = theta[0] + np.where(self._link == 1, theta[1], 0.0)
+        if opt.ideal:
+            d, q = point_edge_distances(pts, w.edge_a, w.edge_b)
+            j = np.argmin(d, axis=1)
+            rows = np.arange(k)
+            dist = d[rows, j]
+            vec = q[rows, j] - pts
+            toward = vec / np.maximum(np.linalg.norm(vec, axis=1), 1e-12)[:, None]
+            dist = np.where(dist <= opt.range, dist, np.inf)
+            return SkinReading(self._link, self._offset, dist, toward, opt.range)
+        axis = link_dir + self._axis
+        d, _ = cone_distances(pts, axis, opt.cone_half_angle, w.edge_a, w.edge_b)
+        apparent = d * self._inv_sqrt_refl[None]
+        dist = apparent.min(axis=1)
+        if opt.noise_std > 0:
+            dist = dist + self.rng.normal(0.0, opt.noise_std, size=k)
+        if opt.quantization > 0:
+            dist = np.round(dist / opt.quantization) * opt.quantization
+        dist = np.where(dist <= opt.range, np.maximum(dist, 0.0), np.inf)
+        toward = np.stack([np.cos(axis), np.sin(axis)], axis=1)
+        return SkinReading(self._link, self._offset, dist, toward, opt.range)
+
+
+def skin_summary(skin: Any) -> dict[str, Any]:
+    """A JSON-ready description of a simulated skin."""
+    return {"sensors": int(len(skin.layout.link)), "alive": int(skin.alive.sum()),
+            "ideal": bool(skin.options.ideal), "range": skin.options.range}
