@@ -1,0 +1,336 @@
+"""Stages 4, 5 and 7: the ends and their connectors, the grasp points, angles, world pose.
+
+Each end of the trace is examined over its last stretch with dense cross-sections: a
+connector is the run of samples from the tip that are wider than the cable or of another
+colour (the paper's plugs); its centre is half way along it, on the run's centre line.
+The grasp point lies ``grasp_distance_px`` along the centerline behind the connector's
+centre (or behind the tip where no connector is seen), and the cable's direction there
+comes from :func:`~sensorimotor.cable.ellipse.tangent_at` on re-centred samples around it.
+
+Angles are computed from the direction vector in the image frame: 0 along +u, positive
+towards +v (clockwise on screen), undirected in (-90, 90] degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.cable.ellipse import Tangent, TangentOptions, tangent_at
+from sensorimotor.cable.trace import arc_length, cross_sections, resample_polyline
+
+__all__ = [
+    "ConnectorEstimate",
+    "GraspOptions",
+    "GraspPose",
+    "angle_difference_deg",
+    "find_connector",
+    "grasp_tangent",
+    "undirected_angle_deg",
+    "world_pose",
+]
+
+
+@dataclass(frozen=True)
+class GraspOptions:
+    """Options of the end, connector and grasp-point stages."""
+
+    grasp_distance_px: float = 40.0  # centerline distance from the connector centre (or
+    # the end) back to the grasp point, pixels
+    fit_radius_px: float = 30.0  # centerline within this arc length of the grasp point
+    # is fitted, pixels
+    sample_spacing_px: float = 2.0  # spacing of the re-centred samples, pixels
+    connector_search_px: float = 80.0  # a connector is looked for this far from each end
+    connector_width_factor: float = 1.35  # wider than this many cable widths: connector
+    connector_color_distance: float = 45.0  # colour change (largest channel, 0..255)
+    # from the cable's median colour that marks a connector
+    min_connector_px: float = 4.0  # shortest connector, pixels
+
+    def __post_init__(self) -> None:
+        for name in ("grasp_distance_px", "fit_radius_px", "sample_spacing_px",
+                     "connector_search_px", "connector_width_factor",
+                     "connector_color_distance", "min_connector_px"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: must be a finite non-negative number, got {value!r}")
+        if self.fit_radius_px < 2 * self.sample_spacing_px or self.sample_spacing_px <= 0:
+            raise ValueError("fit_radius_px: must be at least twice sample_spacing_px (> 0)")
+
+
+@dataclass(frozen=True)
+class ConnectorEstimate:
+    """What the end's last stretch shows.
+
+    Attributes
+    ----------
+    end_uv : ndarray of shape (2,)
+        The tip (re-centred across the cable), ``uv``.
+    connector_uv : ndarray of shape (2,)
+        The connector's centre (NaN where none is seen).
+    length_px : float
+        The connector's length along the cable (0 without one).
+    cue : str
+        ``"width"``, ``"colour"``, ``"width+colour"`` or ``""``.
+    """
+
+    end_uv: np.ndarray
+    connector_uv: np.ndarray
+    length_px: float
+    cue: str
+
+    @property
+    def found(self) -> bool:
+        return self.length_px > 0
+
+
+@dataclass(frozen=True)
+class GraspPose:
+    """A top-down grasp on the table plane, world frame.
+
+    Attributes
+    ----------
+    position : ndarray of shape (3,)
+        The grasp point on the plane ``z = table_z``, metres.
+    yaw : float
+        The gripper's closing axis about world z, radians in (-pi/2, pi/2] from +x.
+    cable_yaw : float
+        The cable's direction about world z, radians in (-pi/2, pi/2] from +x.
+    """
+
+    position: np.ndarray
+    yaw: float
+    cable_yaw: float
+
+    def __post_init__(self) -> None:
+        if np.shape(self.position) != (3,):
+            raise ValueError("position: must have shape (3,)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"position": [float(x) for x in self.position], "yaw": float(self.yaw),
+                "cable_yaw": float(self.cable_yaw)}
+
+
+def undirected_angle_deg(direction: np.ndarray) -> float:
+    """The image-frame angle of a direction, undirected, in (-90, 90] degrees.
+
+    0 is along +u, positive angles turn towards +v.
+    """
+    a = math.degrees(math.atan2(float(direction[1]), float(direction[0])))
+    while a <= -90.0:
+        a += 180.0
+    while a > 90.0:
+        a -= 180.0
+    return a
+
+
+def angle_difference_deg(a_deg: float | np.ndarray, b_deg: float | np.ndarray) -> np.ndarray:
+    """The difference of two undirected angles, in [0, 90] degrees."""
+    d = np.mod(np.asarray(a_deg, dtype=np.float64) - b_deg, 180.0)
+    return np.minimum(d, 180.0 - d)
+
+
+def _wrap_half(a: float) -> float:
+    a = math.fmod(a, math.pi)
+    if a <= -math.pi / 2:
+        a += math.pi
+    elif a > math.pi / 2:
+        a -= math.pi
+    return a
+
+
+def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
+                limit: float) -> float:
+    """How far the mask stays on from ``origin`` along ``direction`` (0.5 px steps)."""
+    t = np.arange(0.0, limit + 0.5, 0.5)
+    pts = origin + t[:, None] * direction
+    u = np.floor(pts[:, 0] + 0.5).astype(np.intp)
+    v = np.floor(pts[:, 1] + 0.5).astype(np.intp)
+    inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
+    on = np.zeros(len(t), dtype=bool)
+    on[inside] = mask[v[inside], u[inside]]
+    off = np.flatnonzero(~on)
+    return float(t[off[0] - 1]) + 0.25 if off.size and off[0] > 0 else (
+        0.0 if off.size else float(t[-1]))
+
+
+def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
+                   cable_width_px: float, cable_color: np.ndarray,
+                   options: GraspOptions | None = None) -> ConnectorEstimate:
+    """Stage 4: the tip of one end and its connector, where one is seen.
+
+    The last stretch of the centerline is resampled every pixel and re-centred across
+    the cable (:func:`cross_sections`); samples wider than ``connector_width_factor``
+    cable widths or further than ``connector_color_distance`` from the cable's colour
+    make the connector, which must start at the tip. A line through the re-centred
+    samples of the connector (or of the last two widths of a bare end) is the end's
+    axis; the tip is where the mask ends along it, and the connector's centre lies half
+    way between the tip and the connector's inner edge.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    image : ndarray of uint8, shape (H, W, 3)
+    from_end : ndarray of shape (N, 2)
+        The centerline starting at this end's tip.
+    cable_width_px : float
+        The cable's width away from the ends.
+    cable_color : ndarray of shape (3,)
+        The cable's median BGR colour.
+    options : GraspOptions, optional
+
+    Returns
+    -------
+    ConnectorEstimate
+    """
+    opts = options or GraspOptions()
+    total = float(arc_length(from_end)[-1])
+    search = min(opts.connector_search_px, 0.45 * total)
+    pts, s, tan = resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
+    half = int(math.ceil(2.5 * cable_width_px)) + 2
+    off, width = cross_sections(mask, pts, tan, half)
+    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
+    ok = np.isfinite(off)
+    centres = pts + np.where(ok, off, 0.0)[:, None] * normals
+    nothing = np.full(2, np.nan)
+    if len(pts) < 4 or ok.sum() < 3:
+        return ConnectorEstimate(pts[0], nothing, 0.0, "")
+    lead = int(np.argmax(ok))  # samples beyond the mask at the very tip carry nothing
+    if lead:
+        pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
+        normals, ok, centres = normals[lead:], ok[lead:], centres[lead:]
+    wide = width > opts.connector_width_factor * cable_width_px
+    u = np.clip(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0, mask.shape[1] - 1)
+    v = np.clip(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0, mask.shape[0] - 1)
+    colour = image[v, u].astype(np.float64)
+    coloured = np.max(np.abs(colour - cable_color), axis=1) > opts.connector_color_distance
+    flag = (wide | coloured) & ok
+    # majority of three against single-sample noise
+    padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
+    smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
+    first, last = 0, 0
+    if smooth[: max(3, int(opts.min_connector_px))].any():
+        first = int(np.argmax(smooth))
+        stop = np.flatnonzero(~smooth[first:])
+        last = first + int(stop[0]) if stop.size else len(smooth)
+        if s[last - 1] - s[first] + 1.0 < opts.min_connector_px or last >= len(smooth):
+            first = last = 0
+    found = last > first
+    # the end's axis: a line through the re-centred samples of the connector / the tip
+    if found:
+        sel = np.arange(first, last)
+    else:
+        sel = np.flatnonzero(s <= max(2.0 * cable_width_px, 4.0))
+    sel = sel[ok[sel]]
+    if sel.size >= 3:
+        c = centres[sel].mean(axis=0)
+        _, _, vt = np.linalg.svd(centres[sel] - c, full_matrices=False)
+        axis = vt[0]
+    else:
+        c = centres[int(np.argmax(ok))]
+        axis = tan[0].copy()
+    outward = -tan[0]
+    if np.dot(axis, outward) < 0:
+        axis = -axis
+    base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
+    reach = _march_mask(mask, base, axis, s[-1] + 2.0 * cable_width_px)
+    end = base + reach * axis
+    if not found:
+        return ConnectorEstimate(end, nothing, 0.0, "")
+    inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
+    length = float(np.dot(end - inner, axis))
+    if length < opts.min_connector_px:
+        return ConnectorEstimate(end, nothing, 0.0, "")
+    idx = np.arange(first, last)
+    cues = [name for name, f in (("width", wide), ("colour", coloured)) if f[idx].mean() > 0.5]
+    return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
+
+
+def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
+                  cable_width_px: float, options: GraspOptions | None = None,
+                  tangent_options: TangentOptions | None = None
+                  ) -> tuple[np.ndarray, Tangent, float] | None:
+    """Stages 5 and 6: the grasp point ``s_grasp`` along the centerline, and the tangent.
+
+    The centerline around the grasp point is resampled every ``sample_spacing_px`` and
+    re-centred across the cable (:func:`cross_sections`); samples in crossings or with
+    no run are dropped; the rest feed :func:`tangent_at`.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    from_end : ndarray of shape (N, 2)
+        The centerline starting at this end's tip.
+    s_grasp : float
+        Arc length of the grasp point from the tip, pixels.
+    cable_width_px : float
+    options, tangent_options : optional
+
+    Returns
+    -------
+    (grasp_uv (2,), Tangent with its direction pointing towards the end, clean share)
+        or None where too few samples are left.
+    """
+    opts = options or GraspOptions()
+    total = float(arc_length(from_end)[-1])
+    s_grasp = min(s_grasp, total)
+    lo, hi = s_grasp - opts.fit_radius_px, s_grasp + opts.fit_radius_px
+    pts, s, tan = resample_polyline(from_end, opts.sample_spacing_px, (lo, hi))
+    half = int(math.ceil(1.5 * cable_width_px)) + 1
+    off, width = cross_sections(mask, pts, tan, half)
+    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
+    good = np.isfinite(off) & (width <= 1.6 * cable_width_px + 1.0)
+    clean = float(good.mean()) if good.size else 0.0
+    if good.sum() < 5:
+        good = np.isfinite(off)
+    if good.sum() < 5:
+        return None
+    centred = pts[good] + off[good][:, None] * normals[good]
+    sg = s[good]
+    grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
+                         np.interp(s_grasp, sg, centred[:, 1])])
+    tangent = tangent_at(centred, sg, s_grasp, grasp_uv, tangent_options)
+    # ``tangent_at`` points along increasing s (away from the tip): turn it round
+    tangent = Tangent(tangent.point, -tangent.direction, tangent.method, tangent.residual_px,
+                      tangent.ellipse, tangent.arc_span_deg, tangent.note)
+    return grasp_uv, tangent, clean
+
+
+def world_pose(camera: Any, grasp_uv: np.ndarray, direction: np.ndarray, table_z: float,
+               cam2world: np.ndarray | None = None) -> GraspPose | None:
+    """Stage 7 (world): intersect the grasp point's viewline with the table ``z = table_z``.
+
+    Parameters
+    ----------
+    camera : sensorimotor.camera.CameraModel
+        Anything with ``viewline(uv, cam2world) -> Viewline(origin, direction)``.
+    grasp_uv : ndarray of shape (2,)
+    direction : ndarray of shape (2,)
+        The cable's unit direction in the image at the grasp point.
+    table_z : float
+        Height of the table plane in the world frame, metres.
+    cam2world : ndarray of shape (4, 4), optional
+        The camera's pose in the world (identity: the world is the camera frame).
+
+    Returns
+    -------
+    GraspPose or None
+        None where the viewline misses the plane (parallel, or the plane behind).
+    """
+    uv = np.array([grasp_uv, np.asarray(grasp_uv) + 5.0 * np.asarray(direction)],
+                  dtype=np.float64)
+    line = camera.viewline(uv, cam2world)
+    origin = np.asarray(line.origin, dtype=np.float64).reshape(-1, 3)
+    ray = np.asarray(line.direction, dtype=np.float64).reshape(-1, 3)
+    if np.any(np.abs(ray[:, 2]) < 1e-9):
+        return None
+    t = (table_z - origin[:, 2]) / ray[:, 2]
+    if np.any(t <= 0) or not np.all(np.isfinite(t)):
+        return None
+    points = origin + t[:, None] * ray
+    d = points[1] - points[0]
+    cable_yaw = _wrap_half(math.atan2(d[1], d[0]))
+    return GraspPose(position=points[0], yaw=_wrap_half(cable_yaw + math.pi / 2),
+                     cable_yaw=cable_yaw)

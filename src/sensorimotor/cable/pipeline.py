@@ -1,0 +1,313 @@
+"""The entry point: one RGB image in, a grasp at each end of the cable out.
+
+:func:`estimate_grasps` chains the stages of "Estimation of Grasping Position and
+Orientation Based on Sliding Window and Ellipse Fitting": segmentation
+(:func:`~sensorimotor.cable.segment.segment_cable`), start point and bidirectional
+sliding-window trace (:mod:`sensorimotor.cable.trace`), ends and connectors, grasp
+points and tangents (:mod:`sensorimotor.cable.grasp`, :mod:`sensorimotor.cable.ellipse`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.cable.ellipse import Ellipse, TangentOptions
+from sensorimotor.cable.grasp import (
+    GraspOptions,
+    GraspPose,
+    find_connector,
+    grasp_tangent,
+    undirected_angle_deg,
+    world_pose,
+)
+from sensorimotor.cable.segment import (
+    NoCable,
+    SegmentOptions,
+    Segmentation,
+    as_bgr_uint8,
+    segment_cable,
+)
+from sensorimotor.cable.trace import (
+    Trace,
+    TraceOptions,
+    arc_length,
+    find_start,
+    point_at_arc_length,
+    trace_cable,
+)
+
+__all__ = ["CableEnd", "CableGrasps", "CableOptions", "NoCable", "estimate_grasps"]
+
+
+@dataclass(frozen=True)
+class CableOptions:
+    """All options of :func:`estimate_grasps`, one group per stage."""
+
+    segment: SegmentOptions = field(default_factory=SegmentOptions)  # stage 1
+    trace: TraceOptions = field(default_factory=TraceOptions)  # stages 2-3
+    grasp: GraspOptions = field(default_factory=GraspOptions)  # stages 4-5
+    tangent: TangentOptions = field(default_factory=TangentOptions)  # stage 6
+
+    def __post_init__(self) -> None:
+        for name, kind in (("segment", SegmentOptions), ("trace", TraceOptions),
+                           ("grasp", GraspOptions), ("tangent", TangentOptions)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name}: must be a {kind.__name__}")
+
+
+@dataclass(frozen=True)
+class CableEnd:
+    """One end of the cable and the grasp behind it.
+
+    Attributes
+    ----------
+    end_uv : ndarray of shape (2,)
+        The tip of the cable (or the point where it leaves the image), ``uv``.
+    connector_uv : ndarray of shape (2,)
+        The connector's centre, NaN where no connector is seen.
+    truncated : bool
+        The cable leaves the image here: ``end_uv`` is on the border, not the real end.
+    grasp_uv : ndarray of shape (2,)
+        The grasp point, ``grasp_distance_px`` along the cable behind the connector's
+        centre (or the tip).
+    direction : ndarray of shape (2,)
+        Unit direction of the cable at the grasp point, pointing towards this end.
+    cable_angle_deg : float
+        The cable's undirected angle at the grasp point, degrees in (-90, 90], 0 along
+        +u, positive towards +v.
+    closing_angle_deg : float
+        The gripper's closing direction (across the cable), same convention.
+    tangent_method : str
+        ``"ellipse"``, ``"line"`` or ``"spline"``.
+    fit_residual_px : float
+        RMS distance of the fitted centerline samples to the curve used.
+    confidence : float
+        In [0, 1]: the share of clean cross-sections around the grasp point, times
+        ``exp(-residual / 1 px)``, halved for a truncated end.
+    ellipse : Ellipse or None
+        The fitted ellipse (also where it was rejected for a fallback).
+    note : str
+        Why a fallback tangent was used.
+    world : GraspPose or None
+        The grasp on the table in the world frame, where a camera was given.
+    """
+
+    end_uv: np.ndarray
+    connector_uv: np.ndarray
+    truncated: bool
+    grasp_uv: np.ndarray
+    direction: np.ndarray
+    cable_angle_deg: float
+    closing_angle_deg: float
+    tangent_method: str
+    fit_residual_px: float
+    confidence: float
+    ellipse: Ellipse | None = None
+    note: str = ""
+    world: GraspPose | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("end_uv", "connector_uv", "grasp_uv", "direction"):
+            if np.shape(getattr(self, name)) != (2,):
+                raise ValueError(f"{name}: must have shape (2,)")
+
+    @property
+    def has_connector(self) -> bool:
+        return bool(np.all(np.isfinite(self.connector_uv)))
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        ell = None
+        if self.ellipse is not None:
+            ell = {"center": self.ellipse.center.tolist(), "axes": self.ellipse.axes.tolist(),
+                   "angle_deg": math.degrees(self.ellipse.angle)}
+        return {
+            "end_uv": [round(float(x), 2) for x in self.end_uv],
+            "connector_uv": ([round(float(x), 2) for x in self.connector_uv]
+                             if self.has_connector else None),
+            "truncated": bool(self.truncated),
+            "grasp_uv": [round(float(x), 2) for x in self.grasp_uv],
+            "cable_angle_deg": round(self.cable_angle_deg, 2),
+            "closing_angle_deg": round(self.closing_angle_deg, 2),
+            "tangent_method": self.tangent_method,
+            "fit_residual_px": round(self.fit_residual_px, 3),
+            "confidence": round(self.confidence, 3),
+            "ellipse": ell,
+            "note": self.note,
+            "world": self.world.to_dict() if self.world is not None else None,
+        }
+
+
+@dataclass(frozen=True)
+class CableGrasps:
+    """What :func:`estimate_grasps` found: both ends, the trace and the mask.
+
+    Attributes
+    ----------
+    ends : tuple of CableEnd
+        End A (the centerline's first point) and end B (its last).
+    trace : Trace
+        The centerline and the sliding windows.
+    segmentation : Segmentation
+        The mask, contour, width and binarisation method.
+    width_px : float
+        The cable's width measured along the trace, pixels.
+    timings : dict of str to float
+        Seconds per stage.
+    """
+
+    ends: tuple[CableEnd, CableEnd]
+    trace: Trace
+    segmentation: Segmentation
+    width_px: float
+    timings: dict[str, float]
+
+    def __post_init__(self) -> None:
+        if len(self.ends) != 2:
+            raise ValueError("ends: must hold two CableEnd")
+
+    def __bool__(self) -> bool:
+        return True
+
+    @property
+    def centerline(self) -> np.ndarray:
+        """The ordered centerline, shape (N, 2), from end A to end B."""
+        return self.trace.centerline
+
+    @property
+    def mask(self) -> np.ndarray:
+        return self.segmentation.mask
+
+    @property
+    def n_cables(self) -> int:
+        return self.segmentation.n_cables
+
+    @property
+    def several_cables(self) -> bool:
+        """More than one cable-like blob was seen; the most prominent one was used."""
+        return self.segmentation.n_cables > 1
+
+    def to_dict(self, centerline: bool = True) -> dict[str, Any]:
+        """A JSON-ready dict (without the mask)."""
+        out: dict[str, Any] = {
+            "found": True,
+            "ends": [e.to_dict() for e in self.ends],
+            "width_px": round(self.width_px, 2),
+            "length_px": round(float(arc_length(self.trace.centerline)[-1]), 1),
+            "segmentation": self.segmentation.method,
+            "n_cables": self.n_cables,
+            "several_cables": self.several_cables,
+            "timings_ms": {k: round(v * 1e3, 3) for k, v in self.timings.items()},
+        }
+        if centerline:
+            out["centerline_uv"] = np.round(self.trace.centerline, 2).tolist()
+        return out
+
+
+def _cable_colour(image: np.ndarray, centerline: np.ndarray) -> np.ndarray:
+    cum = arc_length(centerline)
+    s = np.linspace(0.25 * cum[-1], 0.75 * cum[-1], 25)
+    pts = point_at_arc_length(centerline, s)
+    u = np.clip(np.rint(pts[:, 0]).astype(np.intp), 0, image.shape[1] - 1)
+    v = np.clip(np.rint(pts[:, 1]).astype(np.intp), 0, image.shape[0] - 1)
+    return np.median(image[v, u].astype(np.float64), axis=0)
+
+
+def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
+                    camera: Any = None, table_z: float | None = None,
+                    cam2world: np.ndarray | None = None) -> CableGrasps | NoCable:
+    """Find the cable in one RGB image and a grasp at each of its ends.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W, 3), (H, W, 4) or (H, W)
+        BGR (OpenCV order), BGRA or grey; ``uint8``, ``uint16`` or float in [0, 1].
+    options : CableOptions, optional
+    camera : sensorimotor.camera.CameraModel, optional
+        With ``table_z``: each end also gets its grasp pose on the table in the world
+        frame (:func:`~sensorimotor.cable.grasp.world_pose`).
+    table_z : float, optional
+        Height of the table plane in the world frame, metres.
+    cam2world : ndarray of shape (4, 4), optional
+        The camera's pose in the world (default identity).
+
+    Returns
+    -------
+    CableGrasps or NoCable
+        ``NoCable`` (falsy) carries the reason and the stage that gave up.
+
+    Raises
+    ------
+    ValueError
+        For a caller's mistake: ``image`` not an array, empty, of a wrong shape or dtype;
+        ``camera`` without ``table_z``.
+
+    Examples
+    --------
+    >>> from sensorimotor.sim.cables import simulate_cable_scene
+    >>> scene = simulate_cable_scene(np.random.default_rng(0))
+    >>> result = estimate_grasps(scene.image)
+    >>> [round(e.cable_angle_deg) for e in result.ends]  # doctest: +SKIP
+    """
+    opts = options if options is not None else CableOptions()
+    if not isinstance(opts, CableOptions):
+        raise ValueError(f"options: must be a CableOptions, got {type(opts).__name__}")
+    if (camera is None) != (table_z is None):
+        raise ValueError("camera, table_z: give both or neither")
+    if table_z is not None and not math.isfinite(float(table_z)):
+        raise ValueError(f"table_z: must be finite, got {table_z}")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    bgr = as_bgr_uint8(image)
+    seg = segment_cable(bgr, opts.segment)
+    t1 = time.perf_counter()
+    timings["segment"] = t1 - t0
+    if not seg:
+        return NoCable(seg.reason, "segment", timings)
+    start = find_start(seg.mask, seg.contour, seg.width_px, opts.trace)
+    if start is None:
+        timings["trace"] = time.perf_counter() - t1
+        return NoCable("no plain stretch of cable to start the trace from", "start", timings)
+    trace = trace_cable(seg.mask, start[0], start[1], seg.width_px, opts.trace,
+                        seg.length_px)
+    t2 = time.perf_counter()
+    timings["trace"] = t2 - t1
+    length = float(arc_length(trace.centerline)[-1])
+    if length < 2.0 * seg.width_px:
+        return NoCable(f"the trace is only {length:.0f} px long", "trace", timings)
+    plain = trace.widths[~trace.wide]
+    width = float(np.median(plain)) if plain.size else seg.width_px
+    colour = _cable_colour(bgr, trace.centerline)
+    ends = []
+    for side in (0, 1):
+        from_end = trace.centerline if side == 0 else trace.centerline[::-1]
+        con = find_connector(seg.mask, bgr, from_end, width, colour, opts.grasp)
+        s_ref = 0.5 * con.length_px if con.found else 0.0
+        got = grasp_tangent(seg.mask, from_end, s_ref + opts.grasp.grasp_distance_px, width,
+                            opts.grasp, opts.tangent)
+        if got is None:
+            return NoCable(f"too few clean samples around the grasp point of end "
+                           f"{'AB'[side]}", "grasp", timings)
+        grasp_uv, tangent, clean = got
+        angle = undirected_angle_deg(tangent.direction)
+        closing = angle + 90.0 if angle <= 0.0 else angle - 90.0
+        truncated = bool(trace.truncated[side])
+        confidence = clean * math.exp(-tangent.residual_px) * (0.5 if truncated else 1.0)
+        pose = None
+        if camera is not None:
+            pose = world_pose(camera, grasp_uv, tangent.direction, float(table_z), cam2world)
+        ends.append(CableEnd(
+            end_uv=con.end_uv, connector_uv=con.connector_uv, truncated=truncated,
+            grasp_uv=grasp_uv, direction=tangent.direction, cable_angle_deg=angle,
+            closing_angle_deg=closing, tangent_method=tangent.method,
+            fit_residual_px=tangent.residual_px, confidence=float(np.clip(confidence, 0, 1)),
+            ellipse=tangent.ellipse, note=tangent.note, world=pose))
+    timings["grasp"] = time.perf_counter() - t2
+    timings["total"] = time.perf_counter() - t0
+    return CableGrasps(ends=(ends[0], ends[1]), trace=trace, segmentation=seg, width_px=width,
+                       timings=timings)

@@ -1,0 +1,428 @@
+"""Stage 1: from a colour image to the cable's mask and contour.
+
+Grayscale, Otsu binarisation (Otsu 1979) with a background-model fallback where the
+histogram is not bimodal (uneven light, shadows, a cable as grey as the table), opening
+and closing sized from the image, connected components and the choice of the cable among
+the blobs by elongation and length.
+
+The paper ("Estimation of Grasping Position and Orientation Based on Sliding Window and
+Ellipse Fitting", section II-A) uses grayscale, morphology, binarisation and contour
+detection; the bimodality test and the background fallback are what make it survive low
+light, high light and gradients.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "NoCable",
+    "SegmentOptions",
+    "Segmentation",
+    "as_bgr_uint8",
+    "background_score",
+    "binarize",
+    "colour_score",
+    "otsu_bimodality",
+    "segment_cable",
+    "select_cable",
+]
+
+#: The methods :func:`binarize` knows.
+BINARIZE_METHODS = ("colour", "background", "otsu")
+
+
+@dataclass(frozen=True)
+class NoCable:
+    """No cable found: a falsy value that carries the reason (and the stage that gave up)."""
+
+    reason: str  # why, in words
+    stage: str = "segment"  # the pipeline stage that gave up
+    timings: dict[str, float] = field(default_factory=dict)  # seconds per stage so far
+
+    def __bool__(self) -> bool:
+        return False
+
+    def __str__(self) -> str:
+        return f"no cable found: {self.reason}"
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    """Options of :func:`segment_cable`."""
+
+    methods: tuple[str, ...] = ("colour", "background", "otsu")  # binarisations to try,
+    # in order, until one yields a cable (see :func:`binarize`)
+    min_eta: float = 0.7  # least Otsu bimodality sigma_B^2/sigma_T^2 (0..1) to trust Otsu
+    hysteresis: float = 0.5  # weak threshold as a share of Otsu's (colour scores only)
+    noise_sigmas: float = 5.0  # ... but at least this many std above the table's mean
+    min_contrast: float = 12.0  # least grey-level gap between Otsu's class means (0..255)
+    max_foreground: float = 0.35  # largest share of the image the cable may cover (0..1)
+    morph_per_px: float = 1.0 / 240.0  # morphology kernel side per pixel of min(H, W)
+    background_scale: int = 16  # down-sampling factor of the background model
+    background_kernel: int = 7  # median kernel of the background model, in down-sampled px
+    min_elongation: float = 5.0  # least length/width (P^2 / 4A) of a blob to be a cable
+    min_length_px: float = 30.0  # least cable length (half the total perimeter), pixels
+    several_ratio: float = 0.3  # another blob at least this share of the best's length
+    # counts as a second cable
+    max_candidates: int = 8  # largest blobs examined for elongation
+
+    def __post_init__(self) -> None:
+        for name in ("min_eta", "max_foreground", "several_ratio"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name}: must lie in [0, 1], got {value}")
+        for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        if self.background_scale < 1 or self.background_kernel < 3 \
+                or self.background_kernel % 2 == 0:
+            raise ValueError("background_scale must be >= 1 and background_kernel odd >= 3")
+        if not self.methods or any(m not in BINARIZE_METHODS for m in self.methods):
+            raise ValueError(f"methods: must be a non-empty tuple of {BINARIZE_METHODS}, "
+                             f"got {self.methods!r}")
+        if self.max_candidates < 1:
+            raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """The cable's pixels.
+
+    Attributes
+    ----------
+    mask : ndarray of bool, shape (H, W)
+        The chosen cable's pixels (only that connected component).
+    contour : ndarray of int32, shape (N, 2)
+        Its outer contour, ``uv`` order.
+    width_px : float
+        Its mean width, ``2 * area / perimeter`` over all its contours (holes included).
+    length_px : float
+        Its length, half its total perimeter.
+    method : str
+        The binarisation that gave it: ``"otsu"`` or ``"background"``.
+    n_cables : int
+        How many cable-like blobs (elongated, long) were seen; the longest is returned.
+    bbox : tuple of int
+        ``(u0, v0, width, height)`` of the chosen component.
+    """
+
+    mask: np.ndarray
+    contour: np.ndarray
+    width_px: float
+    length_px: float
+    method: str
+    n_cables: int
+    bbox: tuple[int, int, int, int]
+
+    def __post_init__(self) -> None:
+        if self.mask.ndim != 2 or self.mask.dtype != np.bool_:
+            raise ValueError("mask: must be a 2-D bool array")
+        if self.contour.ndim != 2 or self.contour.shape[1] != 2:
+            raise ValueError(f"contour: must have shape (N, 2), got {self.contour.shape}")
+
+
+def as_bgr_uint8(image: np.ndarray) -> np.ndarray:
+    """Check ``image`` and return it as a contiguous 8-bit BGR image.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W), (H, W, 1), (H, W, 3) or (H, W, 4)
+        Grey, BGR or BGRA (the alpha channel is dropped); ``uint8``, ``uint16`` (scaled
+        by 1/257) or floating point in [0, 1].
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W, 3)
+
+    Raises
+    ------
+    ValueError
+        Naming ``image``, for anything else: not an array, empty, wrong shape, wrong
+        dtype, non-finite or out-of-range values.
+    """
+    if not isinstance(image, np.ndarray):
+        raise ValueError(f"image: expected a NumPy array, got {type(image).__name__}")
+    if image.size == 0:
+        raise ValueError(f"image: is empty (shape {image.shape})")
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] not in (3, 4)):
+        raise ValueError(f"image: expected shape (H, W), (H, W, 3) or (H, W, 4), "
+                         f"got {image.shape}")
+    if image.dtype == np.uint8:
+        out = image
+    elif image.dtype == np.uint16:
+        out = (image // 257).astype(np.uint8)
+    elif image.dtype in (np.float32, np.float64):
+        if not np.all(np.isfinite(image)):
+            raise ValueError("image: holds NaN or infinite values")
+        if image.min() < 0.0 or image.max() > 1.0:
+            raise ValueError("image: a floating-point image must lie in [0, 1]")
+        out = np.round(image * 255.0).astype(np.uint8)
+    else:
+        raise ValueError(f"image: dtype must be uint8, uint16, float32 or float64, "
+                         f"got {image.dtype}")
+    if out.ndim == 2:
+        out = cv2.cvtColor(np.ascontiguousarray(out), cv2.COLOR_GRAY2BGR)
+    elif out.shape[2] == 4:
+        out = cv2.cvtColor(np.ascontiguousarray(out), cv2.COLOR_BGRA2BGR)
+    return np.ascontiguousarray(out)
+
+
+def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
+    """Otsu's threshold of 8-bit ``values`` and how bimodal their histogram is.
+
+    Parameters
+    ----------
+    values : ndarray of uint8, any shape
+
+    Returns
+    -------
+    threshold : float
+        Otsu's threshold (pixels ``> threshold`` are the upper class).
+    eta : float
+        Otsu's separability ``sigma_B^2 / sigma_T^2`` at that threshold, in [0, 1]
+        (Otsu 1979, eq. 12): 1 for two clean modes, small for one broad mode.
+    gap : float
+        The distance between the two class means, grey levels.
+    """
+    hist = cv2.calcHist([values], [0], None, [256], [0, 256]).ravel().astype(np.float64)
+    total = hist.sum()
+    p = hist / total
+    levels = np.arange(256, dtype=np.float64)
+    omega = np.cumsum(p)
+    mu = np.cumsum(p * levels)
+    mu_t = mu[-1]
+    sigma_t = float(np.dot(p, (levels - mu_t) ** 2))
+    denom = omega * (1.0 - omega)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sigma_b = np.where(denom > 1e-12, (mu_t * omega - mu) ** 2 / denom, 0.0)
+    k = int(np.argmax(sigma_b))
+    if sigma_t <= 1e-12:
+        return float(k), 0.0, 0.0
+    w0 = omega[k]
+    mean0 = mu[k] / w0 if w0 > 0 else 0.0
+    mean1 = (mu_t - mu[k]) / (1.0 - w0) if w0 < 1 else 0.0
+    return float(k), float(sigma_b[k] / sigma_t), float(mean1 - mean0)
+
+
+def colour_score(image: np.ndarray) -> np.ndarray:
+    """How far each pixel's colour lies from the image's median colour (a global
+    background model: the table covers most of the picture).
+
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (H, W, 3)
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W)
+        The largest per-channel absolute difference.
+    """
+    step = max(1, int(np.sqrt(image.shape[0] * image.shape[1] / 4096)))
+    sample = image[::step, ::step].reshape(-1, 3)
+    median = np.median(sample, axis=0)
+    diff = cv2.absdiff(image, (*(float(x) for x in median), 0.0))
+    b, g, r = cv2.split(diff)
+    return cv2.max(cv2.max(b, g), r)
+
+
+def background_score(image: np.ndarray, scale: int = 16, kernel: int = 7) -> np.ndarray:
+    """How far each pixel's colour lies from a smooth model of the background.
+
+    The background is the median of the image down-sampled by ``scale`` over a
+    ``kernel`` window (wider than any cable, so the cable drops out), up-sampled again;
+    the score is the largest per-channel absolute difference. Uneven light, gradients
+    and soft shadows go into the model; the cable stands out whatever its polarity.
+
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (H, W, 3)
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W)
+    """
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (max(1, w // scale), max(1, h // scale)),
+                       interpolation=cv2.INTER_AREA)
+    k = min(kernel, 2 * (min(small.shape[:2]) // 2) - 1) if min(small.shape[:2]) >= 3 else 1
+    model = cv2.medianBlur(small, k) if k >= 3 else small
+    model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
+    diff = cv2.absdiff(image, model)
+    b, g, r = cv2.split(diff)
+    return cv2.max(cv2.max(b, g), r)
+
+
+def binarize(image: np.ndarray, method: str = "otsu",
+             options: SegmentOptions | None = None) -> tuple[np.ndarray, str | None]:
+    """Binarise an 8-bit BGR image into cable (255) and background (0).
+
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (H, W, 3)
+    method : {"colour", "background", "otsu"}
+        ``"colour"``: Otsu's threshold of :func:`colour_score` (distance from the
+        median colour); ``"background"``: of :func:`background_score` (distance from a
+        smooth local model: uneven light, shadows); ``"otsu"``: of the grey image, the
+        minority class being the cable (the paper's binarisation).
+    options : SegmentOptions, optional
+
+    Returns
+    -------
+    mask : ndarray of uint8, shape (H, W)
+        255 on the cable's side of the threshold, 128 where only the weak (hysteresis)
+        threshold is passed (all 0 where it was refused).
+    refusal : str or None
+        Why the threshold is not trusted (histogram not bimodal, no contrast), or None.
+    """
+    opts = options or SegmentOptions()
+    if method == "otsu":
+        values = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    elif method == "colour":
+        values = colour_score(image)
+    elif method == "background":
+        values = background_score(image, opts.background_scale, opts.background_kernel)
+    else:
+        raise ValueError(f"method: must be one of {BINARIZE_METHODS}, got {method!r}")
+    threshold, eta, gap = otsu_bimodality(values)
+    empty = np.zeros(values.shape, np.uint8)
+    if method != "otsu":  # hysteresis: a weaker threshold, above the table's noise
+        below = values[::4, ::4]
+        below = below[below <= threshold]
+        floor = float(below.mean() + opts.noise_sigmas * below.std()) if below.size else 0.0
+        low = max(opts.hysteresis * threshold, floor)
+        if low < threshold:
+            _, strong = cv2.threshold(values, threshold, 255, cv2.THRESH_BINARY)
+            threshold = low
+        else:
+            strong = None
+    else:
+        strong = None
+    if gap < opts.min_contrast:
+        return empty, f"{method}: no contrast (class means {gap:.1f} grey levels apart)"
+    if eta < opts.min_eta:
+        return empty, f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})"
+    _, mask = cv2.threshold(values, threshold, 255, cv2.THRESH_BINARY)
+    upper = cv2.countNonZero(mask) / mask.size
+    if method == "otsu" and upper > 0.5:  # the cable is the minority class
+        mask = cv2.bitwise_not(mask)
+        upper = 1.0 - upper
+    if upper > opts.max_foreground:
+        return empty, f"{method}: foreground covers {upper:.0%} of the image"
+    if strong is not None:  # weak pixels 128, strong ones 255 (see select_cable)
+        mask = cv2.max(cv2.min(mask, 128), strong)
+    return mask, None
+
+
+def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
+    side = max(3, int(round(min(shape[:2]) * per_px)) | 1)
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
+
+
+def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
+                 method: str = "") -> Segmentation | NoCable:
+    """Choose the cable among the blobs of a binary mask: the longest elongated one.
+
+    Each of the largest components is measured by its contours (outer and holes): the
+    total perimeter ``P`` and area ``A`` give the width ``2A/P``, the length ``P/2`` and
+    the elongation ``P^2/(4A)`` (pi for a disc, length/width for a strip).
+
+    Parameters
+    ----------
+    mask : ndarray of uint8, shape (H, W)
+        Non-zero = foreground; a blob counts only where it holds a 255 pixel (weak
+        pixels, 128, join a blob through hysteresis but cannot make one).
+    options : SegmentOptions, optional
+    method : str
+        Recorded in the result.
+
+    Returns
+    -------
+    Segmentation or NoCable
+    """
+    opts = options or SegmentOptions()
+    n, labels, stats, _ = cv2.connectedComponentsWithStats((mask > 0).view(np.uint8),
+                                                           connectivity=8)
+    if n <= 1:
+        return NoCable("no foreground blob after binarisation")
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    order = np.argsort(areas)[::-1][: opts.max_candidates] + 1
+    found = []  # (length, width, label, contour)
+    for label in order:
+        u0, v0, bw, bh, area = (int(x) for x in stats[label])
+        if area < 4 * opts.min_length_px:
+            continue
+        crop = (labels[v0:v0 + bh, u0:u0 + bw] == label).view(np.uint8)
+        if not np.any(mask[v0:v0 + bh, u0:u0 + bw][crop > 0] == 255):
+            continue
+        contours, hierarchy = cv2.findContours(crop, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+        perimeter = sum(cv2.arcLength(c, True) for c in contours)
+        if perimeter <= 0:
+            continue
+        elongation = perimeter ** 2 / (4.0 * area)
+        length = perimeter / 2.0
+        if elongation < opts.min_elongation or length < opts.min_length_px:
+            continue
+        outer = max((c for i, c in enumerate(contours) if hierarchy[0, i, 3] < 0),
+                    key=len)
+        found.append((length, 2.0 * area / perimeter, int(label),
+                      outer[:, 0, :] + np.array([u0, v0]), (u0, v0, bw, bh)))
+    if not found:
+        return NoCable(f"{method + ': ' if method else ''}no elongated blob "
+                       f"(elongation >= {opts.min_elongation}, length >= "
+                       f"{opts.min_length_px} px) among {n - 1} blobs")
+    found.sort(key=lambda f: -f[0])
+    best = found[0]
+    n_cables = 1 + sum(1 for f in found[1:] if f[0] >= opts.several_ratio * best[0])
+    return Segmentation(mask=labels == best[2], contour=best[3].astype(np.int32),
+                        width_px=float(best[1]), length_px=float(best[0]), method=method,
+                        n_cables=n_cables, bbox=best[4])
+
+
+def segment_cable(image: np.ndarray,
+                  options: SegmentOptions | None = None) -> Segmentation | NoCable:
+    """Stage 1 of the pipeline: the cable's mask and contour in a colour image.
+
+    Tries the binarisations of ``options.methods`` in turn (:func:`binarize`): Otsu on
+    the colour distance from the median colour, then from a smooth background model,
+    then on the grey image, moving on where the histogram is not bimodal or no elongated
+    blob comes out. (Grey alone, the paper's choice, loses a cable as grey as its table
+    and a plug darker than the table under a cable lighter than it.) Then it cleans the mask
+    with an opening and a closing whose size follows the image size, and keeps the
+    longest elongated blob (:func:`select_cable`).
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W, 3), (H, W, 4) or (H, W)
+        BGR, BGRA or grey (see :func:`as_bgr_uint8`).
+    options : SegmentOptions, optional
+
+    Returns
+    -------
+    Segmentation or NoCable
+        ``NoCable`` carries every refusal in its reason.
+    """
+    opts = options or SegmentOptions()
+    bgr = as_bgr_uint8(image)
+    if min(bgr.shape[:2]) < 16:
+        return NoCable(f"image too small ({bgr.shape[1]}x{bgr.shape[0]} px, "
+                       "need at least 16 px a side)")
+    kernel = _kernel(bgr.shape, opts.morph_per_px)
+    reasons = []
+    for method in opts.methods:
+        mask, refusal = binarize(bgr, method, opts)
+        if refusal is not None:
+            reasons.append(refusal)
+            continue
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+        result = select_cable(mask, opts, method)
+        if result:
+            return result
+        reasons.append(result.reason)
+    return NoCable("; ".join(reasons))

@@ -1,0 +1,484 @@
+"""Stages 2 and 3: an automatic start point and the bidirectional sliding-window trace.
+
+The paper (section II-B) places a window on the cable, moves it along the cable's
+current direction, re-centres it on the cable pixels it holds and repeats, in both
+directions from the start, until the cable ends. Here a window is an oriented rectangle
+``step`` long and ``2 * half_width + 1`` wide, read as ``rows`` cross-sections normal to
+the direction; its new centre is the mean centre of the cable run nearest the predicted
+point in each row. A run much wider than the cable means a self-crossing (or a
+connector): the window then goes straight on without re-centring, so the trace keeps the
+branch that bends least and comes out on the far side. Each step may turn by at most
+``max_turn_deg``.
+
+The per-step loop is plain Python on a flat byte buffer of the mask (a window reads a
+few dozen pixels; NumPy's per-call overhead would dominate); the dense cross-sections
+used afterwards are vectorised (:func:`cross_sections`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Trace",
+    "TraceOptions",
+    "arc_length",
+    "cross_sections",
+    "find_start",
+    "point_at_arc_length",
+    "resample_polyline",
+    "trace_cable",
+]
+
+
+@dataclass(frozen=True)
+class TraceOptions:
+    """Options of :func:`find_start` and :func:`trace_cable`."""
+
+    step_per_width: float = 1.0  # window length (step) per cable width
+    min_step_px: float = 4.0  # shortest step, pixels
+    window_per_width: float = 1.5  # half the window's width per cable width
+    rows: int = 3  # cross-sections read per window
+    max_turn_deg: float = 35.0  # largest change of direction per step, degrees
+    wide_factor: float = 1.6  # a run wider than this many cable widths is a crossing
+    max_length_factor: float = 2.5  # the trace stops after this many cable lengths
+
+    def __post_init__(self) -> None:
+        for name in ("step_per_width", "min_step_px", "window_per_width", "wide_factor",
+                     "max_length_factor"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
+        if self.rows < 1:
+            raise ValueError(f"rows: must be >= 1, got {self.rows}")
+        if not 0 < self.max_turn_deg < 90:
+            raise ValueError(f"max_turn_deg: must lie in (0, 90), got {self.max_turn_deg}")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """An ordered centerline from end A to end B and the windows that traced it.
+
+    Attributes
+    ----------
+    centerline : ndarray of shape (N, 2)
+        ``uv`` points from end A (index 0) to end B, both end points included.
+    widths : ndarray of shape (N,)
+        The cable run's width at each point, pixels (the ends' copy their neighbour).
+    wide : ndarray of bool, shape (N,)
+        Points where the run was too wide to re-centre (crossings, connectors).
+    window_centers : ndarray of shape (K, 2)
+        Each window's centre, ``uv``.
+    window_directions : ndarray of shape (K, 2)
+        Each window's unit direction (its long axis).
+    window_size : tuple of float
+        ``(length, width)`` of every window, pixels.
+    start_uv : ndarray of shape (2,)
+    truncated : ndarray of bool, shape (2,)
+        Whether end A / end B is cut by the image border.
+    """
+
+    centerline: np.ndarray
+    widths: np.ndarray
+    wide: np.ndarray
+    window_centers: np.ndarray
+    window_directions: np.ndarray
+    window_size: tuple[float, float]
+    start_uv: np.ndarray
+    truncated: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = self.centerline.shape[0]
+        if self.centerline.shape != (n, 2) or n < 2:
+            raise ValueError(f"centerline: must have shape (N>=2, 2), got "
+                             f"{self.centerline.shape}")
+        if self.widths.shape != (n,) or self.wide.shape != (n,):
+            raise ValueError("widths, wide: must have shape (N,) like the centerline")
+        k = self.window_centers.shape[0]
+        if self.window_centers.shape != (k, 2) or self.window_directions.shape != (k, 2):
+            raise ValueError("window_centers, window_directions: must have shape (K, 2)")
+        if self.truncated.shape != (2,):
+            raise ValueError("truncated: must have shape (2,)")
+
+
+class _Mask:
+    """A bool mask as a flat byte string: fast single-pixel reads from Python."""
+
+    __slots__ = ("buf", "h", "w")
+
+    def __init__(self, mask: np.ndarray) -> None:
+        self.h, self.w = mask.shape
+        self.buf = np.ascontiguousarray(mask, dtype=np.uint8).tobytes()
+
+    def at(self, x: float, y: float) -> bool:
+        u = math.floor(x + 0.5)
+        v = math.floor(y + 0.5)
+        return 0 <= u < self.w and 0 <= v < self.h and self.buf[v * self.w + u] != 0
+
+    def inside(self, x: float, y: float) -> bool:
+        return -0.5 <= x <= self.w - 0.5 and -0.5 <= y <= self.h - 0.5
+
+
+def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
+             r: int) -> tuple[float, int] | None:
+    """The cable run nearest ``(x, y)`` along the normal: (centre offset, width) or None."""
+    at = m.at
+    t0 = None
+    if at(x, y):
+        t0 = 0
+    else:
+        for k in range(1, r + 1):
+            if at(x + k * nx, y + k * ny):
+                t0 = k
+                break
+            if at(x - k * nx, y - k * ny):
+                t0 = -k
+                break
+    if t0 is None:
+        return None
+    lo = t0
+    while lo > -r and at(x + (lo - 1) * nx, y + (lo - 1) * ny):
+        lo -= 1
+    hi = t0
+    while hi < r and at(x + (hi + 1) * nx, y + (hi + 1) * ny):
+        hi += 1
+    return 0.5 * (lo + hi), hi - lo + 1
+
+
+def _window(m: _Mask, x: float, y: float, dx: float, dy: float, step: float, r: int,
+            rows: int) -> tuple[float, float] | None:
+    """Read one window centred at (x, y) along (dx, dy): (lateral offset, width) or None."""
+    nx, ny = -dy, dx
+    offsets = []
+    widths = []
+    for i in range(rows):
+        a = 0.0 if rows == 1 else step * (i / (rows - 1) - 0.5) * 0.66
+        sec = _section(m, x + a * dx, y + a * dy, nx, ny, r)
+        if sec is not None:
+            offsets.append(sec[0])
+            widths.append(sec[1])
+    if not offsets:
+        return None
+    widths.sort()
+    return sum(offsets) / len(offsets), float(widths[len(widths) // 2])
+
+
+def _march(m: _Mask, x: float, y: float, dx: float, dy: float, limit: float) -> float:
+    """How far the mask stays on from (x, y) along (dx, dy), in half-pixel steps."""
+    t = 0.0
+    while t + 0.5 <= limit and m.at(x + (t + 0.5) * dx, y + (t + 0.5) * dy):
+        t += 0.5
+    return t
+
+
+def _border_exit(m: _Mask, x: float, y: float, dx: float, dy: float) -> float:
+    """Distance along (dx, dy) from (x, y) to the border of the pixel grid."""
+    ts = []
+    for p, d, hi in ((x, dx, m.w - 0.5), (y, dy, m.h - 0.5)):
+        if d > 1e-12:
+            ts.append((hi - p) / d)
+        elif d < -1e-12:
+            ts.append((-0.5 - p) / d)
+    return max(0.0, min(ts)) if ts else 0.0
+
+
+def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
+                opts: TraceOptions, max_steps: int):
+    step = max(opts.min_step_px, opts.step_per_width * width)
+    r = int(math.ceil(opts.window_per_width * width)) + 1
+    wide_thr = opts.wide_factor * width
+    max_turn = math.radians(opts.max_turn_deg)
+    cos_max = math.cos(max_turn)
+    tries = [(0.0, 1.0), (0.0, 0.5)]
+    for frac in (0.5, 1.0):
+        tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
+                  (frac * max_turn, 0.5), (-frac * max_turn, 0.5)]
+    points, widths, wide, windows = [], [], [], []
+    truncated = False
+    for _ in range(max_steps):
+        found = None
+        leaves = False
+        for ang, frac in tries:
+            c, s = math.cos(ang), math.sin(ang)
+            ex, ey = c * dx - s * dy, s * dx + c * dy
+            qx, qy = x + step * frac * ex, y + step * frac * ey
+            if not m.inside(qx, qy):
+                if ang == 0.0 and frac == 1.0:
+                    leaves = True
+                    break
+                continue
+            sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
+            if sec is not None:
+                found = (qx, qy, ex, ey, sec[0], sec[1])
+                break
+        if leaves:
+            t_exit = _border_exit(m, x, y, dx, dy)
+            run = _march(m, x, y, dx, dy, t_exit + 1.0)
+            if run >= t_exit - 1.0:  # the cable runs on to the border: cut there
+                t = min(run, t_exit)
+                points.append((x + t * dx, y + t * dy))
+                widths.append(widths[-1] if widths else width)
+                wide.append(False)
+                truncated = True
+                return points, widths, wide, windows, truncated
+            found = None
+            # the cable ends before the border: fall through to the tip search below
+        if found is None:
+            t = _march(m, x, y, dx, dy, step + r)
+            tx, ty = x + (t + 0.25) * dx, y + (t + 0.25) * dy
+            if t > 0.0:
+                points.append((tx, ty))
+                widths.append(widths[-1] if widths else width)
+                wide.append(False)
+            truncated = not m.inside(tx + 1.5 * dx, ty + 1.5 * dy)
+            return points, widths, wide, windows, truncated
+        qx, qy, ex, ey, off, wid = found
+        windows.append((qx, qy, ex, ey))
+        if wid > wide_thr:  # crossing or connector: straight on, re-centred only as
+            # far as needed to stay on the run (a crossing's run is lopsided)
+            slack = 0.5 * (wid - width)
+            shift = min(max(0.0, off - slack), off + slack)
+            x, y, dx, dy = qx - shift * ey, qy + shift * ex, ex, ey
+            points.append((x, y))
+            widths.append(wid)
+            wide.append(True)
+            continue
+        cx, cy = qx - off * ey, qy + off * ex
+        vx, vy = cx - x, cy - y
+        norm = math.hypot(vx, vy)
+        if norm < 1e-9:
+            break
+        nx_, ny_ = vx / norm, vy / norm
+        if nx_ * dx + ny_ * dy < cos_max:  # bound the turn
+            sgn = 1.0 if dx * ny_ - dy * nx_ > 0 else -1.0
+            c, s = math.cos(sgn * max_turn), math.sin(sgn * max_turn)
+            nx_, ny_ = c * dx - s * dy, s * dx + c * dy
+            cx, cy = x + norm * nx_, y + norm * ny_
+        x, y, dx, dy = cx, cy, nx_, ny_
+        points.append((x, y))
+        widths.append(wid)
+        wide.append(False)
+    return points, widths, wide, windows, truncated
+
+
+def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
+               options: TraceOptions | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """Stage 2: a start point on the cable's centre line and the direction there.
+
+    Candidates are taken along the outer contour (a quarter, three quarters, half way,
+    ... of its length: on a strip's outline these lie mid-way along a side, away from
+    the ends), moved half a width inwards, re-centred across the cable and accepted
+    where the cable's run there is as wide as the cable (not a crossing, not a
+    connector).
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    contour : ndarray of shape (M, 2)
+        The outer contour, ``uv``.
+    width_px : float
+    options : TraceOptions, optional
+
+    Returns
+    -------
+    (start_uv (2,), direction (2,)) or None
+        None where no candidate lies on a plain stretch of cable.
+    """
+    opts = options or TraceOptions()
+    m = _Mask(mask)
+    n = len(contour)
+    if n < 8:
+        return None
+    k = max(2, int(round(width_px)))
+    r = int(math.ceil(opts.window_per_width * width_px)) + 1
+    fractions = [0.25, 0.75, 0.5, 0.0, 0.125, 0.375, 0.625, 0.875]
+    fractions += [i / 32 for i in range(1, 32, 2)]
+    c = contour.astype(np.float64)
+    for f in fractions:
+        i = int(f * n) % n
+        t = c[(i + k) % n] - c[(i - k) % n]
+        norm = float(np.hypot(*t))
+        if norm < 1e-9:
+            continue
+        tx, ty = t / norm
+        for sgn in (1.0, -1.0):
+            nx, ny = -ty * sgn, tx * sgn
+            px, py = c[i, 0] + nx * 0.5 * width_px, c[i, 1] + ny * 0.5 * width_px
+            if not m.at(px, py):
+                continue
+            sec = _window(m, px, py, tx, ty, max(opts.min_step_px, width_px), r, opts.rows)
+            if sec is None:
+                continue
+            off, wid = sec
+            if 0.5 * width_px <= wid <= 1.4 * width_px + 1.0:
+                start = np.array([px - off * ty, py + off * tx])
+                return start, np.array([tx, ty])
+    return None
+
+
+def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
+                width_px: float, options: TraceOptions | None = None,
+                length_px: float | None = None) -> Trace:
+    """Stage 3: trace the cable both ways from ``start_uv`` with sliding windows.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    start_uv : ndarray of shape (2,)
+    direction : ndarray of shape (2,)
+        The cable's direction at the start (either sense).
+    width_px : float
+        The cable's width: sizes the windows.
+    options : TraceOptions, optional
+    length_px : float, optional
+        The cable's length; bounds the number of steps (default: the image diagonal).
+
+    Returns
+    -------
+    Trace
+    """
+    opts = options or TraceOptions()
+    if mask.ndim != 2:
+        raise ValueError(f"mask: must be 2-D, got shape {mask.shape}")
+    if not width_px > 0:
+        raise ValueError(f"width_px: must be positive, got {width_px}")
+    start = np.asarray(start_uv, dtype=np.float64).reshape(2)
+    d = np.asarray(direction, dtype=np.float64).reshape(2)
+    d = d / np.linalg.norm(d)
+    m = _Mask(mask)
+    step = max(opts.min_step_px, opts.step_per_width * width_px)
+    length = float(length_px) if length_px else float(math.hypot(m.w, m.h))
+    max_steps = int(opts.max_length_factor * length / step) + 10
+    x0, y0 = float(start[0]), float(start[1])
+    fwd = _trace_side(m, x0, y0, float(d[0]), float(d[1]), width_px, opts, max_steps)
+    bwd = _trace_side(m, x0, y0, -float(d[0]), -float(d[1]), width_px, opts, max_steps)
+    pts = bwd[0][::-1] + [(x0, y0)] + fwd[0]
+    wid = bwd[1][::-1] + [width_px] + fwd[1]
+    wide = bwd[2][::-1] + [False] + fwd[2]
+    windows = bwd[3][::-1] + fwd[3]
+    win = np.asarray(windows, dtype=np.float64).reshape(-1, 4)
+    centerline = np.asarray(pts, dtype=np.float64)
+    if len(centerline) < 2:
+        centerline = np.vstack([centerline, centerline])
+        wid = wid * 2
+        wide = wide * 2
+    r = int(math.ceil(opts.window_per_width * width_px)) + 1
+    return Trace(centerline=centerline, widths=np.asarray(wid, dtype=np.float64),
+                 wide=np.asarray(wide, dtype=bool), window_centers=win[:, :2],
+                 window_directions=win[:, 2:], window_size=(step, 2.0 * r + 1.0),
+                 start_uv=start, truncated=np.array([bwd[4], fwd[4]]))
+
+
+def arc_length(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length along a polyline.
+
+    Parameters
+    ----------
+    points : ndarray of shape (N, 2)
+
+    Returns
+    -------
+    ndarray of shape (N,)
+        0 at the first point.
+    """
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def point_at_arc_length(points: np.ndarray, s: np.ndarray | float) -> np.ndarray:
+    """Points of a polyline at arc lengths ``s`` (clamped to the polyline).
+
+    Parameters
+    ----------
+    points : ndarray of shape (N, 2)
+    s : float or ndarray of shape (K,)
+
+    Returns
+    -------
+    ndarray of shape (2,) or (K, 2)
+    """
+    cum = arc_length(points)
+    s_arr = np.clip(np.asarray(s, dtype=np.float64), 0.0, cum[-1])
+    u = np.interp(s_arr, cum, points[:, 0])
+    v = np.interp(s_arr, cum, points[:, 1])
+    return np.stack([u, v], axis=-1)
+
+
+def resample_polyline(points: np.ndarray, spacing: float,
+                      s_range: tuple[float, float] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Evenly spaced points, their arc lengths and unit tangents along a polyline.
+
+    Parameters
+    ----------
+    points : ndarray of shape (N, 2)
+    spacing : float
+        Pixels between samples.
+    s_range : (float, float), optional
+        Arc-length interval to sample (default: all of it).
+
+    Returns
+    -------
+    samples : ndarray of shape (K, 2)
+    s : ndarray of shape (K,)
+    tangents : ndarray of shape (K, 2)
+    """
+    cum = arc_length(points)
+    lo, hi = (0.0, cum[-1]) if s_range is None else s_range
+    lo, hi = max(0.0, lo), min(cum[-1], hi)
+    count = max(2, int(math.floor((hi - lo) / spacing)) + 1)
+    s = np.linspace(lo, hi, count)
+    samples = point_at_arc_length(points, s)
+    ahead = point_at_arc_length(points, s + spacing)
+    behind = point_at_arc_length(points, s - spacing)
+    t = ahead - behind
+    norm = np.hypot(t[:, 0], t[:, 1])[:, None]
+    t = np.divide(t, norm, out=np.zeros_like(t), where=norm > 1e-12)
+    return samples, s, t
+
+
+def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
+                   half_width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cable run nearest each point across the cable, all points at once.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    points : ndarray of shape (K, 2)
+        ``uv``.
+    tangents : ndarray of shape (K, 2)
+        Unit directions of the cable; the sections run along their normals.
+    half_width : int
+        Pixels read on each side of a point.
+
+    Returns
+    -------
+    offset : ndarray of shape (K,)
+        Signed distance along the normal ``(-t_v, t_u)`` from the point to the run's
+        centre (NaN where no run was seen).
+    width : ndarray of shape (K,)
+        The run's width, pixels (0 where none).
+    """
+    h, w = mask.shape
+    t = np.arange(-half_width, half_width + 1, dtype=np.float64)
+    normals = np.stack([-tangents[:, 1], tangents[:, 0]], axis=1)
+    uv = points[:, None, :] + t[None, :, None] * normals[:, None, :]
+    u = np.floor(uv[..., 0] + 0.5).astype(np.intp)
+    v = np.floor(uv[..., 1] + 0.5).astype(np.intp)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    vals = np.zeros(u.shape, dtype=bool)
+    vals[inside] = mask[v[inside], u[inside]]
+    dist = np.where(vals, np.abs(t)[None, :], np.inf)
+    nearest = np.argmin(dist, axis=1)
+    has = np.isfinite(dist[np.arange(len(points)), nearest])
+    change = np.diff(vals.astype(np.int8), axis=1, prepend=0) != 0
+    label = np.cumsum(change, axis=1)
+    in_run = vals & (label == label[np.arange(len(points)), nearest][:, None])
+    width = in_run.sum(axis=1).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        offset = (in_run * t[None, :]).sum(axis=1) / width
+    offset[~has] = np.nan
+    width[~has] = 0.0
+    return offset, width
