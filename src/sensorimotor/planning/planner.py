@@ -125,7 +125,8 @@ def mline_targets(arm: Arm, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
 
 
 def fuse_readings(link: np.ndarray, offset: np.ndarray, toward: np.ndarray, distance: np.ndarray,
-                  tolerance: float = 0.015) -> tuple[np.ndarray, ...]:
+                  tolerance: float = 0.015,
+                  group: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Merge the readings of sensors at one body point that see one surface.
 
     Sensors whose cones overlap (the elbow ring, the tip fan) all see a wall whose normal
@@ -135,10 +136,12 @@ def fuse_readings(link: np.ndarray, offset: np.ndarray, toward: np.ndarray, dist
     its direction becomes their mean axis, an estimate of the surface normal. Readings from
     sensors looking elsewhere (the other side of the link) stay contacts of their own.
 
-    Returns ``link, offset, toward, distance`` of the contacts, (C,) and (C, 2).
+    ``group`` (K,) may give each reading's body-point id (computed from ``link, offset``
+    otherwise). Returns ``link, offset, toward, distance`` of the contacts, (C,) and (C, 2).
     """
-    key = link * 1e3 + np.round(offset, 9)
-    _, gid = np.unique(key, return_inverse=True)
+    if group is None:
+        group = np.unique(link * 1e3 + np.round(offset, 9), return_inverse=True)[1]
+    _, gid = np.unique(group, return_inverse=True)
     order = np.lexsort((distance, gid))
     first = np.ones(len(order), dtype=bool)
     first[1:] = gid[order][1:] != gid[order][:-1]
@@ -199,7 +202,9 @@ class Bug2Planner:
         self.reason = ""
         self.steps = 0
         self.min_sensed = np.inf
+        self.shift = np.zeros(2)  # multiple of 2 pi added to the M-line targets
         self._periodic = np.array(self.arm.periodic)
+        self._groups: tuple[np.ndarray, np.ndarray] | None = None
 
     # --- helpers ------------------------------------------------------------------------
     def _torus_diff(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -217,8 +222,13 @@ class Bug2Planner:
             d = reading.distance[seen]
             clearance = float(min(d.min(), reading.range))
             self.min_sensed = min(self.min_sensed, clearance)
+            if self._groups is None or self._groups[0] is not reading.link:
+                ids = np.unique(reading.link * 1e3 + np.round(reading.offset, 9),
+                                return_inverse=True)[1]
+                self._groups = (reading.link, ids)
             link, offset, toward, d = fuse_readings(reading.link[seen], reading.offset[seen],
-                                                    reading.toward[seen], d)
+                                                    reading.toward[seen], d,
+                                                    group=self._groups[1][seen])
             g = cspace_gradients(self.arm, self.theta, link, offset, -toward)
             near = d <= opt.nominal_distance + opt.band
             g, d = g[near], d[near]
@@ -278,12 +288,12 @@ class Bug2Planner:
         self.steps += 1
         opt = self.options
         g, d, clearance = self._contacts()
-        target = self.targets[self.mline]
+        target = self.targets[self.mline] + self.shift
         to_goal = self._torus_diff(self.goal, self.theta)
-        if np.linalg.norm(to_goal) <= opt.step:
-            if self._safe_scale(to_goal, clearance) >= 1.0:
-                self._move(to_goal)
-                return self._finish("reached", "reached the goal")
+        if (np.linalg.norm(to_goal) <= opt.step
+                and self._safe_scale(to_goal, clearance) >= 1.0):
+            self._move(to_goal)
+            return self._finish("reached", "reached the goal")
         to_target = target - self.theta
         dist_target = float(np.linalg.norm(to_target))
         direction = to_target / max(dist_target, 1e-12)
@@ -344,8 +354,9 @@ class Bug2Planner:
                     f"the obstacle met at hit point ({f.hit[0]:.3f}, {f.hit[1]:.3f}) rad closes "
                     "around it with winding (0, 0) and no leave point: the goal (or the start) "
                     "is enclosed")
-            self.theta = self.theta - TWO_PI * winding
-            self.path.append(self.theta.copy())
+            # the same torus point, one lift further on: aim at the same lifts from here
+            self.shift = self.shift + TWO_PI * winding
+            f.hit = f.hit + TWO_PI * winding
             if not f.reversed:
                 f.reversed = True
                 f.side = -f.side

@@ -206,7 +206,7 @@ class SimulatedSkin:
         k = len(self.layout.link)
         self.alive = np.ones(k, dtype=bool)
         if not self.options.ideal and self.options.dead_fraction > 0:
-            n_dead = int(round(self.options.dead_fraction * k))
+            n_dead = round(self.options.dead_fraction * k)
             if n_dead >= k:
                 raise ValueError("dead_fraction: a skin with all sensors dead senses nothing")
             self.alive[self.rng.choice(k, size=n_dead, replace=False)] = False
@@ -230,30 +230,47 @@ class SimulatedSkin:
         if w.n_edges == 0:
             return SkinReading(self._link, self._offset, np.full(k, np.inf),
                                np.zeros((k, 2)), opt.range)
-        link_dir = theta[0] + np.where(self._link == 1, theta[1], 0.0)
+        # only edges whose bounding boxes come within range of the arm's can be sensed
+        lo = pts.min(axis=0) - opt.range
+        hi = pts.max(axis=0) + opt.range
+        near = ((w.edge_box[:, 0] <= hi[0]) & (w.edge_box[:, 2] >= lo[0])
+                & (w.edge_box[:, 1] <= hi[1]) & (w.edge_box[:, 3] >= lo[1]))
+        if not near.any():
+            return SkinReading(self._link, self._offset, np.full(k, np.inf),
+                               np.zeros((k, 2)), opt.range)
+        ea, eb = w.edge_a[near], w.edge_b[near]
+        # and only sensors within range of those edges' bounding box can sense them
+        box = w.edge_box[near]
+        blo = box[:, :2].min(axis=0) - opt.range
+        bhi = box[:, 2:].max(axis=0) + opt.range
+        live = ((pts[:, 0] >= blo[0]) & (pts[:, 0] <= bhi[0])
+                & (pts[:, 1] >= blo[1]) & (pts[:, 1] <= bhi[1]))
+        idx = np.flatnonzero(live)
+        dist = np.full(k, np.inf)
+        toward = np.zeros((k, 2))
+        p = pts[idx]
         if opt.ideal:
-            d, q = point_edge_distances(pts, w.edge_a, w.edge_b)
+            d, q = point_edge_distances(p, ea, eb)
             j = np.argmin(d, axis=1)
-            rows = np.arange(k)
-            dist = d[rows, j]
-            vec = q[rows, j] - pts
-            toward = vec / np.maximum(np.linalg.norm(vec, axis=1), 1e-12)[:, None]
-            dist = np.where(dist <= opt.range, dist, np.inf)
+            rows = np.arange(len(idx))
+            dmin = d[rows, j]
+            vec = q[rows, j] - p
+            toward[idx] = vec / np.maximum(np.hypot(vec[:, 0], vec[:, 1]), 1e-12)[:, None]
+            dist[idx] = np.where(dmin <= opt.range, dmin, np.inf)
             return SkinReading(self._link, self._offset, dist, toward, opt.range)
-        axis = link_dir + self._axis
-        d, _ = cone_distances(pts, axis, opt.cone_half_angle, w.edge_a, w.edge_b)
-        apparent = d * self._inv_sqrt_refl[None]
-        dist = apparent.min(axis=1)
+        axis = theta[0] + np.where(self._link == 1, theta[1], 0.0) + self._axis
+        d, _ = cone_distances(p, axis[idx], opt.cone_half_angle, ea, eb)
+        measured = (d * self._inv_sqrt_refl[near][None]).min(axis=1)
         if opt.noise_std > 0:
-            dist = dist + self.rng.normal(0.0, opt.noise_std, size=k)
+            measured = measured + self.rng.normal(0.0, opt.noise_std, size=len(idx))
         if opt.quantization > 0:
-            dist = np.round(dist / opt.quantization) * opt.quantization
-        dist = np.where(dist <= opt.range, np.maximum(dist, 0.0), np.inf)
+            measured = np.round(measured / opt.quantization) * opt.quantization
+        dist[idx] = np.where(measured <= opt.range, np.maximum(measured, 0.0), np.inf)
         toward = np.stack([np.cos(axis), np.sin(axis)], axis=1)
         return SkinReading(self._link, self._offset, dist, toward, opt.range)
 
 
 def skin_summary(skin: Any) -> dict[str, Any]:
     """A JSON-ready description of a simulated skin."""
-    return {"sensors": int(len(skin.layout.link)), "alive": int(skin.alive.sum()),
+    return {"sensors": len(skin.layout.link), "alive": int(skin.alive.sum()),
             "ideal": bool(skin.options.ideal), "range": skin.options.range}

@@ -128,6 +128,8 @@ class World:
         object.__setattr__(self, "edge_b", b)
         object.__setattr__(self, "edge_owner", owner)
         object.__setattr__(self, "edge_reflectivity", refl)
+        box = np.concatenate([np.minimum(a, b), np.maximum(a, b)], axis=1)
+        object.__setattr__(self, "edge_box", box)  # (E, 4) xmin, ymin, xmax, ymax
         base = np.asarray(self.arm.base if self.arm is not None else (0.0, 0.0))
         if obstacles and points_in_obstacles(self, base[None])[0]:
             raise ValueError("obstacles: an obstacle covers the arm's shoulder")
