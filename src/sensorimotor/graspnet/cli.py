@@ -54,7 +54,8 @@ def _train(args: argparse.Namespace) -> int:
                            lr=args.lr, seed=args.seed, val_fraction=args.val_fraction,
                            synthetic_fraction=args.synthetic_fraction,
                            eval_every=args.eval_every, max_minutes=args.minutes,
-                           threads=args.threads)
+                           threads=args.threads, window_px=args.window,
+                           full_size_steps=args.full_size_steps)
     result = train(_sources(args), Path(args.out), config=_config(args.config),
                    options=options, resume=args.resume, log=tqdm.write)
     summary = {"run_dir": str(result.run_dir), "step": result.step,
@@ -161,6 +162,11 @@ def register(commands) -> None:
                    help="steps between validations/checkpoints (default 200)")
     t.add_argument("--minutes", type=float, default=None,
                    help="stop (resumably) after this many minutes")
+    t.add_argument("--window", type=int, default=None,
+                   help="train on windows of this side (px) cut around labelled grasps: "
+                        "about (224/side)^2 times cheaper per step")
+    t.add_argument("--full-size-steps", type=int, default=None,
+                   help="the last N steps train on the whole 224 px input")
     t.add_argument("--resume", action="store_true", help="continue the run in --out")
     t.set_defaults(func=_train)
 

@@ -61,6 +61,7 @@ __all__ = [
 ]
 
 HEIGHT_SCALE_M = 0.1  # height above the table (m) that the depth channel shows as 1.0
+_PLANE_TOLERANCE_M = 0.005  # smallest inlier band of the table-plane fit, m
 
 
 @dataclass(frozen=True)
@@ -369,7 +370,7 @@ def photometric(rgb: np.ndarray, depth: np.ndarray, rng: np.random.Generator,
 
 # ---------------------------------------------------------------------- network input
 
-def height_above_table(depth: np.ndarray, *, iterations: int = 3) -> np.ndarray:
+def height_above_table(depth: np.ndarray, *, iterations: int = 5) -> np.ndarray:
     """Height (m) of every pixel above the table: a plane fitted robustly to the depth.
 
     Least squares on a pixel grid, refitted on the points within 2.5 robust standard
@@ -386,8 +387,8 @@ def height_above_table(depth: np.ndarray, *, iterations: int = 3) -> np.ndarray:
     for _ in range(iterations + 1):
         coef, *_ = np.linalg.lstsq(a[keep], z[keep], rcond=None)
         r = z - a @ coef
-        mad = np.median(np.abs(r[keep] - np.median(r[keep]))) * 1.4826 + 1e-4
-        keep = np.abs(r) < 2.5 * mad
+        mad = np.median(np.abs(r[keep] - np.median(r[keep]))) * 1.4826
+        keep = np.abs(r - np.median(r)) < max(2.5 * mad, _PLANE_TOLERANCE_M)
         if keep.sum() < 3:
             break
     vv, uu = np.mgrid[0:h, 0:w]

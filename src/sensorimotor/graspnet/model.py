@@ -102,7 +102,9 @@ class GraspNet(nn.Module):
         y = F.relu(self.norm5(y))
         y = self.conv6(y)
         out = self.head(F.pad(y, (0, 1, 0, 1), mode="replicate"))
-        return out[..., :height, :width]
+        if pad_h or pad_w:
+            out = out[..., :height, :width]
+        return out
 
 
 def count_parameters(model: nn.Module) -> int:

@@ -156,18 +156,16 @@ def decode_grasps(maps: np.ndarray, n_grasps: int = 1,
 
 
 def _plateau_centroid(quality: np.ndarray, row: int, col: int, radius: int) -> np.ndarray:
-    """Centroid (u, v) of the near-maximal plateau around a peak (a flat top has no single
-    maximum), searched in a window of ``2 * radius`` pixels around it."""
-    h, w = quality.shape
-    r0, r1 = max(row - 2 * radius, 0), min(row + 2 * radius + 1, h)
-    c0, c1 = max(col - 2 * radius, 0), min(col + 2 * radius + 1, w)
-    window = quality[r0:r1, c0:c1]
-    top = window >= quality[row, col] - 0.01 * max(abs(float(quality[row, col])), 1e-6)
+    """Quality-weighted centroid (u, v) of the half-maximum blob holding a peak: a flat
+    or ridge-shaped top has no single maximum. The peak itself when the centroid lies
+    on a pixel below 90 % of the peak or further than ``2 * radius`` from it."""
+    peak = float(quality[row, col])
+    top = quality >= 0.5 * peak
     labels, _ = ndimage.label(top)
-    region = labels == labels[row - r0, col - c0]
-    rr, cc = np.nonzero(region)
-    uv = np.array([cc.mean() + c0, rr.mean() + r0])
-    # a curved plateau's centroid may fall off it: then keep the peak itself
-    if not top[round(uv[1]) - r0, round(uv[0]) - c0]:
+    rr, cc = np.nonzero(labels == labels[row, col])
+    wts = quality[rr, cc]
+    uv = np.array([cc @ wts, rr @ wts]) / wts.sum()
+    r, c = round(uv[1]), round(uv[0])
+    if quality[r, c] < 0.9 * peak or np.hypot(uv[0] - col, uv[1] - row) > 2 * radius:
         uv = np.array([col, row], dtype=float)
     return uv

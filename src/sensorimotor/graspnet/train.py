@@ -42,9 +42,9 @@ from sensorimotor.graspnet.data import (
     load_jacquard,
     prepare_sample,
 )
-from sensorimotor.graspnet.evaluate import EvalResult, evaluate
+from sensorimotor.graspnet.evaluate import IOU_THRESHOLDS, EvalResult, image_success
 from sensorimotor.graspnet.model import GraspNet
-from sensorimotor.graspnet.targets import draw_targets
+from sensorimotor.graspnet.targets import decode_grasps, draw_targets
 
 __all__ = [
     "DEFAULT_CROP_PX",
@@ -78,6 +78,8 @@ class TrainOptions:
     eval_every: int = 200  # steps between validations and checkpoints
     max_minutes: float | None = None  # stop (resumably) after this wall time, minutes
     threads: int = 2  # torch CPU threads
+    window_px: int | None = None  # train on square windows of this side cut from the input
+    full_size_steps: int = 0  # the last steps train on the whole input (no window)
     augment: AugmentOptions = field(default_factory=AugmentOptions)
 
     def __post_init__(self) -> None:
@@ -87,6 +89,9 @@ class TrainOptions:
             raise ValueError(f"lr must be positive, got {self.lr}")
         if not 0 <= self.val_fraction < 1:
             raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.window_px is not None and (self.window_px < 16 or self.window_px % 4):
+            raise ValueError(f"window_px must be a multiple of 4 and >= 16, "
+                             f"got {self.window_px}")
         if not 0 <= self.synthetic_fraction <= 1:
             raise ValueError(f"synthetic_fraction must be in [0, 1], "
                              f"got {self.synthetic_fraction}")
@@ -197,6 +202,9 @@ def _batch(pools, weights, options: TrainOptions, step: int, rank: int, world: i
            inputs: str, size: int) -> tuple[torch.Tensor, torch.Tensor]:
     rng = np.random.default_rng([options.seed, step, rank])
     n = options.batch_size // world + (rank < options.batch_size % world)
+    window = options.window_px
+    if window is not None and (window >= size or step >= options.steps - options.full_size_steps):
+        window = None
     xs, ys = [], []
     for _ in range(max(n, 1)):
         k = int(rng.choice(len(pools), p=weights))
@@ -204,30 +212,42 @@ def _batch(pools, weights, options: TrainOptions, step: int, rank: int, world: i
         sample = samples[int(rng.integers(len(samples)))]
         x, cropped = prepare_sample(sample, crop, rng=rng, augment=options.augment,
                                     inputs=inputs)
-        xs.append(x)
-        ys.append(draw_targets(cropped.rects, (size, size)))
+        y = draw_targets(cropped.rects, (size, size))
+        if window is not None:
+            # a window around a random labelled grasp (or anywhere, one time in five)
+            if cropped.rects and rng.uniform() < 0.8:
+                c = cropped.rects[int(rng.integers(len(cropped.rects)))].center_uv
+                c = c + rng.uniform(-window / 4, window / 4, 2)
+            else:
+                c = rng.uniform(window / 2, size - window / 2, 2)
+            u0 = int(np.clip(round(c[0] - window / 2), 0, size - window))
+            v0 = int(np.clip(round(c[1] - window / 2), 0, size - window))
+            x = x[:, v0:v0 + window, u0:u0 + window]
+            y = y[:, v0:v0 + window, u0:u0 + window]
+        xs.append(np.ascontiguousarray(x))
+        ys.append(np.ascontiguousarray(y))
     return torch.from_numpy(np.stack(xs)), torch.from_numpy(np.stack(ys))
 
 
 def _validate(model: GraspNet, val_sets, device) -> dict:
+    """Loss and rectangle-metric accuracy on un-augmented validation images (one pass)."""
     model.eval()
     out = {}
-
-    def predict(x: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return model(torch.from_numpy(x)[None].to(device))[0].cpu().numpy()
-
     for name, samples, crop in val_sets:
         if not samples:
             continue
-        res: EvalResult = evaluate(predict, samples, crop=crop, inputs=model.config.inputs)
-        losses = []
+        losses, success = [], []
         for s in samples:
             x, cropped = prepare_sample(s, crop, inputs=model.config.inputs)
             y = draw_targets(cropped.rects, x.shape[1:])
             with torch.no_grad():
                 p = model(torch.from_numpy(x)[None].to(device))
             losses.append(float(grasp_loss(p, torch.from_numpy(y)[None].to(device))))
+            pred = decode_grasps(p[0].cpu().numpy(), 1)
+            success.append(image_success(pred, cropped.rects, IOU_THRESHOLDS))
+        ok = np.array(success, bool).reshape(len(samples), len(IOU_THRESHOLDS))
+        res = EvalResult(IOU_THRESHOLDS, tuple(float(a) for a in ok.mean(0)), len(samples),
+                         tuple(s.name for s in samples), ok)
         out[name] = {"loss": float(np.mean(losses)), **res.to_dict()}
     model.train()
     return out
