@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -38,6 +39,7 @@ __all__ = [
     "control_matrix",
     "gate_threshold",
     "initial_state",
+    "normalize_pixels",
     "pinhole_rows",
     "plane_rows",
     "point_rows",
@@ -59,6 +61,7 @@ class FilterOptions:
     accel_noise: float = 0.5  # spectral density q of white-noise acceleration [m^2/s^3]
     drag_per_m: float = 0.0  # quadratic drag constant k, a = -k |v| v [1/m]; 0: no drag
     pixel_sigma_px: float = 0.8  # standard deviation of a measured dart position [px]
+    point_sigma_m: float = 0.004  # spread of the body point the segmentation reports [m]
     gate_probability: float = 0.9999  # chi-square confidence of the NIS gate; 1: no gate
     max_gap_m: float = 0.03  # triangulation: longest accepted segment between viewlines [m]
     init_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # prior mean velocity [m/s]
@@ -103,9 +106,27 @@ def gate_threshold(dof: int, probability: float) -> float:
     """The chi-square quantile with ``dof`` degrees of freedom (inf for probability 1)."""
     if probability >= 1:
         return float("inf")
-    from scipy.stats import chi2
+    from scipy.special import gammaincinv
 
-    return float(chi2.ppf(probability, dof))
+    return float(2.0 * gammaincinv(dof / 2.0, probability))
+
+
+_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-12)
+
+
+def normalize_pixels(camera, uv: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Undistorted normalised coordinates (N, 2) of pixels ``uv`` (N, 2) of a
+    :class:`~sensorimotor.camera.CameraModel` (OpenCV's iterative undistortion, the same
+    result as ``camera.normalize`` to 1e-15 and about 40 times faster)."""
+    uv = np.ascontiguousarray(uv, dtype=np.float64).reshape(-1, 1, 2)
+    if uv.shape[0] == 0:
+        return np.zeros((0, 2))
+    out = cv2.undistortPoints(uv, camera.K, camera.dist if camera.dist.size else None,
+                              R=_EYE3, P=_EYE3, criteria=_UNDISTORT_CRITERIA)
+    return out.reshape(-1, 2).astype(np.float64)
+
+
+_EYE3 = np.eye(3)
 
 
 def transition_matrix(dt: float) -> NDArray[np.float64]:
@@ -231,14 +252,15 @@ def point_rows(point: NDArray[np.float64], cov: NDArray[np.float64], x: NDArray[
 
 
 def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[np.float64],
-               sigma_px: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+               sigma_px: float, sigma_m: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                          NDArray[np.float64]]:
     """Two plane rows per camera from undistorted normalised measurements ``xy`` (C, 2).
 
     Camera ``i`` with world-to-camera rotation rows ``r1, r2, r3`` and centre ``c`` measures
     ``n . p = n . c`` for ``n = r1 - x_n r3`` and ``n = r2 - y_n r3``. The plane distance
     error is the depth times the angular error, so the noise uses the depth predicted
-    from the prior: ``sigma = z sigma_px / f``.
+    from the prior: ``sigma^2 = (z sigma_px / f)^2 + sigma_m^2``, where ``sigma_m`` is the
+    spread of the body point the segmentation reports (a larger share near the camera).
 
     Returns
     -------
@@ -259,18 +281,19 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
         res[2 * i] = -(n1 @ d)
         res[2 * i + 1] = -(n2 @ d)
         z = max(float(r3 @ d), 1e-3)
-        var[2 * i] = (z * sigma_px / cam.f[0]) ** 2
-        var[2 * i + 1] = (z * sigma_px / cam.f[1]) ** 2
+        var[2 * i] = (z * sigma_px / cam.f[0]) ** 2 + sigma_m ** 2
+        var[2 * i + 1] = (z * sigma_px / cam.f[1]) ** 2 + sigma_m ** 2
     return res, H, np.diag(var)
 
 
 def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray[np.float64],
-                 sigma_px: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                 sigma_px: float, sigma_m: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                            NDArray[np.float64]]:
     """Extended-Kalman rows on undistorted pixels ``uv`` (C, 2) through the pinhole model.
 
     ``h(p) = f * (X / Z, Y / Z) + c`` with ``(X, Y, Z) = R p + t``; its Jacobian is
-    ``f / Z [[1, 0, -X/Z], [0, 1, -Y/Z]] R``.
+    ``f / Z [[1, 0, -X/Z], [0, 1, -Y/Z]] R``. The pixel noise is
+    ``sigma_px^2 + (f sigma_m / Z)^2`` (``sigma_m`` as in :func:`plane_rows`).
 
     Returns
     -------
@@ -279,6 +302,7 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
     C = len(cams)
     H = np.zeros((2 * C, 6))
     res = np.empty(2 * C)
+    var = np.empty(2 * C)
     p = x[:3]
     for i, (cam, m) in enumerate(zip(cams, uv, strict=True)):
         X, Y, Z = cam.R @ p + cam.t
@@ -289,16 +313,19 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
         J = np.array([[1.0, 0.0, -xn], [0.0, 1.0, -yn]]) @ cam.R
         H[2 * i, :3] = cam.f[0] / Z * J[0]
         H[2 * i + 1, :3] = cam.f[1] / Z * J[1]
-    return res, H, np.eye(2 * C) * sigma_px ** 2
+        var[2 * i] = sigma_px ** 2 + (cam.f[0] * sigma_m / Z) ** 2
+        var[2 * i + 1] = sigma_px ** 2 + (cam.f[1] * sigma_m / Z) ** 2
+    return res, H, np.diag(var)
 
 
-def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_px: float
-                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_px: float,
+                     sigma_m: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """The point nearest to the viewlines of normalised measurements ``xy`` (C, 2), C >= 2.
 
     For two cameras this is the midpoint of the shortest segment between the viewlines
     (Linderoth et al., Sec. 4.1). The covariance is that of the least-squares ray
-    intersection, ``(sum_i (I - d_i d_i^T) / s_i^2)^-1`` with ``s_i = range_i sigma_px / f_i``.
+    intersection, ``(sum_i (I - d_i d_i^T) / s_i^2)^-1`` with ``s_i = range_i sigma_px / f_i``,
+    plus ``sigma_m^2 I`` (the spread of the reported body point).
 
     Returns
     -------
@@ -331,7 +358,7 @@ def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_
         M = np.eye(3) - np.outer(d, d)
         info += M / (s * s)
         dist2 += float(w @ M @ w)
-    cov = np.linalg.inv(info)
+    cov = np.linalg.inv(info) + np.eye(3) * sigma_m ** 2
     gap = 2.0 * np.sqrt(dist2 / len(cams))  # two cameras: exactly the segment length
     return point, cov, gap
 

@@ -47,10 +47,12 @@ class ManagerOptions:
     max_tracks: int = 16  # most trajectories kept at once
     min_speed: float = 2.0  # slower confirmed trajectories are not reported [m/s]
     orientation: bool = False  # correct the tail point to the centre of mass
-    tail_to_centre_m: float = 0.07  # distance from the tracked tail point to the CoM [m]
+    tail_to_centre_m: float = 0.0725  # distance from the tracked tail point to the CoM [m]
+    max_axis_angle: float = 0.5  # measured axes farther than this from the flight are unused
     init_depth_m: float = 2.0  # one camera: prior depth of a new trajectory [m]
     init_depth_sigma_m: float = 1.0  # one camera: its standard deviation [m]
     horizon_s: float = 2.0  # hits later than this are not predicted [s]
+    min_separation_m: float = 0.12  # no new trajectory this close to an existing one [m]
     keep_history: bool = False  # store every posterior (for smoothing and plots)
 
     def __post_init__(self) -> None:
@@ -153,8 +155,10 @@ class TrajectoryManager:
     options : ManagerOptions
     """
 
-    def __init__(self, rig, board: Board, filter_options: kalman.FilterOptions =
-                 kalman.FilterOptions(), options: ManagerOptions = ManagerOptions()) -> None:
+    def __init__(self, rig, board: Board, filter_options: kalman.FilterOptions | None = None,
+                 options: ManagerOptions | None = None) -> None:
+        filter_options = filter_options or kalman.FilterOptions()
+        options = options or ManagerOptions()
         self.rig = rig
         self.board = board
         self.fopt = filter_options
@@ -169,7 +173,7 @@ class TrajectoryManager:
 
     # -- helpers ----------------------------------------------------------------------
     def _normalize(self, i: int, uv: NDArray[np.float64]) -> NDArray[np.float64]:
-        return self.rig.cameras[i].normalize(uv)
+        return kalman.normalize_pixels(self.rig.cameras[i], uv)
 
     def predicted_pixels(self, track: Track, i: int
                          ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -177,7 +181,7 @@ class TrajectoryManager:
         covariance S (2, 2)."""
         cam = self.geom[i]
         res, H, R = kalman.pinhole_rows([cam], np.zeros((1, 2)), track.x,
-                                        self.fopt.pixel_sigma_px)
+                                        self.fopt.pixel_sigma_px, self.fopt.point_sigma_m)
         S = H @ track.P @ H.T + R
         return -res, S
 
@@ -267,7 +271,7 @@ class TrajectoryManager:
                 continue
             cams = sorted(a)
             meas = np.array([xy[i][a[i]] for i in cams])
-            if opt.orientation and len(cams) >= 2:
+            if opt.orientation:
                 meas = self._orientation_corrected(tr, cams, meas,
                                                    [None if axes[i] is None else axes[i][a[i]]
                                                     for i in cams])
@@ -307,9 +311,21 @@ class TrajectoryManager:
 
     def _orientation_corrected(self, tr: Track, cams: list[int], meas: NDArray[np.float64],
                                second: list[NDArray[np.float64] | None]) -> NDArray[np.float64]:
-        """Measurements moved from the tail to the centre of mass along the 3D axis."""
-        if any(s is None or not np.all(np.isfinite(s)) for s in second):
+        """Measurements with the wobble of the tail around the centre of mass removed.
+
+        A dart flying straight has its tail at ``c - L v/|v|`` (centre of mass ``c``,
+        tail-to-centre distance ``L``); a wobbling one at ``c - L a`` with its axis ``a``
+        measured in two or more views (:func:`axis_from_views`). Moving the measured tail
+        by ``L (a - v/|v|)`` gives the tail point of the straight-flying dart, a smooth
+        ballistic path the filter can follow, without any jump where no axis is measured.
+        Axes farther than ``max_axis_angle`` from the flight are not trusted.
+        """
+        opt = self.options
+        speed = float(np.linalg.norm(tr.x[3:]))
+        if (len(cams) < 2 or not tr.confirmed or speed <= opt.min_speed
+                or not all(s is not None and np.all(np.isfinite(s)) for s in second)):
             return meas
+        vhat = tr.x[3:] / speed
         G = [self.geom[i] for i in cams]
         ra = np.array([g.R.T @ np.array([m[0], m[1], 1.0]) for g, m in zip(G, meas,
                                                                           strict=True)])
@@ -318,37 +334,39 @@ class TrajectoryManager:
         axis = axis_from_views(np.array([g.center for g in G]), ra, rb)
         if not np.all(np.isfinite(axis)):
             return meas
-        if axis @ tr.x[3:] < 0:
-            axis = -axis
+        axis = axis if axis @ vhat >= 0 else -axis
+        if axis @ vhat < np.cos(opt.max_axis_angle):
+            return meas
         point, _, _ = kalman.triangulate_rays(G, meas, self.fopt.pixel_sigma_px)
         if not np.all(np.isfinite(point)):
             return meas
-        shift = self.options.tail_to_centre_m * axis
+        shift = opt.tail_to_centre_m * (axis - vhat)
         out = meas.copy()
         for k, g in enumerate(G):
-            a = g.R @ point + g.t
-            b = g.R @ (point + shift) + g.t
-            if a[2] <= 1e-3 or b[2] <= 1e-3:
+            pa = g.R @ point + g.t
+            pb = g.R @ (point + shift) + g.t
+            if pa[2] <= 1e-3 or pb[2] <= 1e-3:
                 return meas
-            out[k] = meas[k] + (b[:2] / b[2] - a[:2] / a[2])
+            out[k] = meas[k] + (pb[:2] / pb[2] - pa[:2] / pa[2])
         return out
 
     def _update(self, tr: Track, cams: list[int], meas: NDArray[np.float64]) -> bool:
         G = [self.geom[i] for i in cams]
         sigma = self.fopt.pixel_sigma_px
+        sm = self.fopt.point_sigma_m
         method = self.options.method
         if method == "triangulate":
             if len(cams) < 2:
                 return False
-            point, cov, gap = kalman.triangulate_rays(G, meas, sigma)
+            point, cov, gap = kalman.triangulate_rays(G, meas, sigma, sm)
             if not gap <= self.fopt.max_gap_m:
                 return False
             res, H, R = kalman.point_rows(point, cov, tr.x)
         elif method == "planes":
-            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma)
+            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma, sm)
         else:
             upx = np.array([m * g.f + g.c for g, m in zip(G, meas, strict=True)])
-            res, H, R = kalman.pinhole_rows(G, upx, tr.x, sigma)
+            res, H, R = kalman.pinhole_rows(G, upx, tr.x, sigma, sm)
         gate = kalman.gate_threshold(res.shape[0], self.fopt.gate_probability)
         up = kalman.update(tr.x, tr.P, res, H, R, gate)
         if up.accepted:
@@ -394,14 +412,20 @@ class TrajectoryManager:
                     flat = np.where(ok, gap, np.inf)
                     r, c = np.unravel_index(int(np.argmin(flat)), flat.shape)
                     meas = np.array([xy[a][ka[r]], xy[b][kb[c]]])
-                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma)
-                    if np.all(np.isfinite(point)) and self.board.signed_distance(point)[0] > 0:
+                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma, self.fopt.point_sigma_m)
+                    if (np.all(np.isfinite(point)) and self.board.signed_distance(point)[0] > 0
+                            and not self._near_track(point)):
                         self._spawn(t, point, cov)
                     free[a][ka[r]] = False
                     free[b][kb[c]] = False
                     ok[r, :] = False
                     ok[:, c] = False
         return len(self.tracks) - n0
+
+    def _near_track(self, point: NDArray[np.float64]) -> bool:
+        """Whether a trajectory lies within ``min_separation_m`` (the same dart seen twice)."""
+        lim = self.options.min_separation_m
+        return any(float(np.linalg.norm(tr.x[:3] - point)) < lim for tr in self.tracks)
 
     def _reports(self, updated: set[int]) -> tuple[TrackReport, ...]:
         out = []

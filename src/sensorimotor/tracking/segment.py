@@ -65,8 +65,8 @@ class SegmentOptions:
     box_px: int = 5  # side of the box whose dart-pixel count locates a dart [px]
     min_box_count: int = 8  # fewest dart pixels in the best box for a dart [pixels]
     leaf_px: int = 24  # the subdivision stops at rectangles this small [px]
-    max_darts: int = 4  # most darts reported per frame
-    separation_px: float = 12.0  # darts closer than this are one dart [px]
+    max_darts: int = 8  # most darts reported per frame
+    separation_px: float = 16.0  # darts closer than this are one dart [px]
     bayer_pattern: str | None = None  # raw frames: colour order of the top-left 2x2 block
 
     def __post_init__(self) -> None:

@@ -1,0 +1,265 @@
+"""From camera frames to hit predictions: segmentation, trajectories and the board, per frame.
+
+:class:`Tracker` is a ``step()`` automaton: each :class:`FrameSet` (one frame per camera,
+with timestamps) is segmented - on the full frame, or in ROI mode only inside the gate
+windows around the trajectories' predicted projections (Linderoth et al., Sec. 6) with a
+full-frame search every few frames to find new darts - and handed to the
+:class:`~sensorimotor.tracking.manager.TrajectoryManager`; the result is one
+:class:`FramePrediction`. Cameras whose timestamps differ (unsynchronised) are fed to the
+manager one after another in time order. :func:`track_sequence` runs it over any
+:class:`FrameSource`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sensorimotor.tracking import kalman
+from sensorimotor.tracking.impact import Board, Impact, NoImpact
+from sensorimotor.tracking.manager import (
+    CameraObservation,
+    ManagerOptions,
+    StepResult,
+    TrackReport,
+    TrajectoryManager,
+)
+from sensorimotor.tracking.orientation import image_axis
+from sensorimotor.tracking.segment import Detections, SegmentOptions, detect_darts
+
+__all__ = ["FramePrediction", "FrameSet", "FrameSource", "Tracker", "TrackerOptions",
+           "track_sequence"]
+
+
+@dataclass(frozen=True)
+class TrackerOptions:
+    """Options of the whole tracker."""
+
+    segment: SegmentOptions = field(default_factory=SegmentOptions)
+    filter: kalman.FilterOptions = field(default_factory=kalman.FilterOptions)
+    manager: ManagerOptions = field(default_factory=ManagerOptions)
+    roi: bool = True  # analyse only windows around predicted projections while tracking
+    roi_sigma: float = 4.0  # half window size in innovation standard deviations
+    roi_margin_px: float = 16.0  # added to the half window [px]
+    full_frame_every: int = 8  # while tracking in ROI mode, a full-frame search every n frames
+    axis_radius_px: float = 40.0  # orientation: half window of pixels for the image axis
+    sync_tolerance_s: float = 1e-4  # cameras within this are one synchronous instant [s]
+
+    def __post_init__(self) -> None:
+        if self.full_frame_every < 1:
+            raise ValueError(f"full_frame_every: expected >= 1, got {self.full_frame_every}")
+        if not self.roi_sigma > 0 or self.roi_margin_px < 0:
+            raise ValueError("roi_sigma, roi_margin_px: expected > 0 and >= 0")
+
+
+@dataclass(frozen=True)
+class FrameSet:
+    """One frame per camera (None where a camera delivered none) and their timestamps.
+
+    Attributes
+    ----------
+    times : ndarray of shape (C,)
+        Capture times [s]; NaN where a camera has no frame.
+    images : tuple of ndarray or None
+        BGR (H, W, 3) or raw Bayer (H, W) uint8 frames.
+    """
+
+    times: NDArray[np.float64]
+    images: tuple[NDArray[np.uint8] | None, ...]
+
+    def __post_init__(self) -> None:
+        times = np.asarray(self.times, dtype=np.float64).ravel()
+        images = tuple(self.images)
+        if times.shape[0] != len(images):
+            raise ValueError(f"times: expected {len(images)} values, got {times.shape[0]}")
+        times = np.where([im is None for im in images], np.nan, times)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "images", images)
+
+
+class FrameSource(Protocol):
+    """Anything that yields :class:`FrameSet` in time order (a folder, a video, a simulator)."""
+
+    def __iter__(self) -> Iterator[FrameSet]: ...
+
+
+@dataclass(frozen=True)
+class FramePrediction:
+    """The hit prediction after one frame set."""
+
+    t: float  # time of the frame set [s]
+    impact: Impact | NoImpact  # the primary trajectory's predicted hit, or why there is none
+    track_id: int | None  # the primary trajectory
+    tracks: tuple[TrackReport, ...]  # every trajectory
+    detections: tuple[Detections | None, ...]  # per camera
+    outliers: int = 0  # associated measurements rejected by the gate
+    skipped: str = ""  # non-empty: the frame set was not used, and why
+
+    def to_dict(self) -> dict:
+        d = {"t": self.t, "track": self.track_id, "skipped": self.skipped,
+             "outliers": self.outliers,
+             "detections": [None if det is None else det.uv.tolist() for det in
+                            self.detections],
+             "tracks": [{"id": tr.id, "confirmed": tr.confirmed, "x": tr.x.tolist(),
+                         "impact": tr.impact.to_dict()} for tr in self.tracks]}
+        d["impact"] = self.impact.to_dict()
+        return d
+
+    def describe(self) -> str:
+        """One line for people."""
+        head = f"t={self.t:.4f} s"
+        if self.skipped:
+            return f"{head} skipped: {self.skipped}"
+        imp = self.impact
+        if not imp:
+            return f"{head} no prediction: {imp.reason}"
+        sx, sy = np.sqrt(np.diag(imp.cov_board))
+        return (f"{head} track {self.track_id}: hit ({imp.hit_board[0] * 100:+.1f}, "
+                f"{imp.hit_board[1] * 100:+.1f}) cm +- ({sx * 100:.1f}, {sy * 100:.1f}) cm "
+                f"in {imp.time_to_impact * 1000:.0f} ms"
+                + ("" if imp.on_board else " (off the board)"))
+
+
+class Tracker:
+    """Frames to hit predictions (a ``step()`` / ``run()`` automaton).
+
+    Parameters
+    ----------
+    rig : sensorimotor.camera.CameraRig
+    board : Board
+    options : TrackerOptions
+    """
+
+    def __init__(self, rig, board: Board, options: TrackerOptions | None = None) -> None:
+        self.options = options or TrackerOptions()
+        self.rig = rig
+        self.board = board
+        self.manager = TrajectoryManager(rig, board, self.options.filter, self.options.manager)
+        self.frames = 0
+
+    def _windows(self, t: float, camera: int) -> list[tuple[int, int, int, int]]:
+        opt = self.options
+        out = []
+        m = self.manager
+        geom = m.geom[camera]
+        cam = self.rig.cameras[camera]
+        for tr in m.tracks:
+            x, P, _ = kalman.predict(tr.x, tr.P, max(t - tr.t, 0.0), m.g,
+                                     m.fopt.accel_noise, m.fopt.drag_per_m)
+            pc = geom.R @ x[:3] + geom.t
+            if pc[2] <= 1e-3:
+                continue
+            uv = cam.project(pc[None])[0]
+            if not np.all(np.isfinite(uv)):
+                continue
+            _, H, R = kalman.pinhole_rows([geom], np.zeros((1, 2)), x, m.fopt.pixel_sigma_px,
+                                         m.fopt.point_sigma_m)
+            S = H @ P @ H.T + R
+            half = opt.roi_sigma * np.sqrt(np.max(np.linalg.eigvalsh(S))) + opt.roi_margin_px
+            half = min(half, max(cam.image_size))
+            out.append((int(uv[0] - half), int(uv[1] - half), int(uv[0] + half) + 1,
+                        int(uv[1] + half) + 1))
+        return out
+
+    def _detect(self, image: NDArray[np.uint8], t: float, camera: int, full: bool
+                ) -> Detections:
+        sopt = self.options.segment
+        if full:
+            return detect_darts(image, sopt)
+        dets = [detect_darts(image, sopt, roi=w) for w in self._windows(t, camera)]
+        if len(dets) == 1:
+            return dets[0]
+        uv = np.concatenate([d.uv for d in dets]) if dets else np.zeros((0, 2))
+        cnt = np.concatenate([d.count for d in dets]) if dets else np.zeros(0, np.int64)
+        keep = []  # overlapping windows can find a dart twice
+        for k in range(uv.shape[0]):
+            if all(np.linalg.norm(uv[k] - uv[j]) > sopt.separation_px for j in keep):
+                keep.append(k)
+        mask = dets[0].mask if dets else np.zeros((0, 0), np.uint8)
+        off = dets[0].offset if dets else (0, 0)
+        return Detections(uv[keep], cnt[keep], mask, off)
+
+    def _observation(self, det: Detections, image, roi_used: bool) -> CameraObservation:
+        if not self.options.manager.orientation or len(det) == 0:
+            return CameraObservation(det.uv)
+        axes = []
+        for uv in det.uv:
+            if roi_used:  # the mask of one window: redo the axis on a local segmentation
+                r = self.options.axis_radius_px
+                local = detect_darts(image, self.options.segment,
+                                     roi=(uv[0] - r, uv[1] - r, uv[0] + r + 1, uv[1] + r + 1))
+                axes.append(image_axis(local.mask, local.offset, uv, r))
+            else:
+                axes.append(image_axis(det.mask, det.offset, uv, self.options.axis_radius_px))
+        return CameraObservation(det.uv, np.array(axes).reshape(-1, 2))
+
+    def step(self, frames: FrameSet) -> FramePrediction:
+        """Segment the frame set, update the trajectories, predict the hit."""
+        C = len(self.rig)
+        if len(frames.images) != C:
+            raise ValueError(f"frames: expected {C} images, got {len(frames.images)}")
+        present = np.isfinite(frames.times)
+        if not present.any():
+            return self._result(float("nan"), None, (None,) * C, "no frame from any camera")
+        t_ref = float(np.nanmax(frames.times))
+        self.frames += 1
+        full = (not self.options.roi or not self.manager.tracks
+                or self.frames % self.options.full_frame_every == 0)
+        dets: list[Detections | None] = [None] * C
+        obs: list[CameraObservation | None] = [None] * C
+        for c in range(C):
+            if present[c]:
+                dets[c] = self._detect(frames.images[c], float(frames.times[c]), c, full)
+                obs[c] = self._observation(dets[c], frames.images[c], not full)
+        times = frames.times[present]
+        result = None
+        if float(times.max() - times.min()) <= self.options.sync_tolerance_s:
+            result = self.manager.step(float(np.mean(times)), obs)
+        else:  # unsynchronised: one camera (or group) after the other
+            order = np.argsort(np.where(present, frames.times, np.inf))
+            for c in order[:int(present.sum())]:
+                single = [obs[c] if i == c else None for i in range(C)]
+                result = self.manager.step(float(frames.times[c]), single)
+        return self._result(t_ref, result, tuple(dets), "")
+
+    def _result(self, t: float, result: StepResult | None, dets, skipped: str
+                ) -> FramePrediction:
+        if result is None:
+            return FramePrediction(t, NoImpact(skipped or "no frame"), None, (), dets,
+                                   skipped=skipped)
+        prim = result.primary
+        if prim is not None:
+            impact: Impact | NoImpact = prim.impact
+        elif result.skipped:
+            impact = NoImpact(result.skipped)
+        elif any(tr.confirmed for tr in result.tracks):
+            why = [tr.impact.reason for tr in result.tracks if tr.confirmed and not tr.impact]
+            impact = NoImpact(why[0] if why else "no confirmed trajectory")
+        else:
+            impact = NoImpact("no confirmed trajectory")
+        return FramePrediction(result.t, impact, None if prim is None else prim.id,
+                               result.tracks, dets, result.rejected, result.skipped)
+
+    def run(self, source: Iterable[FrameSet],
+            callback: Callable[[FramePrediction], None] | None = None
+            ) -> list[FramePrediction]:
+        """Step through every frame set of ``source``; ``callback`` sees each prediction."""
+        out = []
+        for frames in source:
+            pred = self.step(frames)
+            if callback is not None:
+                callback(pred)
+            out.append(pred)
+        return out
+
+
+def track_sequence(source: Iterable[FrameSet], rig, board: Board,
+                   options: TrackerOptions | None = None,
+                   callback: Callable[[FramePrediction], None] | None = None
+                   ) -> list[FramePrediction]:
+    """Track every frame set of ``source`` with a fresh :class:`Tracker`."""
+    return Tracker(rig, board, options).run(source, callback)
