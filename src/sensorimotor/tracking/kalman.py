@@ -50,6 +50,7 @@ __all__ = [
     "update",
 ]
 
+Array = NDArray[np.float64]
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
 
 
@@ -252,8 +253,7 @@ def point_rows(point: NDArray[np.float64], cov: NDArray[np.float64], x: NDArray[
 
 
 def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[np.float64],
-               sigma_px: float, sigma_m: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                         NDArray[np.float64]]:
+               sigma_px: float, sigma_m: float = 0.0) -> tuple[Array, Array, Array]:
     """Two plane rows per camera from undistorted normalised measurements ``xy`` (C, 2).
 
     Camera ``i`` with world-to-camera rotation rows ``r1, r2, r3`` and centre ``c`` measures
@@ -287,8 +287,7 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
 
 
 def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray[np.float64],
-                 sigma_px: float, sigma_m: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                           NDArray[np.float64]]:
+                 sigma_px: float, sigma_m: float = 0.0) -> tuple[Array, Array, Array]:
     """Extended-Kalman rows on undistorted pixels ``uv`` (C, 2) through the pinhole model.
 
     ``h(p) = f * (X / Z, Y / Z) + c`` with ``(X, Y, Z) = R p + t``; its Jacobian is
@@ -319,7 +318,7 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
 
 
 def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_px: float,
-                     sigma_m: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+                     sigma_m: float = 0.0) -> tuple[Array, Array, float]:
     """The point nearest to the viewlines of normalised measurements ``xy`` (C, 2), C >= 2.
 
     For two cameras this is the midpoint of the shortest segment between the viewlines

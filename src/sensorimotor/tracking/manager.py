@@ -412,7 +412,8 @@ class TrajectoryManager:
                     flat = np.where(ok, gap, np.inf)
                     r, c = np.unravel_index(int(np.argmin(flat)), flat.shape)
                     meas = np.array([xy[a][ka[r]], xy[b][kb[c]]])
-                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma, self.fopt.point_sigma_m)
+                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma,
+                                                            self.fopt.point_sigma_m)
                     if (np.all(np.isfinite(point)) and self.board.signed_distance(point)[0] > 0
                             and not self._near_track(point)):
                         self._spawn(t, point, cov)
