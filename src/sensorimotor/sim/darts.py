@@ -54,6 +54,7 @@ __all__ = [
     "render_frame",
     "sample_throw",
     "simulate_sequence",
+    "simulate_throws",
 ]
 
 GRAVITY = np.array([0.0, -STANDARD_GRAVITY, 0.0])
@@ -560,3 +561,20 @@ def analytic_observations(rng: np.random.Generator, seq: DartSequence, *,
             row.append(CameraObservation(uv=uv_arr, axis_uv=ax_arr))
         out.append(row)
     return out
+
+
+def simulate_throws(rng: np.random.Generator, *, n_cameras: int = 2, n_darts: int = 1,
+                    wobble: bool = False, clutter: int = 0, fps: float = 200.0,
+                    render: bool = True, stagger_s: tuple[float, float] = (0.05, 0.15)
+                    ) -> DartSequence:
+    """One benchmark condition's sequence: a varied rig, ``n_darts`` throws (released
+    ``stagger_s`` apart), wobbling or not, ``clutter`` dart-coloured objects per camera."""
+    opts = RenderOptions(fps=fps, clutter=clutter)
+    scene = make_scene(rng, n_cameras, opts)
+    topt = ThrowOptions(wobble_rad=(0.08, 0.2) if wobble else (0.0, 0.0))
+    throws = []
+    t0 = 0.0
+    for _ in range(n_darts):
+        throws.append(sample_throw(rng, topt, scene.board, t0))
+        t0 += rng.uniform(*stagger_s)
+    return simulate_sequence(rng, scene, throws, opts, render=render)
