@@ -358,7 +358,7 @@ def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_
         info += M / (s * s)
         dist2 += float(w @ M @ w)
     cov = np.linalg.inv(info) + np.eye(3) * sigma_m ** 2
-    gap = 2.0 * np.sqrt(dist2 / len(cams))  # two cameras: exactly the segment length
+    gap = 2.0 * np.sqrt(max(dist2, 0.0) / len(cams))  # two cameras: exactly the segment length
     return point, cov, gap
 
 

@@ -1,0 +1,307 @@
+"""Kalman filter, impact prediction, smoother, manager and orientation on exact and noisy data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sensorimotor.sim import darts as sd
+from sensorimotor.tracking import kalman as kf
+from sensorimotor.tracking.impact import Board, NoImpact, predict_impact
+from sensorimotor.tracking.manager import CameraObservation, ManagerOptions, TrajectoryManager
+from sensorimotor.tracking.orientation import axis_from_views, image_axis
+from sensorimotor.tracking.smoother import rts_smooth
+
+G = sd.GRAVITY
+BOARD = sd.dart_board()
+
+
+def _ballistic(p0, v0, t):
+    t = np.asarray(t)[:, None]
+    return p0 + v0 * t + 0.5 * G * t * t, v0 + G * t
+
+
+def _throw(rng, drag=0.0, wobble=0.0):
+    return sd.sample_throw(rng, sd.ThrowOptions(drag_per_m=drag, wobble_rad=(wobble, wobble)))
+
+
+def test_predict_is_exact_for_a_ballistic_particle():
+    p0, v0 = np.array([0.1, 0.2, 2.5]), np.array([0.3, 1.5, -6.0])
+    x, P = np.concatenate([p0, v0]), np.eye(6)
+    t = 0.0
+    for dt in [0.004, 0.0061, 0.005, 0.0123]:  # variable time steps
+        x, P, _ = kf.predict(x, P, dt, G, 0.0)
+        t += dt
+    p, v = _ballistic(p0, v0, [t])
+    np.testing.assert_allclose(x, np.concatenate([p[0], v[0]]), atol=1e-12)
+
+
+def test_impact_closed_form_matches_the_parabola():
+    p0, v0 = np.array([0.1, 0.2, 2.5]), np.array([0.3, 1.5, -6.0])
+    imp = predict_impact(np.concatenate([p0, v0]), np.eye(6) * 1e-6, BOARD, G)
+    assert imp
+    tau = imp.time_to_impact
+    p, _ = _ballistic(p0, v0, [tau])
+    assert abs(p[0, 2]) < 1e-12  # on the plane z = 0
+    np.testing.assert_allclose(imp.hit_world, p[0], atol=1e-12)
+    np.testing.assert_allclose(imp.hit_board, [p[0, 0], p[0, 1]], atol=1e-12)
+    # first-order covariance against a Monte-Carlo spread
+    rng = np.random.default_rng(0)
+    P = np.diag([1e-4, 1e-4, 1e-4, 1e-2, 1e-2, 1e-2])
+    imp = predict_impact(np.concatenate([p0, v0]), P, BOARD, G)
+    xs = rng.multivariate_normal(np.concatenate([p0, v0]), P, 4000)
+    hits = np.array([predict_impact(x, P, BOARD, G).hit_board for x in xs])
+    np.testing.assert_allclose(np.cov(hits.T), imp.cov_board, rtol=0.1, atol=1e-4)
+
+
+def test_impact_with_drag_matches_the_simulator():
+    rng = np.random.default_rng(3)
+    th = _throw(rng, drag=0.008)
+    t_hit, hit = sd.impact_truth(th, BOARD)
+    imp = predict_impact(np.concatenate([th.p0, th.v0]), np.eye(6) * 1e-8, BOARD, G,
+                         drag_per_m=0.008, drag_step_s=0.002)
+    assert np.linalg.norm(imp.hit_world - hit) < 1e-3
+    assert abs(imp.time_to_impact - (t_hit - th.t0)) < 1e-3
+
+
+def test_no_impact_values():
+    P = np.eye(6)
+    away = predict_impact(np.array([0, 0, 2.0, 0, 0, 5.0]), P, BOARD, G)
+    assert not away and "away" in away.reason
+    behind = predict_impact(np.array([0, 0, -0.1, 0, 0, -5.0]), P, BOARD, G)
+    assert isinstance(behind, NoImpact) and "behind" in behind.reason
+    nan = predict_impact(np.array([np.nan, 0, 2.0, 0, 0, -5.0]), P, BOARD, G)
+    assert not nan and "finite" in nan.reason
+    far = predict_impact(np.array([0, 0, 50.0, 0, 0, -1.0]), P, BOARD, G, horizon_s=2.0)
+    assert not far and "within" in far.reason
+
+
+def _exact_observations(rig, th, times, noise=0.0, rng=None):
+    com, _, _ = sd.flight(th, times)
+    obs = []
+    for k in range(len(times)):
+        row = []
+        for c in range(len(rig)):
+            uv = rig.project(c, com[k:k + 1])
+            if noise:
+                uv = uv + rng.normal(0, noise, uv.shape)
+            row.append(CameraObservation(uv))
+        obs.append(row)
+    return com, obs
+
+
+@pytest.mark.parametrize("method", ["triangulate", "planes", "pinhole"])
+def test_noise_free_filter_reproduces_path_and_hit(method):
+    rng = np.random.default_rng(1)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    t_hit, hit = sd.impact_truth(th, BOARD)
+    times = np.arange(0.0, 0.2, 0.005)
+    com, obs = _exact_observations(rig, th, times)
+    fopt = kf.FilterOptions(accel_noise=0.0, pixel_sigma_px=1e-3, point_sigma_m=0.0,
+                            gate_probability=1.0)
+    m = TrajectoryManager(rig, BOARD, fopt, ManagerOptions(method=method, min_speed=0.0))
+    for t, row in zip(times, obs, strict=True):
+        res = m.step(float(t), row)
+    tr = res.primary
+    assert tr is not None and len(res.tracks) == 1
+    np.testing.assert_allclose(tr.x[:3], com[-1], atol=2e-5)
+    assert np.linalg.norm(tr.impact.hit_world - hit) < 1e-4
+    assert abs(tr.impact.time_to_impact - (t_hit - times[-1])) < 1e-4
+
+
+def test_plane_rows_and_triangulation_agree_on_noise_free_data():
+    rng = np.random.default_rng(5)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    times = np.arange(0.0, 0.15, 0.005)
+    _, obs = _exact_observations(rig, th, times)
+    fopt = kf.FilterOptions(pixel_sigma_px=0.5, point_sigma_m=0.0)
+    states = {}
+    for method in ("triangulate", "planes"):
+        m = TrajectoryManager(rig, BOARD, fopt, ManagerOptions(method=method))
+        for t, row in zip(times, obs, strict=True):
+            res = m.step(float(t), row)
+        states[method] = res.tracks[0].x
+    np.testing.assert_allclose(states["triangulate"], states["planes"], atol=2e-3)
+
+
+@pytest.mark.parametrize("method", ["planes", "pinhole"])
+def test_single_camera_updates_converge(method):
+    rng = np.random.default_rng(7)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    t_hit, hit = sd.impact_truth(th, BOARD)
+    times = np.arange(0.0, t_hit - 0.08, 0.005)
+    com, obs = _exact_observations(rig, th, times, noise=0.3, rng=rng)
+    fopt = kf.FilterOptions(point_sigma_m=0.0, pixel_sigma_px=0.3)
+    geom = kf.camera_geometry(rig)
+    x, P = kf.initial_state(com[0] + [0.03, -0.02, 0.15], np.eye(3) * 0.2 ** 2, fopt)
+    first = predict_impact(x, P, BOARD, G)
+    for k in range(1, len(times)):
+        x, P, _ = kf.predict(x, P, times[k] - times[k - 1], G, fopt.accel_noise)
+        c = k % 2  # only one camera per frame, alternating (as with unsynchronised cameras)
+        uv = obs[k][c].uv
+        if method == "planes":
+            res, H, R = kf.plane_rows([geom[c]], kf.normalize_pixels(rig.cameras[c], uv), x,
+                                      fopt.pixel_sigma_px)
+        else:
+            upx = kf.normalize_pixels(rig.cameras[c], uv) * geom[c].f + geom[c].c
+            res, H, R = kf.pinhole_rows([geom[c]], upx, x, fopt.pixel_sigma_px)
+        up = kf.update(x, P, res, H, R, kf.gate_threshold(2, 0.9999))
+        x, P = up.x, up.P
+    imp = predict_impact(x, P, BOARD, G)
+    err = np.linalg.norm(imp.hit_board - BOARD.to_board(hit)[0])
+    assert err < 0.01
+    assert np.trace(imp.cov_board) < 0.1 * np.trace(first.cov_board if first else np.eye(2))
+
+
+def test_gate_rejects_a_planted_outlier():
+    x = np.array([0, 0, 2.0, 0, 0, -6.0])
+    P = np.eye(6) * 1e-4
+    res, H, R = kf.point_rows(np.array([0.0, 0.0, 2.0]), np.eye(3) * 1e-6, x)
+    ok = kf.update(x, P, res, H, R, kf.gate_threshold(3, 0.9999))
+    assert ok.accepted and ok.nis < 1
+    res, H, R = kf.point_rows(np.array([0.0, 0.2, 2.0]), np.eye(3) * 1e-6, x)
+    bad = kf.update(x, P, res, H, R, kf.gate_threshold(3, 0.9999))
+    assert not bad.accepted and bad.nis > 100
+    np.testing.assert_array_equal(bad.x, x)
+    nan = kf.update(x, P, np.array([np.nan, 0, 0]), H, R, 10.0)
+    assert not nan.accepted
+
+
+def test_manager_rejects_outlier_inside_a_track():
+    rng = np.random.default_rng(2)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    times = np.arange(0.0, 0.2, 0.005)
+    com, obs = _exact_observations(rig, th, times, noise=0.3, rng=rng)
+    obs[25] = [CameraObservation(o.uv + [0.0, 40.0]) for o in obs[25]]  # planted outlier
+    m = TrajectoryManager(rig, BOARD)
+    rejected = 0
+    for t, row in zip(times, obs, strict=True):
+        res = m.step(float(t), row)
+        rejected += res.rejected
+    # not used: the gate of the association already refuses it (no update counted)
+    assert res.primary is not None
+    assert np.linalg.norm(res.primary.x[:3] - com[-1]) < 0.01
+
+
+def test_manager_recovers_from_a_false_first_measurement():
+    rng = np.random.default_rng(4)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    t_hit, hit = sd.impact_truth(th, BOARD)
+    times = np.arange(0.0, t_hit - 0.1, 0.005)
+    com, obs = _exact_observations(rig, th, times, noise=0.3, rng=rng)
+    # the first frame holds only a false measurement: a point 0.3 m beside the dart
+    false = com[0] + [0.3, 0.1, -0.2]
+    obs[0] = [CameraObservation(rig.project(c, false[None])) for c in range(2)]
+    m = TrajectoryManager(rig, BOARD)
+    first_ids = None
+    for k, (t, row) in enumerate(zip(times, obs, strict=True)):
+        res = m.step(float(t), row)
+        if k == 0:
+            first_ids = {tr.id for tr in res.tracks}
+    assert first_ids  # the false measurement did start a trajectory ...
+    prim = res.primary
+    assert prim is not None and prim.id not in first_ids  # ... but the dart got its own
+    assert np.linalg.norm(prim.impact.hit_world - hit) < 0.01
+
+
+def test_manager_bad_input_values():
+    rng = np.random.default_rng(6)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    times = np.arange(0.0, 0.1, 0.005)
+    _, obs = _exact_observations(rig, th, times)
+    m = TrajectoryManager(rig, BOARD)
+    m.step(0.0, obs[0])
+    m.step(0.005, obs[1])
+    assert m.step(0.005, obs[2]).skipped == "duplicate timestamp"
+    assert m.step(0.001, obs[2]).skipped == "timestamp out of order"
+    assert m.step(float("nan"), obs[2]).skipped
+    # a camera drops out: the other one still updates (plane rows)
+    res = m.step(0.010, [obs[2][0], None])
+    assert res.used == 1
+    # NaN detections are ignored
+    res = m.step(0.015, [CameraObservation(np.array([[np.nan, 1.0]])), obs[3][1]])
+    assert res.used == 1
+    with pytest.raises(ValueError, match="observations"):
+        m.step(0.02, [None])
+    # a dart that never appears: no trajectory, no prediction
+    m2 = TrajectoryManager(rig, BOARD)
+    for t in times:
+        res = m2.step(float(t), [CameraObservation(np.zeros((0, 2))), None])
+    assert res.primary is None and not res.tracks
+
+
+def test_rts_smoother_keeps_gravity_and_beats_the_filter():
+    rng = np.random.default_rng(8)
+    p0, v0 = np.array([0.0, 0.2, 2.5]), np.array([0.1, 1.5, -6.0])
+    times = np.cumsum(rng.uniform(0.004, 0.006, 60))
+    times -= times[0]
+    truth, vel = _ballistic(p0, v0, times)
+    q = 0.01
+    x, P = kf.initial_state(truth[0] + rng.normal(0, 0.003, 3), np.eye(3) * 0.003 ** 2,
+                            kf.FilterOptions())
+    xs, Ps = [], []
+    for k, t in enumerate(times):
+        if k:
+            x, P, _ = kf.predict(x, P, t - times[k - 1], G, q)
+        res, H, R = kf.point_rows(truth[k] + rng.normal(0, 0.003, 3), np.eye(3) * 0.003 ** 2, x)
+        up = kf.update(x, P, res, H, R)
+        x, P = up.x, up.P
+        xs.append(x)
+        Ps.append(P)
+    xs, Ps = np.array(xs), np.array(Ps)
+    xsm, _ = rts_smooth(xs, Ps, times, G, q)
+    err_f = np.linalg.norm(xs[:, 3:] - vel, axis=1)[5:].mean()
+    err_s = np.linalg.norm(xsm[:, 3:] - vel, axis=1)[5:].mean()
+    assert err_s < 0.5 * err_f
+    # dropping the gravity input (as filterpy's smoother does) biases the result
+    xsm0, _ = rts_smooth(xs, Ps, times, np.zeros(3), q)
+    assert np.linalg.norm(xsm0[:, :3] - truth, axis=1).mean() > \
+        2 * np.linalg.norm(xsm[:, :3] - truth, axis=1).mean()
+    with pytest.raises(ValueError, match="times"):
+        rts_smooth(xs, Ps, times[::-1], G, q)
+
+
+def test_axis_from_two_views():
+    rng = np.random.default_rng(9)
+    rig = sd.dart_rig(2, rng)
+    p = np.array([0.05, 0.1, 1.2])
+    axis = np.array([0.2, 0.3, -1.0])
+    axis /= np.linalg.norm(axis)
+    ra, rb = [], []
+    for c in range(2):
+        for pt, lst in ((p, ra), (p + 0.05 * axis, rb)):
+            lst.append(pt - rig.center(c))
+    got = axis_from_views(np.stack([rig.center(0), rig.center(1)]), np.array(ra),
+                          np.array(rb))
+    assert abs(abs(got @ axis) - 1) < 1e-9
+    # one view cannot fix the axis
+    assert np.isnan(axis_from_views(rig.center(0)[None], np.array(ra[:1]),
+                                    np.array(rb[:1]))).all()
+
+
+def test_image_axis_of_a_bar():
+    mask = np.zeros((60, 60), np.uint8)
+    for s in np.linspace(-15, 15, 200):
+        mask[int(30 + 0.5 * s), int(30 + s)] = 1
+    d = image_axis(mask, (0, 0), np.array([30.0, 30.0]), 25)
+    assert abs(abs(d @ (np.array([1, 0.5]) / np.hypot(1, 0.5))) - 1) < 1e-2
+    blob = np.zeros((60, 60), np.uint8)
+    blob[25:35, 25:35] = 1
+    assert np.isnan(image_axis(blob, (0, 0), np.array([30.0, 30.0]))).all()
+
+
+def test_options_validation():
+    with pytest.raises(ValueError, match="method"):
+        ManagerOptions(method="magic")
+    with pytest.raises(ValueError, match="gravity"):
+        kf.FilterOptions(gravity=(0, np.nan, 0))
+    with pytest.raises(ValueError, match="normal"):
+        Board(point=np.zeros(3), normal=np.zeros(3), up=np.array([0, 1.0, 0]))
+    with pytest.raises(ValueError, match="up"):
+        Board(point=np.zeros(3), normal=np.array([0, 1.0, 0]), up=np.array([0, 2.0, 0]))

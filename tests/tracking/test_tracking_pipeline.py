@@ -1,0 +1,185 @@
+"""End to end on rendered throws; the command line; bad files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sensorimotor.cli import main
+from sensorimotor.sim import darts as sd
+from sensorimotor.tracking.io import FolderSource, load_board, load_timestamps
+from sensorimotor.tracking.pipeline import FrameSet, Tracker, TrackerOptions
+from sensorimotor.tracking.segment import SegmentOptions, detect_darts
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    rng = np.random.default_rng(11)
+    return sd.simulate_throws(rng, n_cameras=2, clutter=2)
+
+
+def test_rendered_detections_near_the_tail(rendered):
+    seq = rendered
+    opt = SegmentOptions(bayer_pattern=seq.options.bayer_pattern)
+    errs = []
+    for k in range(0, len(seq.frames), 4):
+        raw = seq.frames[k][0]
+        if raw is None:
+            continue
+        truth = seq.scene.rig.project(0, seq.darts[0].tail[k:k + 1])[0]
+        if not seq.scene.rig.cameras[0].in_image(truth[None], 10)[0] or \
+                seq.darts[0].throw.t0 > seq.times[k, 0]:
+            continue
+        det = detect_darts(raw, opt)
+        assert len(det) >= 1
+        errs.append(np.min(np.linalg.norm(det.uv - truth, axis=1)))
+    assert len(errs) > 5
+    assert np.median(errs) < 2.0
+
+
+@pytest.mark.parametrize("roi", [True, False])
+def test_rendered_throw_hit_within_3_cm(rendered, roi):
+    seq = rendered
+    tracker = Tracker(seq.scene.rig, seq.scene.board, TrackerOptions(
+        segment=SegmentOptions(bayer_pattern=seq.options.bayer_pattern), roi=roi))
+    preds = tracker.run(FrameSet(seq.times[k], tuple(seq.frames[k]))
+                        for k in range(len(seq.frames)))
+    good = [p for p in preds if p.impact]
+    assert good
+    err = np.linalg.norm(good[-1].impact.hit_board - seq.darts[0].hit_board)
+    assert err < 0.03
+    assert "hit" in good[-1].describe()
+    json.dumps(good[-1].to_dict())
+
+
+def test_unsynchronised_cameras_still_track():
+    rng = np.random.default_rng(12)
+    scene = sd.make_scene(rng, 2, sd.RenderOptions())
+    th = sd.sample_throw(rng, sd.ThrowOptions(), scene.board)
+    opts = sd.RenderOptions(camera_offset_s=(0.0, 0.0021))
+    seq = sd.simulate_sequence(rng, scene, [th], opts, render=False)
+    obs = sd.analytic_observations(rng, seq)
+    from sensorimotor.tracking.manager import TrajectoryManager
+
+    m = TrajectoryManager(scene.rig, scene.board)
+    last = None
+    for k, row in enumerate(obs):
+        for c in np.argsort(seq.times[k]):
+            if np.isfinite(seq.times[k, c]):
+                res = m.step(float(seq.times[k, c]), [row[i] if i == c else None
+                                                      for i in range(2)])
+                if res.primary is not None:
+                    last = res.primary
+    assert last is not None
+    assert np.linalg.norm(last.impact.hit_board - seq.darts[0].hit_board) < 0.02
+
+
+def test_tracker_no_frames_and_wrong_count():
+    rig = sd.dart_rig(2)
+    tr = Tracker(rig, sd.dart_board())
+    pred = tr.step(FrameSet(np.array([np.nan, np.nan]), (None, None)))
+    assert not pred.impact and pred.skipped
+    with pytest.raises(ValueError, match="frames"):
+        tr.step(FrameSet(np.array([0.0]), (None,)))
+
+
+def test_cli_sim_and_track(tmp_path, capsys):
+    out = tmp_path / "seq"
+    assert main(["sim", "throw", "--out", str(out), "--seed", "3", "--fps", "150"]) == 0
+    for name in ("rig.yaml", "board.yaml", "timestamps.csv", "truth.json", "cam0", "cam1"):
+        assert (out / name).exists()
+    assert main(["sim", "throw", "--out", str(out)]) == 2  # no overwrite without --force
+    assert "--force" in capsys.readouterr().err
+    truth = json.loads((out / "truth.json").read_text())["darts"][0]["hit_board"]
+    capsys.readouterr()
+    code = main(["track", "--rig", str(out / "rig.yaml"), "--board", str(out / "board.yaml"),
+                 "--cam", str(out / "cam0"), str(out / "cam1"), "--json"])
+    assert code == 0
+    lines = [json.loads(s) for s in capsys.readouterr().out.splitlines()]
+    times = load_timestamps(out / "timestamps.csv", 2)
+    assert len(lines) == times.shape[0]  # one prediction per frame
+    hits = [ln["impact"]["hit_board"] for ln in lines if "hit_board" in ln["impact"]]
+    assert hits and np.linalg.norm(np.array(hits[-1]) - truth) < 0.03
+
+
+def test_cli_udp(tmp_path):
+    import socket
+
+    out = tmp_path / "seq"
+    main(["sim", "throw", "--out", str(out), "--seed", "4", "--fps", "100"])
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(5)
+    port = sock.getsockname()[1]
+    code = main(["track", "--rig", str(out / "rig.yaml"), "--board", str(out / "board.yaml"),
+                 "--cam", str(out / "cam0"), str(out / "cam1"), "--udp", str(port)])
+    assert code == 0
+    msg = json.loads(sock.recv(65536))
+    assert "impact" in msg and "t" in msg
+    sock.close()
+
+
+def test_bad_files(tmp_path, capsys):
+    out = tmp_path / "seq"
+    main(["sim", "throw", "--out", str(out), "--seed", "5", "--fps", "100"])
+    base = ["track", "--rig", str(out / "rig.yaml"), "--board", str(out / "board.yaml"),
+            "--cam", str(out / "cam0"), str(out / "cam1")]
+    bad_rig = tmp_path / "bad_rig.yaml"
+    bad_rig.write_text("cameras: [1, 2\n")
+    bad_board = tmp_path / "bad_board.yaml"
+    bad_board.write_text("point: [0, 0]\nnormal: [0, 0, 1]\nup: [0, 1, 0]\n")
+    no_up = tmp_path / "no_up.yaml"
+    no_up.write_text("point: [0, 0, 0]\nnormal: [0, 0, 1]\n")
+    nan_board = tmp_path / "nan.yaml"
+    nan_board.write_text("point: [0, .nan, 0]\nnormal: [0, 0, 1]\nup: [0, 1, 0]\n")
+    order = tmp_path / "ts.csv"
+    order.write_text("0.0\n0.01\n0.005\n")
+    dup = tmp_path / "dup.csv"
+    dup.write_text("0.0 0.0\n0.01 0.01\n0.01 0.01\n")
+    cases = [
+        (["--rig", str(bad_rig)], "bad_rig"),
+        (["--board", str(bad_board)], "bad_board"),
+        (["--board", str(no_up)], "missing up"),
+        (["--board", str(nan_board)], "nan.yaml"),
+        (["--timestamps", str(order)], "out of order"),
+        (["--timestamps", str(dup)], "duplicate"),
+        (["--cam", str(out / "cam0")], "--cam"),
+        (["--cam", str(tmp_path / "nowhere"), str(out / "cam1")], "nowhere"),
+        (["--udp", "host:notaport"], "--udp"),
+    ]
+    for extra, needle in cases:
+        args = list(base)
+        for i in range(0, len(extra)):
+            if extra[i].startswith("--") and extra[i] in args:
+                j = args.index(extra[i])
+                # drop the old value(s) of this option
+                k = j + 1
+                while k < len(args) and not args[k].startswith("--"):
+                    k += 1
+                del args[j:k]
+        args += extra
+        capsys.readouterr()
+        assert main(args) == 2, extra
+        err = capsys.readouterr().err
+        assert needle in err and "Traceback" not in err, (extra, err)
+
+
+def test_io_helpers(tmp_path):
+    p = tmp_path / "b.json"
+    p.write_text(json.dumps({"point": [0, 0, 0], "normal": [0, 0, 2], "up": [0, 1, 0.1],
+                             "gravity": [0, -9.8, 0]}))
+    board, g = load_board(p)
+    assert np.allclose(board.normal, [0, 0, 1]) and abs(board.up @ board.normal) < 1e-12
+    assert np.allclose(g, [0, -9.8, 0])
+    ts = tmp_path / "t.csv"
+    ts.write_text("# comment\nframe,a,b\n0,0.0,0.001\n1,nan,0.006\n2,0.01,0.011\n")
+    t = load_timestamps(ts, 2)
+    assert t.shape == (3, 2) and np.isnan(t[1, 0])
+    with pytest.raises(ValueError, match="columns"):
+        load_timestamps(ts, 3)
+    folder = tmp_path / "empty"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="no image files"):
+        FolderSource([folder], np.zeros((1, 1)))
