@@ -38,8 +38,8 @@ from sensorimotor.cable.grasp import (
 from sensorimotor.cable.pipeline import CableEnd, CableGrasps, CableOptions, estimate_grasps
 from sensorimotor.cable.segment import (
     NoCable,
-    SegmentOptions,
     Segmentation,
+    SegmentOptions,
     as_bgr_uint8,
     background_score,
     binarize,

@@ -351,7 +351,7 @@ def fit_line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,
-                   noise_px: float = 0.5) -> tuple[np.ndarray, np.ndarray, float]:
+                   noise_px: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
     """Smoothing-spline tangent: cubic smoothing splines ``u(s)``, ``v(s)``.
 
     FITPACK's smoothing spline (Dierckx 1975, ``scipy.interpolate.splrep``) with the

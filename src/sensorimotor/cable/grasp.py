@@ -156,9 +156,51 @@ def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
         0.0 if off.size else float(t[-1]))
 
 
+def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 outside."""
+    h, w = image.shape
+    u, v = pts[:, 0], pts[:, 1]
+    u0 = np.floor(u).astype(np.intp)
+    v0 = np.floor(v).astype(np.intp)
+    fu, fv = u - u0, v - v0
+    out = np.zeros(len(pts))
+    ok = (u0 >= 0) & (v0 >= 0) & (u0 + 1 < w) & (v0 + 1 < h)
+    a, b, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
+    img = image.astype(np.float64, copy=False)
+    out[ok] = ((1 - fu) * (1 - fv) * img[b, a] + fu * (1 - fv) * img[b, a + 1]
+               + (1 - fu) * fv * img[b + 1, a] + fu * fv * img[b + 1, a + 1])
+    return out
+
+
+def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
+                reach: float) -> float:
+    """Refine where the cable ends along a ray: its last half-contrast crossing.
+
+    The plateau is the median score on the ray before ``reach - 2``; the tip is where
+    the score, sampled every 0.25 px up to ``reach + 2``, last falls below half of it
+    (linear interpolation), or ``reach`` where it never rises above.
+    """
+    t = np.arange(0.0, reach + 2.0, 0.25)
+    vals = _bilinear(score, origin + t[:, None] * direction)
+    inner = vals[t <= max(reach - 2.0, 0.5)]
+    if inner.size == 0:
+        return reach
+    half = 0.5 * float(np.median(inner))
+    above = np.flatnonzero(vals >= half)
+    if half <= 0 or above.size == 0:
+        return reach
+    i = int(above[-1])
+    if i + 1 >= len(t):
+        return reach
+    v0, v1 = vals[i], vals[i + 1]
+    f = (v0 - half) / (v0 - v1) if v0 != v1 else 0.0
+    return float(t[i] + f * (t[i + 1] - t[i]))
+
+
 def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    cable_width_px: float, cable_color: np.ndarray,
-                   options: GraspOptions | None = None) -> ConnectorEstimate:
+                   options: GraspOptions | None = None,
+                   score: np.ndarray | None = None) -> ConnectorEstimate:
     """Stage 4: the tip of one end and its connector, where one is seen.
 
     The last stretch of the centerline is resampled every pixel and re-centred across
@@ -180,6 +222,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     cable_color : ndarray of shape (3,)
         The cable's median BGR colour.
     options : GraspOptions, optional
+    score : ndarray of uint8, shape (H, W), optional
+        The contrast image the mask came from: the tip is then put at its half-contrast
+        crossing (sub-pixel, free of the mask's blur halo) instead of the mask's edge.
 
     Returns
     -------
@@ -189,7 +234,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     total = float(arc_length(from_end)[-1])
     search = min(opts.connector_search_px, 0.45 * total)
     pts, s, tan = resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
-    half = int(math.ceil(2.5 * cable_width_px)) + 2
+    half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
     normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     ok = np.isfinite(off)
@@ -218,13 +263,27 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         if s[last - 1] - s[first] + 1.0 < opts.min_connector_px or last >= len(smooth):
             first = last = 0
     found = last > first
-    # the end's axis: a line through the re-centred samples of the connector / the tip
+    # the end's axis: the direction of the plain cable just behind the connector (a
+    # plug is often nearly square, its own samples fix its axis poorly), through the
+    # connector's re-centred samples; for a bare end, the last two widths of cable
     if found:
         sel = np.arange(first, last)
+        behind = np.flatnonzero((s >= s[min(last, len(s) - 1)] + 1.0)
+                                & (s <= s[min(last, len(s) - 1)] + 3.0 * cable_width_px)
+                                & ok & ~flag)
     else:
         sel = np.flatnonzero(s <= max(2.0 * cable_width_px, 4.0))
+        behind = sel
     sel = sel[ok[sel]]
-    if sel.size >= 3:
+    if behind.size >= 3:
+        cb = centres[behind].mean(axis=0)
+        _, _, vt = np.linalg.svd(centres[behind] - cb, full_matrices=False)
+        axis = vt[0]
+        c = centres[sel].mean(axis=0) if sel.size else cb
+        if sel.size:  # the connector's samples fix the axis's position across
+            nrm = np.array([-axis[1], axis[0]])
+            c = cb + np.median((centres[sel] - cb) @ nrm) * nrm
+    elif sel.size >= 3:
         c = centres[sel].mean(axis=0)
         _, _, vt = np.linalg.svd(centres[sel] - c, full_matrices=False)
         axis = vt[0]
@@ -236,6 +295,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         axis = -axis
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
     reach = _march_mask(mask, base, axis, s[-1] + 2.0 * cable_width_px)
+    if score is not None:
+        reach = _edge_along(score, base, axis, reach)
     end = base + reach * axis
     if not found:
         return ConnectorEstimate(end, nothing, 0.0, "")
@@ -278,7 +339,7 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     s_grasp = min(s_grasp, total)
     lo, hi = s_grasp - opts.fit_radius_px, s_grasp + opts.fit_radius_px
     pts, s, tan = resample_polyline(from_end, opts.sample_spacing_px, (lo, hi))
-    half = int(math.ceil(1.5 * cable_width_px)) + 1
+    half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
     normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     good = np.isfinite(off) & (width <= 1.6 * cable_width_px + 1.0)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -27,8 +27,8 @@ from sensorimotor.cable.grasp import (
 )
 from sensorimotor.cable.segment import (
     NoCable,
-    SegmentOptions,
     Segmentation,
+    SegmentOptions,
     as_bgr_uint8,
     segment_cable,
 )
@@ -38,6 +38,7 @@ from sensorimotor.cable.trace import (
     arc_length,
     find_start,
     point_at_arc_length,
+    project_to_polyline,
     trace_cable,
 )
 
@@ -284,11 +285,23 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     width = float(np.median(plain)) if plain.size else seg.width_px
     colour = _cable_colour(bgr, trace.centerline)
     ends = []
+    line, widths, wide = trace.centerline, trace.widths, trace.wide
     for side in (0, 1):
-        from_end = trace.centerline if side == 0 else trace.centerline[::-1]
-        con = find_connector(seg.mask, bgr, from_end, width, colour, opts.grasp)
+        if side == 1:
+            line, widths, wide = line[::-1], widths[::-1], wide[::-1]
+        con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score)
+        # start the centerline at the refined tip
+        s_tip, _ = project_to_polyline(line, con.end_uv)
+        keep = arc_length(line) > s_tip + 0.5
+        if keep.sum() >= 1:
+            first = int(np.argmax(keep))
+            line = np.vstack([con.end_uv, line[keep]])
+            widths = np.concatenate([[widths[first]], widths[keep]])
+            wide = np.concatenate([[False], wide[keep]])
+        if trace.truncated[side] and con.found:  # a cut end shows no whole connector
+            con = replace(con, connector_uv=np.full(2, np.nan), length_px=0.0, cue="")
         s_ref = 0.5 * con.length_px if con.found else 0.0
-        got = grasp_tangent(seg.mask, from_end, s_ref + opts.grasp.grasp_distance_px, width,
+        got = grasp_tangent(seg.mask, line, s_ref + opts.grasp.grasp_distance_px, width,
                             opts.grasp, opts.tangent)
         if got is None:
             return NoCable(f"too few clean samples around the grasp point of end "
@@ -307,6 +320,8 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             closing_angle_deg=closing, tangent_method=tangent.method,
             fit_residual_px=tangent.residual_px, confidence=float(np.clip(confidence, 0, 1)),
             ellipse=tangent.ellipse, note=tangent.note, world=pose))
+    trace = replace(trace, centerline=line[::-1].copy(), widths=widths[::-1].copy(),
+                    wide=wide[::-1].copy())
     timings["grasp"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t0
     return CableGrasps(ends=(ends[0], ends[1]), trace=trace, segmentation=seg, width_px=width,

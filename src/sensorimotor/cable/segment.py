@@ -13,7 +13,7 @@ light, high light and gradients.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -23,10 +23,12 @@ __all__ = [
     "SegmentOptions",
     "Segmentation",
     "as_bgr_uint8",
+    "background_residues",
     "background_score",
     "binarize",
     "colour_score",
     "otsu_bimodality",
+    "score_image",
     "segment_cable",
     "select_cable",
 ]
@@ -54,20 +56,22 @@ class NoCable:
 class SegmentOptions:
     """Options of :func:`segment_cable`."""
 
-    methods: tuple[str, ...] = ("colour", "background", "otsu")  # binarisations to try,
+    methods: tuple[str, ...] = ("background", "colour", "otsu")  # binarisations to try,
     # in order, until one yields a cable (see :func:`binarize`)
     min_eta: float = 0.7  # least Otsu bimodality sigma_B^2/sigma_T^2 (0..1) to trust Otsu
     hysteresis: float = 0.5  # weak threshold as a share of Otsu's (colour scores only)
     noise_sigmas: float = 5.0  # ... but at least this many std above the table's mean
-    min_contrast: float = 12.0  # least grey-level gap between Otsu's class means (0..255)
+    min_contrast: float = 6.0  # least grey-level gap between Otsu's class means (0..255)
     max_foreground: float = 0.35  # largest share of the image the cable may cover (0..1)
     morph_per_px: float = 1.0 / 240.0  # morphology kernel side per pixel of min(H, W)
-    background_scale: int = 16  # down-sampling factor of the background model
-    background_kernel: int = 7  # median kernel of the background model, in down-sampled px
+    background_scale: int = 4  # down-sampling factor of the background model
+    background_kernel_per_px: float = 1 / 56  # its element side (down-sampled px) per
+    # pixel of min(H, W): wider than any cable or plug
     min_elongation: float = 5.0  # least length/width (P^2 / 4A) of a blob to be a cable
     min_length_px: float = 30.0  # least cable length (half the total perimeter), pixels
     several_ratio: float = 0.3  # another blob at least this share of the best's length
     # counts as a second cable
+    max_width_per_px: float = 1.0 / 15.0  # widest cable per pixel of min(H, W)
     max_candidates: int = 8  # largest blobs examined for elongation
 
     def __post_init__(self) -> None:
@@ -78,9 +82,8 @@ class SegmentOptions:
         for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
-        if self.background_scale < 1 or self.background_kernel < 3 \
-                or self.background_kernel % 2 == 0:
-            raise ValueError("background_scale must be >= 1 and background_kernel odd >= 3")
+        if self.background_scale < 1 or not self.background_kernel_per_px > 0:
+            raise ValueError("background_scale must be >= 1, background_kernel_per_px > 0")
         if not self.methods or any(m not in BINARIZE_METHODS for m in self.methods):
             raise ValueError(f"methods: must be a non-empty tuple of {BINARIZE_METHODS}, "
                              f"got {self.methods!r}")
@@ -108,6 +111,8 @@ class Segmentation:
         How many cable-like blobs (elongated, long) were seen; the longest is returned.
     bbox : tuple of int
         ``(u0, v0, width, height)`` of the chosen component.
+    score : ndarray of uint8, shape (H, W), or None
+        The cable's contrast image that was thresholded (high on the cable).
     """
 
     mask: np.ndarray
@@ -117,6 +122,7 @@ class Segmentation:
     method: str
     n_cables: int
     bbox: tuple[int, int, int, int]
+    score: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.mask.ndim != 2 or self.mask.dtype != np.bool_:
@@ -231,35 +237,74 @@ def colour_score(image: np.ndarray) -> np.ndarray:
     return cv2.max(cv2.max(b, g), r)
 
 
-def background_score(image: np.ndarray, scale: int = 16, kernel: int = 7) -> np.ndarray:
-    """How far each pixel's colour lies from a smooth model of the background.
+def background_residues(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 56
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """How far each pixel stands out, brighter and darker, from a background model.
 
-    The background is the median of the image down-sampled by ``scale`` over a
-    ``kernel`` window (wider than any cable, so the cable drops out), up-sampled again;
-    the score is the largest per-channel absolute difference. Uneven light, gradients
-    and soft shadows go into the model; the cable stands out whatever its polarity.
+    A morphological opening (which removes thin bright structures) and closing (thin
+    dark ones) of the image down-sampled by ``scale``, with a square element wider than
+    any cable or plug, remove the cable but keep every structure larger than the
+    element, step edges included: uneven light, gradients and hard-edged shadows go
+    into the models (the white and black top-hat transforms, Meyer 1979).
 
     Parameters
     ----------
     image : ndarray of uint8, shape (H, W, 3)
+    scale : int
+        Down-sampling factor of the models.
+    kernel_per_px : float
+        Element side, in down-sampled pixels, per pixel of ``min(H, W)``.
 
     Returns
     -------
-    ndarray of uint8, shape (H, W)
+    bright, dark : ndarray of uint8, shape (H, W)
+        The largest per-channel residue above the opening / below the closing.
     """
     h, w = image.shape[:2]
     small = cv2.resize(image, (max(1, w // scale), max(1, h // scale)),
                        interpolation=cv2.INTER_AREA)
-    k = min(kernel, 2 * (min(small.shape[:2]) // 2) - 1) if min(small.shape[:2]) >= 3 else 1
-    model = cv2.medianBlur(small, k) if k >= 3 else small
-    model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
-    diff = cv2.absdiff(image, model)
-    b, g, r = cv2.split(diff)
-    return cv2.max(cv2.max(b, g), r)
+    side = max(3, round(min(h, w) * kernel_per_px) | 1)
+    element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
+    opened = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_OPEN, element), (w, h),
+                        interpolation=cv2.INTER_LINEAR)
+    closed = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_CLOSE, element), (w, h),
+                        interpolation=cv2.INTER_LINEAR)
+    b, g, r = cv2.split(cv2.subtract(image, opened))
+    bright = cv2.max(cv2.max(b, g), r)
+    b, g, r = cv2.split(cv2.subtract(closed, image))
+    dark = cv2.max(cv2.max(b, g), r)
+    return bright, dark
+
+
+def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 56
+                     ) -> np.ndarray:
+    """The larger of the two :func:`background_residues`, shape (H, W), uint8."""
+    bright, dark = background_residues(image, scale, kernel_per_px)
+    return cv2.max(bright, dark)
+
+
+def score_image(image: np.ndarray, method: str,
+                options: SegmentOptions | None = None) -> np.ndarray:
+    """The 8-bit image :func:`binarize` thresholds for ``method`` (smoothed 3x3).
+
+    ``"colour"``: :func:`colour_score`; ``"background"``: :func:`background_score`;
+    ``"otsu"``: the grey image.
+    """
+    opts = options or SegmentOptions()
+    if method == "otsu":
+        values = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    elif method == "colour":
+        values = colour_score(image)
+    elif method == "background":
+        values = background_score(image, opts.background_scale, opts.background_kernel_per_px)
+    else:
+        raise ValueError(f"method: must be one of {BINARIZE_METHODS}, got {method!r}")
+    return cv2.GaussianBlur(values, (3, 3), 0)  # against sensor noise in low light
 
 
 def binarize(image: np.ndarray, method: str = "otsu",
-             options: SegmentOptions | None = None) -> tuple[np.ndarray, str | None]:
+             options: SegmentOptions | None = None,
+             values: np.ndarray | None = None) -> tuple[np.ndarray, str | None]:
     """Binarise an 8-bit BGR image into cable (255) and background (0).
 
     Parameters
@@ -271,6 +316,8 @@ def binarize(image: np.ndarray, method: str = "otsu",
         smooth local model: uneven light, shadows); ``"otsu"``: of the grey image, the
         minority class being the cable (the paper's binarisation).
     options : SegmentOptions, optional
+    values : ndarray of uint8, shape (H, W), optional
+        :func:`score_image` of ``image``, where already computed.
 
     Returns
     -------
@@ -281,14 +328,8 @@ def binarize(image: np.ndarray, method: str = "otsu",
         Why the threshold is not trusted (histogram not bimodal, no contrast), or None.
     """
     opts = options or SegmentOptions()
-    if method == "otsu":
-        values = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    elif method == "colour":
-        values = colour_score(image)
-    elif method == "background":
-        values = background_score(image, opts.background_scale, opts.background_kernel)
-    else:
-        raise ValueError(f"method: must be one of {BINARIZE_METHODS}, got {method!r}")
+    if values is None:
+        values = score_image(image, method, opts)
     threshold, eta, gap = otsu_bimodality(values)
     empty = np.zeros(values.shape, np.uint8)
     if method != "otsu":  # hysteresis: a weaker threshold, above the table's noise
@@ -320,7 +361,7 @@ def binarize(image: np.ndarray, method: str = "otsu",
 
 
 def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
-    side = max(3, int(round(min(shape[:2]) * per_px)) | 1)
+    side = max(3, round(min(shape[:2]) * per_px) | 1)
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
 
 
@@ -367,6 +408,8 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         elongation = perimeter ** 2 / (4.0 * area)
         length = perimeter / 2.0
         if elongation < opts.min_elongation or length < opts.min_length_px:
+            continue
+        if 2.0 * area / perimeter > opts.max_width_per_px * min(mask.shape):
             continue
         outer = max((c for i, c in enumerate(contours) if hierarchy[0, i, 3] < 0),
                     key=len)
@@ -415,7 +458,8 @@ def segment_cable(image: np.ndarray,
     kernel = _kernel(bgr.shape, opts.morph_per_px)
     reasons = []
     for method in opts.methods:
-        mask, refusal = binarize(bgr, method, opts)
+        values = score_image(bgr, method, opts)
+        mask, refusal = binarize(bgr, method, opts, values)
         if refusal is not None:
             reasons.append(refusal)
             continue
@@ -423,6 +467,9 @@ def segment_cable(image: np.ndarray,
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
         result = select_cable(mask, opts, method)
         if result:
-            return result
+            if method == "otsu":  # the cable's contrast, whatever its polarity
+                level = float(np.median(values[::4, ::4]))
+                values = cv2.absdiff(values, level)
+            return replace(result, score=values)
         reasons.append(result.reason)
     return NoCable("; ".join(reasons))

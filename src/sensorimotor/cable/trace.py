@@ -29,6 +29,7 @@ __all__ = [
     "cross_sections",
     "find_start",
     "point_at_arc_length",
+    "project_to_polyline",
     "resample_polyline",
     "trace_cable",
 ]
@@ -187,7 +188,7 @@ def _border_exit(m: _Mask, x: float, y: float, dx: float, dy: float) -> float:
 def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
                 opts: TraceOptions, max_steps: int):
     step = max(opts.min_step_px, opts.step_per_width * width)
-    r = int(math.ceil(opts.window_per_width * width)) + 1
+    r = math.ceil(opts.window_per_width * width) + 1
     wide_thr = opts.wide_factor * width
     max_turn = math.radians(opts.max_turn_deg)
     cos_max = math.cos(max_turn)
@@ -291,8 +292,8 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     n = len(contour)
     if n < 8:
         return None
-    k = max(2, int(round(width_px)))
-    r = int(math.ceil(opts.window_per_width * width_px)) + 1
+    k = max(2, round(width_px))
+    r = math.ceil(opts.window_per_width * width_px) + 1
     fractions = [0.25, 0.75, 0.5, 0.0, 0.125, 0.375, 0.625, 0.875]
     fractions += [i / 32 for i in range(1, 32, 2)]
     c = contour.astype(np.float64)
@@ -364,7 +365,7 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
         centerline = np.vstack([centerline, centerline])
         wid = wid * 2
         wide = wide * 2
-    r = int(math.ceil(opts.window_per_width * width_px)) + 1
+    r = math.ceil(opts.window_per_width * width_px) + 1
     return Trace(centerline=centerline, widths=np.asarray(wid, dtype=np.float64),
                  wide=np.asarray(wide, dtype=bool), window_centers=win[:, :2],
                  window_directions=win[:, 2:], window_size=(step, 2.0 * r + 1.0),
@@ -406,6 +407,32 @@ def point_at_arc_length(points: np.ndarray, s: np.ndarray | float) -> np.ndarray
     return np.stack([u, v], axis=-1)
 
 
+def project_to_polyline(points: np.ndarray, query: np.ndarray) -> tuple[float, float]:
+    """Arc length of the point of a polyline closest to ``query``, and the distance.
+
+    Parameters
+    ----------
+    points : ndarray of shape (N, 2)
+    query : ndarray of shape (2,)
+
+    Returns
+    -------
+    s : float
+    distance : float
+    """
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    len2 = np.einsum("ij,ij->i", ab, ab)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.clip(np.einsum("ij,ij->i", query - a, ab) / len2, 0.0, 1.0)
+    f = np.where(len2 > 0, f, 0.0)
+    foot = a + f[:, None] * ab
+    d = np.hypot(*(foot - query).T)
+    i = int(np.argmin(d))
+    cum = arc_length(points)
+    return float(cum[i] + f[i] * np.sqrt(len2[i])), float(d[i])
+
+
 def resample_polyline(points: np.ndarray, spacing: float,
                       s_range: tuple[float, float] | None = None
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -428,7 +455,7 @@ def resample_polyline(points: np.ndarray, spacing: float,
     cum = arc_length(points)
     lo, hi = (0.0, cum[-1]) if s_range is None else s_range
     lo, hi = max(0.0, lo), min(cum[-1], hi)
-    count = max(2, int(math.floor((hi - lo) / spacing)) + 1)
+    count = max(2, math.floor((hi - lo) / spacing) + 1)
     s = np.linspace(lo, hi, count)
     samples = point_at_arc_length(points, s)
     ahead = point_at_arc_length(points, s + spacing)

@@ -171,7 +171,7 @@ def _curve(rng: np.random.Generator, opts: CableSceneOptions, length: float,
     n = int(length) + 1
     kappa = _smooth_curvature(rng, n, opts.max_curvature)
     if rng.random() < opts.p_crossing:  # a loop: the curvature integrates to 2 pi
-        radius = rng.uniform(25.0, 50.0)
+        radius = rng.uniform(30.0, 60.0)
         loop = 2.0 * np.pi * radius
         if loop < 0.6 * n:
             start = int(rng.uniform(0.2 * n, 0.8 * n - loop))
@@ -253,12 +253,12 @@ def _draw_tube(img: np.ndarray, mask: np.ndarray, pts: np.ndarray, width: float,
     n = len(pts)
     for frac, col in layers:
         wd = max(1.0, frac * width)
-        cut = int(math.ceil(wd / 2)) + 1
+        cut = math.ceil(wd / 2) + 1
         if n > 2 * cut + 2:
             inner = np.round(pts[cut:n - cut] * 16).astype(np.int32)
-            cv2.polylines(img, [inner], False, col.tolist(), int(round(wd)), cv2.LINE_AA, 4)
+            cv2.polylines(img, [inner], False, col.tolist(), round(wd), cv2.LINE_AA, 4)
             if frac == 1.0:
-                cv2.polylines(mask, [inner], False, 255, int(round(wd)), cv2.LINE_8, 4)
+                cv2.polylines(mask, [inner], False, 255, round(wd), cv2.LINE_8, 4)
         for seg in (pts[: cut + 2], pts[n - cut - 2:]):
             t = seg[-1] - seg[0]
             t = t / max(np.linalg.norm(t), 1e-9)
@@ -331,8 +331,7 @@ def _light(rng: np.random.Generator, img: np.ndarray, lighting: str,
            noise: float) -> np.ndarray:
     h, w = img.shape[:2]
     if lighting == "low":
-        img = img * rng.uniform(0.12, 0.25)
-        noise = noise * 1.5
+        img = img * rng.uniform(0.2, 0.35)
     elif lighting == "high":
         img = img * rng.uniform(1.6, 2.3)
     elif lighting == "gradient":
@@ -410,7 +409,7 @@ def simulate_cable_scene(rng: np.random.Generator,
         image = cv2.GaussianBlur(image, (0, 0), blur)
     if opts.jpeg_quality is not None:
         q = int(rng.integers(opts.jpeg_quality[0], opts.jpeg_quality[1] + 1))
-        ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
+        _ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
         image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
     ends = np.array([pts[0], pts[-1]], dtype=np.float64)
     ends_s = np.array([0.0, float(len(pts) - 1)])

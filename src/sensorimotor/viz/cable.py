@@ -24,7 +24,7 @@ _TRUTH = (255, 255, 255)
 
 
 def _pt(p: np.ndarray) -> tuple[int, int]:
-    return int(round(float(p[0]) * 16)), int(round(float(p[1]) * 16))
+    return round(float(p[0]) * 16), round(float(p[1]) * 16)
 
 
 def draw_cable_overlay(image: np.ndarray, result: Any, truth: Any = None,
@@ -87,7 +87,7 @@ def draw_cable_overlay(image: np.ndarray, result: Any, truth: Any = None,
                               _ELLIPSE, 1, aa, 4)
         cv2.circle(canvas, _pt(s(end.end_uv)), 5 * 16, _END, 2, aa, 4)
         if end.has_connector:
-            cv2.drawMarker(canvas, tuple(int(round(x)) for x in s(end.connector_uv)), _END,
+            cv2.drawMarker(canvas, tuple(round(x) for x in s(end.connector_uv)), _END,
                            cv2.MARKER_CROSS, 12, 2)
         g = s(end.grasp_uv)
         d = end.direction
