@@ -48,6 +48,8 @@ class PlannerOptions:
     free_tolerance: float = 0.17  # cosine: a tangent approaching another contact faster is not free
     limit_scale: float = 0.864  # m/rad, converts the angle to a joint limit into a distance
     max_steps: int = 40000  # the step cap; a run that reaches it ends without a verdict
+    min_scale: float = 0.25  # fraction of a step taken when only first-order safety holds
+    leave_margin: float = 0.004  # rad, a leave point must be this much closer to T than the hit
 
     def __post_init__(self) -> None:
         for name in ("nominal_distance", "safety_distance", "step", "limit_scale"):
@@ -322,9 +324,17 @@ class Bug2Planner:
                                  opt.free_tolerance).direction
         dtheta = v * opt.step
         old = self.theta.copy()
-        self._move(dtheta * self._safe_scale(dtheta, clearance))
+        scale = self._safe_scale(dtheta, clearance)
+        if scale < opt.min_scale and len(g) and np.all(
+                (gn @ v)[d < opt.nominal_distance] >= -1e-9):
+            # too close to certify any step, but v backs away from (or slides along) every
+            # close contact: creep, rather than stop for good
+            scale = opt.min_scale
+        self._move(dtheta * scale)
         f.travelled += float(np.linalg.norm(self.theta - old))
-        # leave point: the M-line crossed closer to the target, with the target's way free
+        # leave point: the M-line crossed closer to the target than the hit point. Where
+        # T's way is in fact blocked the next step hits again right there, a hit point
+        # closer to T (as Bug2 would after leaving towards T).
         a = self.anchor
         m = target - a
         s_old = m[0] * (old[1] - a[1]) - m[1] * (old[0] - a[0])
@@ -332,21 +342,26 @@ class Bug2Planner:
         if s_old * s_new <= 0 and s_old != s_new:
             q = old + (self.theta - old) * (s_old / (s_old - s_new))
             u = float((q - a) @ m) / float(m @ m)
-            q_dist = float(np.linalg.norm(target - q))
-            if 0 <= u <= 1 and q_dist < f.hit_dist - opt.step:
-                free = not len(g) or not np.any(
-                    (d <= opt.nominal_distance + 0.5 * opt.band)
-                    & ((gn @ direction) < -opt.free_tolerance))
-                if free:
-                    self.follow = None
-                    self._event("leave")
-                    return self.status
-        # back at the hit point?
+            if 0 <= u <= 1 and float(np.linalg.norm(target - q)) < f.hit_dist - opt.leave_margin:
+                self.follow = None
+                self._event("leave")
+                return self.status
+        # back at the hit point: near it, or crossing the M-line (through the hit point's
+        # nearest lift) next to it
         gap = float(np.linalg.norm(self._torus_diff(self.theta, f.hit)))
         radius = 2.0 * opt.step
         if not f.left and gap > 3 * radius:
             f.left = True
-        if f.left and gap < radius:
+        back = f.left and gap < radius
+        if f.left and not back and gap < 4 * radius:
+            lift = f.hit + np.where(self._periodic,
+                                    TWO_PI * np.round((self.theta - f.hit) / TWO_PI), 0.0)
+            s_old = m[0] * (old[1] - lift[1]) - m[1] * (old[0] - lift[0])
+            s_new = m[0] * (self.theta[1] - lift[1]) - m[1] * (self.theta[0] - lift[0])
+            if s_old * s_new <= 0 and s_old != s_new:
+                q = old + (self.theta - old) * (s_old / (s_old - s_new))
+                back = float(np.linalg.norm(q - lift)) < 4 * radius
+        if back:
             winding = np.where(self._periodic, np.round((self.theta - f.hit) / TWO_PI), 0.0)
             if not np.any(winding):
                 return self._finish(
