@@ -298,7 +298,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             line = np.vstack([con.end_uv, line[keep]])
             widths = np.concatenate([[widths[first]], widths[keep]])
             wide = np.concatenate([[False], wide[keep]])
-        if trace.truncated[side] and con.found:  # a cut end shows no whole connector
+        h, w = seg.mask.shape
+        cut = bool(trace.truncated[side]) or not (
+            0.5 <= con.end_uv[0] <= w - 1.5 and 0.5 <= con.end_uv[1] <= h - 1.5)
+        if cut and con.found:  # a cut end shows no whole connector
             con = replace(con, connector_uv=np.full(2, np.nan), length_px=0.0, cue="")
         s_ref = 0.5 * con.length_px if con.found else 0.0
         got = grasp_tangent(seg.mask, line, s_ref + opts.grasp.grasp_distance_px, width,
@@ -309,7 +312,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         grasp_uv, tangent, clean = got
         angle = undirected_angle_deg(tangent.direction)
         closing = angle + 90.0 if angle <= 0.0 else angle - 90.0
-        truncated = bool(trace.truncated[side])
+        truncated = cut
         confidence = clean * math.exp(-tangent.residual_px) * (0.5 if truncated else 1.0)
         pose = None
         if camera is not None:

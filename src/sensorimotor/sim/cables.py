@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -27,6 +28,7 @@ __all__ = [
     "TrueGrasps",
     "simulate_cable_scene",
     "true_grasps",
+    "write_cable_scenes",
 ]
 
 #: Lighting conditions :func:`simulate_cable_scene` can render.
@@ -462,3 +464,58 @@ def true_grasps(scene: CableScene, grasp_distance_px: float) -> TrueGrasps:
         deg = math.degrees(math.atan2(t[1], t[0]))
         angle[end] = (deg + 90.0) % 180.0 - 90.0 if (deg + 90.0) % 180.0 != 0 else 90.0
     return TrueGrasps(grasp_uv=grasp, direction=direction, angle_deg=angle)
+
+
+def write_cable_scenes(out_dir: Path, count: int, *, seed: int = 0, lighting: str = "random",
+                       distractors: int = 0, force: bool = False) -> list[Path]:
+    """Write ``count`` scenes as ``cable_NNNN.png`` with ``cable_NNNN.json`` truth.
+
+    Parameters
+    ----------
+    out_dir : Path
+    count : int
+    seed : int
+    lighting : str
+        One of :data:`LIGHTING` or ``"random"``.
+    distractors : int
+        Most distractor objects per scene.
+    force : bool
+        Overwrite existing files (otherwise an existing file is an error).
+
+    Returns
+    -------
+    list of Path
+        The images written.
+    """
+    import json
+
+    from sensorimotor.errors import InputError
+
+    out_dir = Path(out_dir)
+    names = [out_dir / f"cable_{i:04d}" for i in range(count)]
+    if not force:
+        for n in names:
+            for ext in (".png", ".json"):
+                if n.with_suffix(ext).exists():
+                    raise InputError(f"{n.with_suffix(ext)}: exists (use --force)")
+    opts = CableSceneOptions(lighting=lighting, distractors=(0, distractors))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    written = []
+    for n in names:
+        scene = simulate_cable_scene(rng, opts)
+        if not cv2.imwrite(str(n.with_suffix(".png")), scene.image):
+            raise OSError(f"could not write {n.with_suffix('.png')}")
+        truth = {
+            "centerline_uv": np.round(scene.centerline, 3).tolist(),
+            "ends_uv": scene.ends_uv.tolist(), "ends_s": scene.ends_s.tolist(),
+            "truncated": scene.truncated.tolist(),
+            "connector_uv": [None if np.isnan(c[0]) else c.tolist()
+                             for c in scene.connector_uv],
+            "connector_length_px": scene.connector_length_px.tolist(),
+            "width_px": scene.width_px, "lighting": scene.lighting,
+            "n_distractors": scene.n_distractors,
+        }
+        n.with_suffix(".json").write_text(json.dumps(truth) + "\n")
+        written.append(n.with_suffix(".png"))
+    return written
