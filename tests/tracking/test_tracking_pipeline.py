@@ -46,7 +46,8 @@ def test_rendered_throw_hit_within_3_cm(rendered, roi):
         segment=SegmentOptions(bayer_pattern=seq.options.bayer_pattern), roi=roi))
     preds = tracker.run(FrameSet(seq.times[k], tuple(seq.frames[k]))
                         for k in range(len(seq.frames)))
-    good = [p for p in preds if p.impact]
+    t_hit = seq.darts[0].t_impact
+    good = [p for p in preds if p.impact and p.t <= t_hit - 0.05]
     assert good
     err = np.linalg.norm(good[-1].impact.hit_board - seq.darts[0].hit_board)
     assert err < 0.03
@@ -178,7 +179,7 @@ def test_io_helpers(tmp_path):
     t = load_timestamps(ts, 2)
     assert t.shape == (3, 2) and np.isnan(t[1, 0])
     with pytest.raises(ValueError, match="columns"):
-        load_timestamps(ts, 3)
+        load_timestamps(ts, 4)
     folder = tmp_path / "empty"
     folder.mkdir()
     with pytest.raises(ValueError, match="no image files"):

@@ -53,6 +53,7 @@ class ManagerOptions:
     init_depth_sigma_m: float = 1.0  # one camera: its standard deviation [m]
     horizon_s: float = 2.0  # hits later than this are not predicted [s]
     min_separation_m: float = 0.12  # no new trajectory this close to an existing one [m]
+    pair_window_s: float = 0.006  # unsynchronised cameras: pair detections this far apart [s]
     keep_history: bool = False  # store every posterior (for smoothing and plots)
 
     def __post_init__(self) -> None:
@@ -137,11 +138,12 @@ class StepResult:
 
     @property
     def primary(self) -> TrackReport | None:
-        """The reported trajectory: confirmed, fast enough, most updates, with a hit."""
+        """The reported trajectory: confirmed, fast enough, with a hit; hits on the board
+        first, then the most measurements."""
         good = [tr for tr in self.tracks if tr.confirmed and tr.impact]
         if not good:
             return None
-        return max(good, key=lambda tr: (tr.updates, -tr.id))
+        return max(good, key=lambda tr: (tr.impact.on_board, tr.updates, -tr.id))
 
 
 class TrajectoryManager:
@@ -170,6 +172,7 @@ class TrajectoryManager:
         self._next_id = 0
         self._gate2 = kalman.gate_threshold(2, filter_options.gate_probability)
         self.deleted: list[Track] = []
+        self._recent: dict[int, tuple[float, NDArray[np.float64]]] = {}
 
     # -- helpers ----------------------------------------------------------------------
     def _normalize(self, i: int, uv: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -306,7 +309,21 @@ class TrajectoryManager:
                 tr.history.append((t, tr.x.copy(), tr.P.copy()))
             keep.append(tr)
         self.tracks = keep
-        spawned = self._spawn_from(t, xy, free)
+        # unsynchronised cameras: pair with another camera's recent left-over detections
+        xy_sp, free_sp = list(xy), list(free)
+        for i in range(len(xy)):
+            if xy[i] is None and i in self._recent:
+                t_old, m_old = self._recent[i]
+                if t - t_old <= opt.pair_window_s:
+                    xy_sp[i], free_sp[i] = m_old, np.ones(m_old.shape[0], dtype=bool)
+        spawned = self._spawn_from(t, xy_sp, free_sp)
+        for i, m in enumerate(xy):
+            if m is not None:
+                left = m[free[i]]
+                if left.shape[0]:
+                    self._recent[i] = (t, left)
+                else:
+                    self._recent.pop(i, None)
         return StepResult(float(t), self._reports(updated), rejected, used, spawned)
 
     def _orientation_corrected(self, tr: Track, cams: list[int], meas: NDArray[np.float64],
