@@ -176,14 +176,15 @@ def test_manager_rejects_outlier_inside_a_track():
     th = _throw(rng)
     times = np.arange(0.0, 0.2, 0.005)
     com, obs = _exact_observations(rig, th, times, noise=0.3, rng=rng)
-    obs[25] = [CameraObservation(o.uv + [0.0, 40.0]) for o in obs[25]]  # planted outlier
+    shift = np.array([0.0, 40.0])
+    obs[25] = [CameraObservation(o.uv + shift) for o in obs[25]]  # planted outlier
     m = TrajectoryManager(rig, BOARD)
-    rejected = 0
-    for t, row in zip(times, obs, strict=True):
+    for k, (t, row) in enumerate(zip(times, obs, strict=True)):
         res = m.step(float(t), row)
-        rejected += res.rejected
-    # not used: the gate of the association already refuses it (no update counted)
-    assert res.primary is not None
+        if k == 25:  # the outlier updated nothing; it may start a tentative trajectory
+            assert res.used == 0
+            assert sum(tr.updated for tr in res.tracks) == 0
+    assert res.primary is not None and len([tr for tr in res.tracks if tr.confirmed]) == 1
     assert np.linalg.norm(res.primary.x[:3] - com[-1]) < 0.01
 
 
