@@ -11,13 +11,13 @@ def register(commands) -> None:
     p = commands.add("plan", "plan a 2-link arm's motion with a proximity skin (Bug2 in "
                      "configuration space) in a world of polygons", _plan)
     p.add_argument("world", help="world JSON file (obstacles, optionally the arm)")
-    p.add_argument("--start", help="start angles 't1,t2' in rad (or 't1,t2deg'); default: "
-                   "the world file's 'start'")
+    p.add_argument("--start", help="start angles 't1,t2' in rad (or 't1,t2deg'; write "
+                   "--start=-1,2 for a negative first angle); default: the world file's")
     p.add_argument("--goal", help="goal angles 't1,t2' in rad (or 't1,t2deg'); default: the "
                    "world file's 'goal'")
-    p.add_argument("--limits", nargs=2, metavar=("J1", "J2"),
-                   help="joint limits 'lo,hi' in rad per joint, or 'none' (overrides the "
-                   "world file's)")
+    p.add_argument("--limits", metavar="LIMITS",
+                   help="joint limits per joint, 'lo,hi' in rad or 'none', comma-separated: "
+                   "--limits=-2.36,2.36,none (overrides the world file's)")
     p.add_argument("--links", help="link lengths 'l1,l2' in m (overrides the world file's)")
     p.add_argument("--skin", help="skin options YAML (SkinOptions field names)")
     p.add_argument("--ideal", action="store_true", help="an ideal exact-distance skin")
@@ -51,7 +51,7 @@ def _plan(args: argparse.Namespace) -> int:
     from sensorimotor.cli import emit
     from sensorimotor.errors import InputError
     from sensorimotor.planning.arm import Arm
-    from sensorimotor.planning.simulate import parse_angles, simulate
+    from sensorimotor.planning.simulate import parse_angles, parse_limits, simulate
     from sensorimotor.planning.skin import SkinOptions
     from sensorimotor.planning.world import World
 
@@ -64,11 +64,7 @@ def _plan(args: argparse.Namespace) -> int:
     if args.links:
         lengths = tuple(parse_angles(args.links, "--links"))
     if args.limits:
-        lim = []
-        for j, text in enumerate(args.limits):
-            lim.append(None if text.lower() == "none"
-                       else tuple(parse_angles(text, f"--limits (joint {j + 1})")))
-        limits = tuple(lim)
+        limits = parse_limits(args.limits)
     arm = Arm(lengths, limits, arm.base)
 
     def angles(value, key, flag):

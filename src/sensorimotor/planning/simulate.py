@@ -17,7 +17,7 @@ from sensorimotor.planning.planner import Bug2Planner, PlannerOptions, PlanResul
 from sensorimotor.planning.skin import SimulatedSkin, SkinOptions
 from sensorimotor.planning.world import World, arm_clearance
 
-__all__ = ["SimulatedRun", "parse_angles", "simulate"]
+__all__ = ["SimulatedRun", "parse_angles", "parse_limits", "simulate"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,30 @@ def parse_angles(text: str, name: str) -> np.ndarray:
     if values.shape != (2,) or not np.all(np.isfinite(values)):
         raise ValueError(f"{name}: need two finite angles 't1,t2' in rad, got {text!r}")
     return values
+
+
+def parse_limits(text: str, name: str = "--limits") -> tuple:
+    """``"lo,hi,none"`` style joint limits (rad, one ``lo,hi`` pair or ``none`` per joint)."""
+    tokens = [t.strip().lower() for t in str(text).split(",") if t.strip()]
+    out: list = []
+    try:
+        while tokens and len(out) < 2:
+            if tokens[0] == "none":
+                out.append(None)
+                tokens = tokens[1:]
+            else:
+                lo, hi = float(tokens[0]), float(tokens[1])
+                out.append((lo, hi))
+                tokens = tokens[2:]
+    except (ValueError, IndexError):
+        raise ValueError(f"{name}: need 'lo,hi' or 'none' for each joint, got {text!r}") from None
+    if len(out) != 2 or tokens:
+        raise ValueError(f"{name}: need 'lo,hi' or 'none' for each of the two joints, got "
+                         f"{text!r}")
+    for j, lim in enumerate(out):
+        if lim is not None and not (np.all(np.isfinite(lim)) and lim[0] < lim[1]):
+            raise ValueError(f"{name}: joint {j + 1} limits need finite lo < hi, got {lim}")
+    return tuple(out)
 
 
 def simulate(world: World, arm: Arm, start: np.ndarray, goal: np.ndarray, *,
