@@ -63,16 +63,18 @@ class Board:
         u /= np.linalg.norm(u)
         if not (np.isfinite(self.radius_m) and self.radius_m > 0):
             raise ValueError(f"radius_m: expected > 0, got {self.radius_m}")
-        for a in (p, n, u):
+        axes = np.stack([np.cross(u, n), u])
+        for a in (p, n, u, axes):
             a.setflags(write=False)
         object.__setattr__(self, "point", p)
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "up", u)
+        object.__setattr__(self, "_axes", axes)
 
     @property
     def axes(self) -> NDArray[np.float64]:
         """(2, 3): the board's x (right) and y (up) axes in the world frame."""
-        return np.stack([np.cross(self.up, self.normal), self.up])
+        return self._axes  # type: ignore[attr-defined]
 
     def to_board(self, points_world: NDArray[np.float64]) -> NDArray[np.float64]:
         """Board coordinates (N, 2) of world points (N, 3) (projected onto the plane)."""
@@ -166,7 +168,7 @@ def predict_impact(x: NDArray[np.float64], P: NDArray[np.float64], board: Board,
         board, moving away or never reaching it within the horizon.
     """
     x = np.asarray(x, dtype=np.float64)
-    if x.shape != (6,) or not np.all(np.isfinite(x)) or not np.all(np.isfinite(P)):
+    if x.shape != (6,) or not (np.isfinite(x).all() and np.isfinite(P).all()):
         return NoImpact("state is not finite")
     n = board.normal
     t0 = 0.0
@@ -200,16 +202,19 @@ def predict_impact(x: NDArray[np.float64], P: NDArray[np.float64], board: Board,
     rate = float(vel @ n)
     if rate >= 0:
         return NoImpact("dart grazes the board plane")
-    # d hit / d x: dtau = -n.(dp + tau dv) / (n . vel); dhit = dp + tau dv + vel dtau
-    w = vel / rate
-    M = np.eye(3) - np.outer(w, n)
-    J = np.hstack([M, tau * M])  # (3, 6)
+    # d hit / d x: dtau = -n.(dp + tau dv) / (n . vel); dhit = dp + tau dv + vel dtau,
+    # so d hit = M (dp + tau dv) with M = I - w n^T, w = vel / (n . vel)
     E = board.axes
-    JE = E @ J
+    EM = E - np.outer(E @ (vel / rate), n)  # (2, 3) = E M
+    JE = np.empty((2, 6))
+    JE[:, :3] = EM
+    JE[:, 3:] = tau * EM
     cov = JE @ P @ JE.T
-    jt = -np.concatenate([n, tau * n]) / rate
-    t_var = float(jt @ P @ jt)
-    hb = (hit - board.point) @ E.T
+    jt = np.empty(6)
+    jt[:3] = n
+    jt[3:] = tau * n
+    t_var = float(jt @ P @ jt) / (rate * rate)
+    hb = E @ (hit - board.point)
     return Impact(hit_board=hb, cov_board=0.5 * (cov + cov.T), hit_world=hit,
                   time_to_impact=t0 + tau, time_sigma=float(np.sqrt(max(t_var, 0.0))),
-                  on_board=bool(np.hypot(*hb) <= board.radius_m))
+                  on_board=bool(hb @ hb <= board.radius_m ** 2))

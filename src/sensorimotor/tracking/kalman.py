@@ -267,22 +267,16 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     residual (2C,), H (2C, 6), R (2C, 2C)
     """
     C = len(cams)
+    Rs = np.array([cam.R for cam in cams])  # (C, 3, 3)
+    m = np.asarray(xy, dtype=np.float64).reshape(C, 2)
+    N = Rs[:, :2, :] - m[:, :, None] * Rs[:, 2:3, :]  # (C, 2, 3): rows n1, n2
+    d = x[:3] - np.array([cam.center for cam in cams])  # (C, 3)
     H = np.zeros((2 * C, 6))
-    res = np.empty(2 * C)
-    var = np.empty(2 * C)
-    p = x[:3]
-    for i, (cam, m) in enumerate(zip(cams, xy, strict=True)):
-        r1, r2, r3 = cam.R
-        n1 = r1 - m[0] * r3
-        n2 = r2 - m[1] * r3
-        H[2 * i, :3] = n1
-        H[2 * i + 1, :3] = n2
-        d = p - cam.center
-        res[2 * i] = -(n1 @ d)
-        res[2 * i + 1] = -(n2 @ d)
-        z = max(float(r3 @ d), 1e-3)
-        var[2 * i] = (z * sigma_px / cam.f[0]) ** 2 + sigma_m ** 2
-        var[2 * i + 1] = (z * sigma_px / cam.f[1]) ** 2 + sigma_m ** 2
+    H[:, :3] = N.reshape(2 * C, 3)
+    res = -np.einsum("cij,cj->ci", N, d).ravel()
+    z = np.maximum(np.einsum("cj,cj->c", Rs[:, 2, :], d), 1e-3)
+    f = np.array([cam.f for cam in cams])  # (C, 2)
+    var = ((z[:, None] * sigma_px / f) ** 2 + sigma_m ** 2).ravel()
     return res, H, np.diag(var)
 
 

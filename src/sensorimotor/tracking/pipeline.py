@@ -97,6 +97,7 @@ class FramePrediction:
     tracks: tuple[TrackReport, ...]  # every trajectory
     detections: tuple[Detections | None, ...]  # per camera
     outliers: int = 0  # associated measurements rejected by the gate
+    used: int = 0  # measurements used by updates
     skipped: str = ""  # non-empty: the frame set was not used, and why
 
     def to_dict(self) -> dict:
@@ -242,7 +243,8 @@ class Tracker:
         else:
             impact = NoImpact("no confirmed trajectory")
         return FramePrediction(result.t, impact, None if prim is None else prim.id,
-                               result.tracks, dets, result.rejected, result.skipped)
+                               result.tracks, dets, result.rejected, result.used,
+                               result.skipped)
 
     def run(self, source: Iterable[FrameSet],
             callback: Callable[[FramePrediction], None] | None = None
