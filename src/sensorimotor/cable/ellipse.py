@@ -87,10 +87,10 @@ class TangentOptions:
 
     mode: str = "auto"  # "auto" (ellipse with fallbacks) or force "ellipse"/"line"/"spline"
     ellipse_method: str = "direct"  # one of ELLIPSE_METHODS
-    straight_tol_px: float = 0.6  # a line residual below this (max, pixels) is straight
+    straight_tol_px: float = 0.35  # a line's RMS residual below this (pixels): straight
     max_axis_ratio: float = 30.0  # ellipses more eccentric than a/b are ill-conditioned
     max_axis_per_span: float = 15.0  # ... as are those with a > this times the points' span
-    max_residual_px: float = 1.0  # RMS distance of the points to an acceptable ellipse
+    max_residual_px: float = 1.5  # RMS distance of the points to an acceptable ellipse
     min_arc_span_deg: float = 10.0  # least angular span of the points on the ellipse
 
     def __post_init__(self) -> None:
@@ -270,7 +270,7 @@ def fit_ellipse(points: np.ndarray, method: str = "direct") -> Ellipse | None:
 
 
 def closest_point_on_ellipse(ellipse: Ellipse, points: np.ndarray,
-                             iterations: int = 80) -> tuple[np.ndarray, np.ndarray]:
+                             iterations: int = 60) -> tuple[np.ndarray, np.ndarray]:
     """The closest point on an ellipse to each query point (Eberly's bisection).
 
     In the ellipse's frame, with semi-axes ``e0 >= e1`` and the query folded into the
@@ -284,7 +284,7 @@ def closest_point_on_ellipse(ellipse: Ellipse, points: np.ndarray,
     ellipse : Ellipse
     points : ndarray of shape (K, 2) or (2,)
     iterations : int
-        Bisection steps (80 reach double precision).
+        Bisection steps (60 narrow the root's bracket by 2^-60).
 
     Returns
     -------
@@ -306,14 +306,15 @@ def closest_point_on_ellipse(ellipse: Ellipse, points: np.ndarray,
     s0 = z1 - 1.0
     s1 = np.where(g < 0, 0.0, np.hypot(n0, z1) - 1.0)
     s = 0.5 * (s0 + s1)
-    for _ in range(iterations):
-        s = 0.5 * (s0 + s1)
-        gs = (n0 / (s + r0)) ** 2 + (z1 / (s + 1.0)) ** 2 - 1.0
-        pos = gs > 0
-        s0 = np.where(pos, s, s0)
-        s1 = np.where(pos, s1, s)
-    x0 = r0 * y0 / (s + r0)
-    x1 = y1 / (s + 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):  # y1 == 0 is replaced below
+        for _ in range(iterations):
+            s = 0.5 * (s0 + s1)
+            gs = (n0 / (s + r0)) ** 2 + (z1 / (s + 1.0)) ** 2 - 1.0
+            pos = gs > 0
+            s0 = np.where(pos, s, s0)
+            s1 = np.where(pos, s1, s)
+        x0 = r0 * y0 / (s + r0)
+        x1 = y1 / (s + 1.0)
     # on the major axis (y1 == 0): inside the evolute the closest point is off-axis
     on_axis = y1 <= 1e-12 * e1
     numer = e0 * y0
@@ -393,7 +394,7 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
                options: TangentOptions | None = None) -> Tangent:
     """Stage 6: the cable's direction near ``query`` from the centerline ``points``.
 
-    ``"auto"``: a straight stretch (total least-squares line residual below
+    ``"auto"``: a straight stretch (total least-squares line RMS residual below
     ``straight_tol_px``) gives the line; otherwise an ellipse is fitted and the tangent
     taken at the point on it closest to ``query`` (Eberly); an ellipse that is not
     found, too eccentric, far larger than the points' span, covers too small an arc or
@@ -441,7 +442,7 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
         return line
     if opts.mode == "spline":
         return spline("forced")
-    if opts.mode == "auto" and float(np.max(np.abs(res_line))) < opts.straight_tol_px:
+    if opts.mode == "auto" and line.residual_px < opts.straight_tol_px:
         return Tangent(line.point, line.direction, "line", line.residual_px,
                        note="straight")
     ell = fit_ellipse(p, opts.ellipse_method)

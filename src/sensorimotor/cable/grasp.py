@@ -47,7 +47,8 @@ class GraspOptions:
     connector_width_factor: float = 1.35  # wider than this many cable widths: connector
     connector_color_distance: float = 45.0  # colour change (largest channel, 0..255)
     # from the cable's median colour that marks a connector
-    min_connector_px: float = 4.0  # shortest connector, pixels
+    min_connector_px: float = 4.0  # shortest connector, pixels (and never shorter than
+    # the cable is wide)
 
     def __post_init__(self) -> None:
         for name in ("grasp_distance_px", "fit_radius_px", "sample_spacing_px",
@@ -260,7 +261,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         first = int(np.argmax(smooth))
         stop = np.flatnonzero(~smooth[first:])
         last = first + int(stop[0]) if stop.size else len(smooth)
-        if s[last - 1] - s[first] + 1.0 < opts.min_connector_px or last >= len(smooth):
+        shortest = max(opts.min_connector_px, cable_width_px)
+        if s[last - 1] - s[first] + 1.0 < shortest or last >= len(smooth):
             first = last = 0
     found = last > first
     # the end's axis: the direction of the plain cable just behind the connector (a
@@ -272,7 +274,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                                 & (s <= s[min(last, len(s) - 1)] + 3.0 * cable_width_px)
                                 & ok & ~flag)
     else:
-        sel = np.flatnonzero(s <= max(2.0 * cable_width_px, 4.0))
+        # away from the end face, where slanted sections are cut short
+        sel = np.flatnonzero((s >= s[0] + 0.75 * cable_width_px)
+                             & (s <= s[0] + max(3.0 * cable_width_px, 6.0)))
         behind = sel
     sel = sel[ok[sel]]
     if behind.size >= 3:
@@ -302,7 +306,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         return ConnectorEstimate(end, nothing, 0.0, "")
     inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
     length = float(np.dot(end - inner, axis))
-    if length < opts.min_connector_px:
+    if length < max(opts.min_connector_px, cable_width_px):
         return ConnectorEstimate(end, nothing, 0.0, "")
     idx = np.arange(first, last)
     cues = [name for name, f in (("width", wide), ("colour", coloured)) if f[idx].mean() > 0.5]

@@ -59,7 +59,7 @@ class SegmentOptions:
     methods: tuple[str, ...] = ("background", "colour", "otsu")  # binarisations to try,
     # in order, until one yields a cable (see :func:`binarize`)
     min_eta: float = 0.7  # least Otsu bimodality sigma_B^2/sigma_T^2 (0..1) to trust Otsu
-    hysteresis: float = 0.5  # weak threshold as a share of Otsu's (colour scores only)
+    hysteresis: float = 0.6  # weak threshold as a share of Otsu's (colour scores only)
     noise_sigmas: float = 5.0  # ... but at least this many std above the table's mean
     min_contrast: float = 6.0  # least grey-level gap between Otsu's class means (0..255)
     max_foreground: float = 0.35  # largest share of the image the cable may cover (0..1)
@@ -265,9 +265,11 @@ def background_residues(image: np.ndarray, scale: int = 4, kernel_per_px: float 
                        interpolation=cv2.INTER_AREA)
     side = max(3, round(min(h, w) * kernel_per_px) | 1)
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
-    opened = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_OPEN, element), (w, h),
+    opened = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_OPEN, element,
+                                         borderType=cv2.BORDER_REFLECT), (w, h),
                         interpolation=cv2.INTER_LINEAR)
-    closed = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_CLOSE, element), (w, h),
+    closed = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_CLOSE, element,
+                                         borderType=cv2.BORDER_REFLECT), (w, h),
                         interpolation=cv2.INTER_LINEAR)
     b, g, r = cv2.split(cv2.subtract(image, opened))
     bright = cv2.max(cv2.max(b, g), r)
@@ -365,8 +367,31 @@ def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
 
 
+def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
+    """Whether a ring-shaped blob is the outline of a larger object, not a cable loop.
+
+    A background model keeps objects larger than its element, whose edges then stand
+    out as thin rings. Inside a cable's loop lies the table, like outside the blob;
+    inside an outline lies the object. The blob is an outline when its holes' mean
+    colour differs from the colour around the blob by more than half the blob's own.
+    """
+    filled = blob.copy()
+    cv2.drawContours(filled, holes, -1, 1, thickness=cv2.FILLED)
+    hole = (filled > 0) & (blob == 0)
+    if hole.sum() < 16:
+        return False
+    around = cv2.dilate(filled, np.ones((7, 7), np.uint8)) > filled
+    if around.sum() < 16:
+        return False
+    c_hole = image[hole].mean(axis=0)
+    c_out = image[around].mean(axis=0)
+    c_blob = image[blob > 0].mean(axis=0)
+    return float(np.max(np.abs(c_hole - c_out))) > 0.5 * float(np.max(np.abs(c_blob - c_out)))
+
+
 def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
-                 method: str = "") -> Segmentation | NoCable:
+                 method: str = "", image: np.ndarray | None = None
+                 ) -> Segmentation | NoCable:
     """Choose the cable among the blobs of a binary mask: the longest elongated one.
 
     Each of the largest components is measured by its contours (outer and holes): the
@@ -381,6 +406,9 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
     options : SegmentOptions, optional
     method : str
         Recorded in the result.
+    image : ndarray of uint8, shape (H, W, 3), optional
+        Where given, ring-shaped blobs that outline a larger object (their holes are
+        not of the table's colour) are refused.
 
     Returns
     -------
@@ -410,6 +438,10 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         if elongation < opts.min_elongation or length < opts.min_length_px:
             continue
         if 2.0 * area / perimeter > opts.max_width_per_px * min(mask.shape):
+            continue
+        holes = [c for i, c in enumerate(contours) if hierarchy[0, i, 3] >= 0]
+        if image is not None and holes and _is_outline(image[v0:v0 + bh, u0:u0 + bw],
+                                                       crop, holes):
             continue
         outer = max((c for i, c in enumerate(contours) if hierarchy[0, i, 3] < 0),
                     key=len)
@@ -465,7 +497,7 @@ def segment_cable(image: np.ndarray,
             continue
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
-        result = select_cable(mask, opts, method)
+        result = select_cable(mask, opts, method, bgr)
         if result:
             if method == "otsu":  # the cable's contrast, whatever its polarity
                 level = float(np.median(values[::4, ::4]))

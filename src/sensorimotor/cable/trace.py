@@ -211,7 +211,8 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                     break
                 continue
             sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
-            if sec is not None:
+            # a sliver (the corner of the end face) is no continuation
+            if sec is not None and sec[1] >= 0.6 * width:
                 found = (qx, qy, ex, ey, sec[0], sec[1])
                 break
         if leaves:

@@ -27,6 +27,7 @@ __all__ = [
     "CableSceneOptions",
     "TrueGrasps",
     "simulate_cable_scene",
+    "render_cable",
     "true_grasps",
     "write_cable_scenes",
 ]
@@ -352,6 +353,46 @@ def _light(rng: np.random.Generator, img: np.ndarray, lighting: str,
         img = img * shade[:, :, None]
     img = img + rng.normal(0.0, noise, img.shape)
     return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def render_cable(centerline: np.ndarray, width_px: float,
+                 image_size: tuple[int, int] = (640, 480),
+                 cable_colour: tuple[float, float, float] = (40, 40, 200),
+                 table_colour: tuple[float, float, float] = (150, 150, 150)
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Draw a given centerline as a shaded tube with flat ends on a plain table.
+
+    For hand-made test images with known answers (a bar, an arc, an S, a loop).
+
+    Parameters
+    ----------
+    centerline : ndarray of shape (N, 2)
+        ``uv`` points; resampled to 1 px steps before drawing.
+    width_px : float
+    image_size : (int, int)
+        ``(width, height)``.
+    cable_colour, table_colour : BGR triples
+
+    Returns
+    -------
+    image : ndarray of uint8, shape (H, W, 3)
+    mask : ndarray of bool, shape (H, W)
+    """
+    pts = np.asarray(centerline, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+        raise ValueError(f"centerline: need shape (N>=2, 2), got {pts.shape}")
+    if not width_px >= 1:
+        raise ValueError(f"width_px: must be >= 1, got {width_px}")
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.arange(0.0, cum[-1] + 1e-9, 1.0)
+    dense = np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=1)
+    w, h = image_size
+    img = np.empty((h, w, 3), np.float64)
+    img[:] = table_colour
+    mask = np.zeros((h, w), np.uint8)
+    _draw_tube(img, mask, dense, float(width_px), np.asarray(cable_colour, dtype=np.float64))
+    return np.clip(np.round(img), 0, 255).astype(np.uint8), mask > 0
 
 
 def simulate_cable_scene(rng: np.random.Generator,
