@@ -104,10 +104,11 @@ def _detect(args: argparse.Namespace) -> int:
                          n_grasps=args.n, crop_px=args.crop_px, threads=args.threads)
     data = result.to_dict()
     if args.overlay:
+        from sensorimotor.graspnet.data import read_rgb
         from sensorimotor.viz.graspnet import write_detection_overlay
 
-        out = write_detection_overlay(Path(args.overlay), Path(args.image).stem, result,
-                                      force=args.force)
+        out = write_detection_overlay(Path(args.overlay), Path(args.image).stem,
+                                      read_rgb(Path(args.image)), result, force=args.force)
         data["overlay"] = str(out)
     if result.grasps:
         lines = [f"{i + 1}. uv=({g.center_uv[0]:.1f}, {g.center_uv[1]:.1f}) px  "
