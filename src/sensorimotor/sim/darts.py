@@ -486,8 +486,10 @@ def simulate_sequence(rng: np.random.Generator, scene: Scene, throws: list[Throw
             else:
                 row.append(None)
         frames.append(row)
-    t_ref = np.nanmean(np.where(np.isfinite(times), times, np.nan), axis=1)
-    t_ref = np.where(np.isfinite(t_ref), t_ref, t_start + np.arange(n) / options.fps)
+    seen = np.isfinite(times)
+    t_ref = np.where(seen.any(axis=1),
+                     np.where(seen, times, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
+                     t_start + np.arange(n) / options.fps)
     return DartSequence(scene=scene, times=times, frames=frames,
                         darts=_darts_truth(throws, scene.board, t_ref), options=options)
 
@@ -495,7 +497,8 @@ def simulate_sequence(rng: np.random.Generator, scene: Scene, throws: list[Throw
 def analytic_observations(rng: np.random.Generator, seq: DartSequence, *,
                           pixel_sigma_px: float = 0.5, outlier_probability: float = 0.0,
                           axis_sigma_px: float = 1.0, merge_px: float = 6.0,
-                          margin_px: float = 4.0, clutter: bool = True
+                          margin_px: float = 4.0, clutter: bool = True,
+                          point_sigma_m: float = 0.0
                           ) -> list[list[CameraObservation | None]]:
     """Detections [F][C] a segmentation would make: projected tail points with noise.
 
@@ -503,7 +506,9 @@ def analytic_observations(rng: np.random.Generator, seq: DartSequence, *,
     ``pixel_sigma_px``; darts closer than ``merge_px`` in an image merge into one
     detection; with probability ``outlier_probability`` a detection is replaced by a
     uniformly random pixel; the scene's clutter (when ``clutter``) adds one detection
-    each. The image axis is the projected dart direction with an angular noise of
+    each. ``point_sigma_m`` moves the tail point by a Gaussian 3D offset per camera and
+    frame before projection (which body point a segmentation reports varies with the
+    view; rendered frames show about 2-4 mm). The image axis is the projected dart direction with an angular noise of
     ``axis_sigma_px`` over the projected flight-to-tip length (NaN below 3 px).
     """
     rig = seq.scene.rig
@@ -519,7 +524,8 @@ def analytic_observations(rng: np.random.Generator, seq: DartSequence, *,
             com, _, axis = flight(th, t)
             tail = com + th.geometry.tail_m * axis
             tip = com + th.geometry.tip_m * axis
-            uv_tail = rig.project(c, tail)
+            seen = tail + rng.normal(0, point_sigma_m, tail.shape) if point_sigma_m else tail
+            uv_tail = rig.project(c, seen)
             uv_tip = rig.project(c, tip)
             vis = (np.isfinite(seq.times[:, c]) & (t >= th.t0)
                    & (board.signed_distance(tail) > 0)
