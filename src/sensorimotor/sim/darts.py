@@ -508,8 +508,9 @@ def analytic_observations(rng: np.random.Generator, seq: DartSequence, *,
     uniformly random pixel; the scene's clutter (when ``clutter``) adds one detection
     each. ``point_sigma_m`` moves the tail point by a Gaussian 3D offset per camera and
     frame before projection (which body point a segmentation reports varies with the
-    view; rendered frames show about 2-4 mm). The image axis is the projected dart direction with an angular noise of
-    ``axis_sigma_px`` over the projected flight-to-tip length (NaN below 3 px).
+    view; rendered frames show about 2-4 mm). The image axis is the projected dart
+    direction with an angular noise of ``axis_sigma_px`` over the projected flight-to-tip
+    length (NaN below 3 px).
     """
     rig = seq.scene.rig
     board = seq.scene.board

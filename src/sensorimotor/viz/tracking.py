@@ -109,11 +109,12 @@ def draw_overlay(image_bgr: np.ndarray, detections_uv: np.ndarray,
             cv2.polylines(img, [np.round(path[ok]).astype(np.int32)], False,
                           colours[i % 4], 1, cv2.LINE_AA)
     for uv in np.asarray(detections_uv).reshape(-1, 2):
-        cv2.circle(img, (int(round(uv[0])), int(round(uv[1]))), 7, (0, 255, 0), 1, cv2.LINE_AA)
+        c = (int(np.round(uv[0])), int(np.round(uv[1])))
+        cv2.circle(img, c, 7, (0, 255, 0), 1, cv2.LINE_AA)
     if truth_uv is not None:
         for uv in np.asarray(truth_uv).reshape(-1, 2):
             if np.all(np.isfinite(uv)):
-                p = (int(round(uv[0])), int(round(uv[1])))
+                p = (int(np.round(uv[0])), int(np.round(uv[1])))
                 cv2.drawMarker(img, p, (0, 0, 255), cv2.MARKER_CROSS, 9, 1)
     if label:
         cv2.putText(img, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
