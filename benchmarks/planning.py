@@ -110,7 +110,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
             reached = [r for r in sel if r["status"] == "reached" and np.isfinite(r["shortest"])]
             ratio = [r["length"] / r["shortest"] for r in reached]
             bratio = [r["bound"] / r["shortest"] for r in reached if np.isfinite(r["bound"])]
-            within = [r["length"] <= r["bound"] for r in reached if np.isfinite(r["bound"])]
+            within = [r["length"] <= r["bound"] * (1 + 1e-9) for r in reached
+                      if np.isfinite(r["bound"])]
             sps = sum(r["steps"] for r in sel) / max(sum(r["seconds"] for r in sel), 1e-9)
             key = f"{stratum}/{name}"
             summary[key] = {"runs": len(sel), "certified": len(cert), "agree": agree,

@@ -253,7 +253,33 @@ def shortest_path(grid: CSpaceGrid, start: np.ndarray, goal: np.ndarray, *, leve
     start_c = pts[0] + (np.where(grid.periodic, wrap_angle(start - pts[0]), start - pts[0]))
     goal_c = pts[-1] + (np.where(grid.periodic, wrap_angle(goal - pts[-1]), goal - pts[-1]))
     pts = np.concatenate([start_c[None], pts, goal_c[None]])
+    pts = _shortcut(grid, pts, level)
     return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()), pts
+
+
+def _shortcut(grid: CSpaceGrid, pts: np.ndarray, level: float) -> np.ndarray:
+    """Greedy string pulling: drop waypoints while the straight segment stays in cells
+    whose clearance estimate is at least ``level`` (removes the grid's 16-direction bias)."""
+    free = grid.estimate >= level
+    step = 0.5 * float(grid.cell.min())
+
+    def visible(p: np.ndarray, q: np.ndarray) -> bool:
+        n = max(int(np.ceil(np.linalg.norm(q - p) / step)), 1)
+        x = p + np.linspace(0, 1, n + 1)[:, None] * (q - p)
+        x = np.where(grid.periodic, wrap_angle(x), x)
+        ij = np.floor((x - grid.origin) / grid.cell).astype(int)
+        ij = np.clip(ij, 0, np.array(grid.shape) - 1)
+        return bool(free[ij[:, 0], ij[:, 1]].all())
+
+    out = [pts[0]]
+    i = 0
+    while i < len(pts) - 1:
+        j = i + 1
+        while j + 1 < len(pts) and visible(pts[i], pts[j + 1]):
+            j += 1
+        out.append(pts[j])
+        i = j
+    return np.array(out)
 
 
 def bug2_bound(grid: CSpaceGrid, start: np.ndarray, target: np.ndarray,

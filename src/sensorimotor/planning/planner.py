@@ -143,21 +143,25 @@ def fuse_readings(link: np.ndarray, offset: np.ndarray, toward: np.ndarray, dist
     """
     if group is None:
         group = np.unique(link * 1e3 + np.round(offset, 9), return_inverse=True)[1]
-    _, gid = np.unique(group, return_inverse=True)
-    order = np.lexsort((distance, gid))
+    n_groups = int(group.max()) + 1
+    order = np.lexsort((distance, group))
+    gs = group[order]
     first = np.ones(len(order), dtype=bool)
-    first[1:] = gid[order][1:] != gid[order][:-1]
-    lead_of_group = np.empty(gid.max() + 1, dtype=int)
-    lead_of_group[gid[order][first]] = order[first]
-    lead = lead_of_group[gid]
-    cos = np.einsum("ij,ij->i", toward, toward[lead])
+    first[1:] = gs[1:] != gs[:-1]
+    lead_of_group = np.zeros(n_groups, dtype=int)
+    lead_of_group[gs[first]] = order[first]
+    lead = lead_of_group[group]
+    cos = toward[:, 0] * toward[lead, 0] + toward[:, 1] * toward[lead, 1]
     merged = (cos > 0.3) & (distance <= distance[lead] + tolerance)
-    summed = np.zeros((len(lead_of_group), 2))
-    np.add.at(summed, gid[merged], toward[merged])
+    if np.count_nonzero(merged) == np.count_nonzero(first):  # nothing to merge
+        return link, offset, toward, distance
+    summed = np.zeros((n_groups, 2))
+    np.add.at(summed, group[merged], toward[merged])
     keep = ~merged | (np.arange(len(lead)) == lead)
     out_toward = toward.copy()
-    leaders = lead_of_group
-    out_toward[leaders] = summed / np.linalg.norm(summed, axis=1, keepdims=True)
+    leaders = order[first]
+    v = summed[gs[first]]
+    out_toward[leaders] = v / np.sqrt((v * v).sum(axis=1))[:, None]
     return link[keep], offset[keep], out_toward[keep], distance[keep]
 
 

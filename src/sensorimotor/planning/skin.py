@@ -152,37 +152,34 @@ def sensor_layout(arm: Arm, options: SkinOptions) -> SensorLayout:
 
 
 def cone_distances(points: np.ndarray, axis: np.ndarray, half_angle: float, a: np.ndarray,
-                   b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   b: np.ndarray) -> np.ndarray:
     """Distances (K, E) from sensors at ``points`` (K, 2) looking along ``axis`` (K,) rad to
-    the parts of edges ``a``-``b`` (E, 2) inside their beam cones (inf where none is), and
-    the closest points (K, E, 2).
+    the parts of edges ``a``-``b`` (E, 2) inside their beam cones (inf where none is).
 
-    The cone ``{x : angle(x - p, axis) <= half_angle}`` is clipped out of each edge's
-    parameter interval by its two bounding half-planes (``half_angle <= pi / 2``).
+    The cone ``{x : angle(x - p, axis) <= half_angle}`` (``half_angle <= pi / 2``) is the
+    intersection of two half-planes, ``cross(lo, x - p) >= 0`` and ``cross(x - p, hi) >= 0``
+    with ``lo, hi`` its bounding rays; each clips the edge's parameter interval
+    ``x = a + t (b - a), 0 <= t <= 1``, and the closest point of what is left is the
+    clamped foot of the perpendicular.
     """
-    lo_dir = np.stack([np.cos(axis - half_angle), np.sin(axis - half_angle)], axis=1)
-    hi_dir = np.stack([np.cos(axis + half_angle), np.sin(axis + half_angle)], axis=1)
-    ab = b - a  # (E, 2)
-    ap = a[None] - points[:, None]  # (K, E, 2)
-    # cross(lo, a - p + t ab) >= 0 and cross(a - p + t ab, hi) >= 0
-    c0_lo = lo_dir[:, None, 0] * ap[..., 1] - lo_dir[:, None, 1] * ap[..., 0]
-    c1_lo = lo_dir[:, None, 0] * ab[None, :, 1] - lo_dir[:, None, 1] * ab[None, :, 0]
-    c0_hi = ap[..., 0] * hi_dir[:, None, 1] - ap[..., 1] * hi_dir[:, None, 0]
-    c1_hi = ab[None, :, 0] * hi_dir[:, None, 1] - ab[None, :, 1] * hi_dir[:, None, 0]
-    t_lo = np.zeros(c0_lo.shape)
-    t_hi = np.ones(c0_lo.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for c0, c1 in ((c0_lo, c1_lo), (c0_hi, c1_hi)):
-            r = -c0 / c1
-            t_lo = np.where(c1 > 0, np.maximum(t_lo, r), t_lo)
-            t_hi = np.where(c1 < 0, np.minimum(t_hi, r), t_hi)
-            t_hi = np.where((c1 == 0) & (c0 < 0), -1.0, t_hi)
-    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-24)
-    t = -(ap[..., 0] * ab[None, :, 0] + ap[..., 1] * ab[None, :, 1]) / ab2
+    px, py = points[:, :1], points[:, 1:]
+    dx, dy = (b - a)[:, 0], (b - a)[:, 1]
+    apx, apy = a[:, 0] - px, a[:, 1] - py  # (K, E)
+    lo, hi = axis - half_angle, axis + half_angle
+    cl, sl = np.cos(lo)[:, None], np.sin(lo)[:, None]
+    ch, sh = np.cos(hi)[:, None], np.sin(hi)[:, None]
+    # c0 + t c1 >= 0 per half-plane; a tiny c1 turns "parallel" into a far-away bound
+    c1l = cl * dy - sl * dx + 1e-18
+    c1h = dx * sh - dy * ch + 1e-18
+    rl = (sl * apx - cl * apy) / c1l
+    rh = (apy * ch - apx * sh) / c1h
+    pl, ph = c1l > 0, c1h > 0
+    t_lo = np.maximum(np.maximum(np.where(pl, rl, 0.0), np.where(ph, rh, 0.0)), 0.0)
+    t_hi = np.minimum(np.minimum(np.where(pl, 1.0, rl), np.where(ph, 1.0, rh)), 1.0)
+    t = (apx * dx + apy * dy) * (-1.0 / np.maximum(dx * dx + dy * dy, 1e-24))
     t = np.minimum(np.maximum(t, t_lo), t_hi)
-    q = a[None] + t[..., None] * ab[None]
-    d = np.hypot(q[..., 0] - points[:, None, 0], q[..., 1] - points[:, None, 1])
-    return np.where(t_lo <= t_hi, d, np.inf), q
+    d = np.hypot(apx + t * dx, apy + t * dy)
+    return np.where(t_lo <= t_hi, d, np.inf)
 
 
 class SimulatedSkin:
@@ -259,7 +256,7 @@ class SimulatedSkin:
             dist[idx] = np.where(dmin <= opt.range, dmin, np.inf)
             return SkinReading(self._link, self._offset, dist, toward, opt.range)
         axis = theta[0] + np.where(self._link == 1, theta[1], 0.0) + self._axis
-        d, _ = cone_distances(p, axis[idx], opt.cone_half_angle, ea, eb)
+        d = cone_distances(p, axis[idx], opt.cone_half_angle, ea, eb)
         measured = (d * self._inv_sqrt_refl[near][None]).min(axis=1)
         if opt.noise_std > 0:
             measured = measured + self.rng.normal(0.0, opt.noise_std, size=len(idx))

@@ -16,6 +16,7 @@ from matplotlib.patches import Polygon
 
 from sensorimotor.planning.arm import link_segments, wrap_angle
 from sensorimotor.planning.oracle import clearance_grid
+from sensorimotor.planning.world import arm_clearance
 
 __all__ = ["animate_plan", "draw_cspace", "draw_plan", "draw_workspace"]
 
@@ -74,7 +75,11 @@ def draw_cspace(ax, run, nominal: float = 0.04, resolution: int = 256) -> None:
     est = grid.estimate
     img = np.full((*est.shape, 3), 1.0)
     img[est < nominal] = (0.82, 0.82, 0.9)
-    img[est <= 1e-9] = (0.35, 0.35, 0.45)
+    # the obstacle images proper: cells whose centre configuration touches an obstacle
+    ii, jj = np.nonzero(est < nominal)
+    centers = grid.origin + (np.stack([ii, jj], axis=1) + 0.5) * grid.cell
+    touching = arm_clearance(run.world, arm, centers) <= 0
+    img[ii[touching], jj[touching]] = (0.35, 0.35, 0.45)
     extent = np.rad2deg([grid.origin[1], grid.origin[1] + grid.cell[1] * est.shape[1],
                          grid.origin[0], grid.origin[0] + grid.cell[0] * est.shape[0]])
     # rows are t1, columns t2: show t1 on x, t2 on y
