@@ -23,7 +23,6 @@ __all__ = [
     "SegmentOptions",
     "Segmentation",
     "as_bgr_uint8",
-    "background_residues",
     "background_score",
     "binarize",
     "colour_score",
@@ -237,52 +236,48 @@ def colour_score(image: np.ndarray) -> np.ndarray:
     return cv2.max(cv2.max(b, g), r)
 
 
-def background_residues(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 56
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """How far each pixel stands out, brighter and darker, from a background model.
+def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 56
+                     ) -> np.ndarray:
+    """How far each pixel stands out from a model of the background without the cable.
 
-    A morphological opening (which removes thin bright structures) and closing (thin
-    dark ones) of the image down-sampled by ``scale``, with a square element wider than
-    any cable or plug, remove the cable but keep every structure larger than the
-    element, step edges included: uneven light, gradients and hard-edged shadows go
-    into the models (the white and black top-hat transforms, Meyer 1979).
+    Per colour channel, a morphological opening (for a cable brighter than the table in
+    that channel) or closing (darker) of the image down-sampled by ``scale``, with a
+    square element wider than any cable, removes the cable but keeps every structure
+    larger than the element, step edges included: uneven light, gradients and
+    hard-edged shadows go into the model (the white and black top-hat transforms,
+    Meyer 1979). A channel's polarity is the one whose residue has the larger 99.5th
+    percentile (taking both would also mark every table gap narrower than the element,
+    between two stretches of cable or next to the border). The score is the largest
+    residue over the channels.
 
     Parameters
     ----------
     image : ndarray of uint8, shape (H, W, 3)
     scale : int
-        Down-sampling factor of the models.
+        Down-sampling factor of the model.
     kernel_per_px : float
         Element side, in down-sampled pixels, per pixel of ``min(H, W)``.
 
     Returns
     -------
-    bright, dark : ndarray of uint8, shape (H, W)
-        The largest per-channel residue above the opening / below the closing.
+    ndarray of uint8, shape (H, W)
     """
     h, w = image.shape[:2]
     small = cv2.resize(image, (max(1, w // scale), max(1, h // scale)),
                        interpolation=cv2.INTER_AREA)
-    side = max(3, round(min(h, w) * kernel_per_px) | 1)
+    side = max(3, int(round(min(h, w) * kernel_per_px)) | 1)
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
-    opened = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_OPEN, element,
-                                         borderType=cv2.BORDER_REFLECT), (w, h),
-                        interpolation=cv2.INTER_LINEAR)
-    closed = cv2.resize(cv2.morphologyEx(small, cv2.MORPH_CLOSE, element,
-                                         borderType=cv2.BORDER_REFLECT), (w, h),
-                        interpolation=cv2.INTER_LINEAR)
-    b, g, r = cv2.split(cv2.subtract(image, opened))
-    bright = cv2.max(cv2.max(b, g), r)
-    b, g, r = cv2.split(cv2.subtract(closed, image))
-    dark = cv2.max(cv2.max(b, g), r)
-    return bright, dark
-
-
-def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 56
-                     ) -> np.ndarray:
-    """The larger of the two :func:`background_residues`, shape (H, W), uint8."""
-    bright, dark = background_residues(image, scale, kernel_per_px)
-    return cv2.max(bright, dark)
+    opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
+    closed = cv2.morphologyEx(small, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
+    bright = cv2.subtract(small, opened).reshape(-1, 3)
+    dark = cv2.subtract(closed, small).reshape(-1, 3)
+    is_bright = np.percentile(bright, 99.5, axis=0) >= np.percentile(dark, 99.5, axis=0)
+    model = np.where(is_bright[None, None, :], opened, closed)
+    model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
+    up = cv2.split(cv2.subtract(image, model))
+    down = cv2.split(cv2.subtract(model, image))
+    channels = [up[c] if is_bright[c] else down[c] for c in range(3)]
+    return cv2.max(cv2.max(channels[0], channels[1]), channels[2])
 
 
 def score_image(image: np.ndarray, method: str,
@@ -380,7 +375,7 @@ def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
     hole = (filled > 0) & (blob == 0)
     if hole.sum() < 16:
         return False
-    around = cv2.dilate(filled, np.ones((7, 7), np.uint8)) > filled
+    around = cv2.dilate(filled, np.ones((5, 5), np.uint8)) > filled
     if around.sum() < 16:
         return False
     c_hole = image[hole].mean(axis=0)
@@ -440,9 +435,13 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         if 2.0 * area / perimeter > opts.max_width_per_px * min(mask.shape):
             continue
         holes = [c for i, c in enumerate(contours) if hierarchy[0, i, 3] >= 0]
-        if image is not None and holes and _is_outline(image[v0:v0 + bh, u0:u0 + bw],
-                                                       crop, holes):
-            continue
+        if image is not None and holes:
+            pu, pv = min(u0, 4), min(v0, 4)  # a margin for the ring around the blob
+            pad_u1, pad_v1 = min(mask.shape[1], u0 + bw + 4), min(mask.shape[0], v0 + bh + 4)
+            blob = (labels[v0 - pv:pad_v1, u0 - pu:pad_u1] == label).view(np.uint8)
+            shifted = [c + np.array([pu, pv]) for c in holes]
+            if _is_outline(image[v0 - pv:pad_v1, u0 - pu:pad_u1], blob, shifted):
+                continue
         outer = max((c for i, c in enumerate(contours) if hierarchy[0, i, 3] < 0),
                     key=len)
         found.append((length, 2.0 * area / perimeter, int(label),
