@@ -48,6 +48,18 @@ def _run_one(gen, skin_options, rng, options):
     return planner.result(), np.array(times[:-1] if len(times) > 1 else times)
 
 
+def _baseline_us(reps: int = 3000) -> float:
+    """Median time of one small NumPy operation (hypot on 78 x 10 arrays), microseconds:
+    the machine's speed now, to compare step times measured under different loads."""
+    x, y = np.random.default_rng(0).random((2, 78, 10))
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        np.hypot(x, y)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e6)
+
+
 def _pct(values, q):
     values = [v for v in values if np.isfinite(v)]
     return float(np.percentile(values, q)) if values else float("nan")
@@ -56,12 +68,13 @@ def _pct(values, q):
 def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     from tqdm import tqdm
 
-    per_stratum = 2 if quick else 84
+    per_stratum = 1 if quick else 84
     options = PlannerOptions()
     d0 = options.nominal_distance
     levels = (d0 - 0.5 * d0, d0 + 0.5 * d0)
     records = []
     step_times = {name: [] for name in SKINS}
+    baseline = [_baseline_us()]
     jobs = [(s, i) for i in range(per_stratum) for s in STRATA]
     for stratum, i in tqdm(jobs, desc="planning worlds", disable=None):
         wseed = int(seed * 100003 + STRATA.index(stratum) * 1009 + i)
@@ -125,19 +138,24 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
                         f"| {coll} | {minc:.4f} | {nov} | {_pct(ratio, 50):.2f} | "
                         f"{_pct(ratio, 95):.2f} | {_pct(bratio, 50):.2f} | "
                         f"{sum(within)}/{len(within)} | {sps:.0f} |")
+    baseline.append(_baseline_us())
+    base_us = float(np.median(baseline))
     speed = {}
     for name, chunks in step_times.items():
         allt = np.concatenate(chunks) if chunks else np.zeros(1)
         speed[name] = {"median_ms": float(np.median(allt) * 1e3),
-                       "p95_ms": float(np.percentile(allt, 95) * 1e3), "steps": len(allt)}
-    speed_rows = ["", "| skin | steps timed | step median ms | step p95 ms | target |",
-                  "|---|---|---|---|---|"]
+                       "p95_ms": float(np.percentile(allt, 95) * 1e3), "steps": len(allt),
+                       "median_in_baseline_ops": float(np.median(allt) * 1e6 / base_us)}
+    speed_rows = ["", "| skin | steps timed | step median ms | step p95 ms | step / baseline op "
+                  "| target |", "|---|---|---|---|---|---|"]
     for name, sp in speed.items():
         speed_rows.append(f"| {name} | {sp['steps']} | {sp['median_ms']:.3f} | "
-                          f"{sp['p95_ms']:.3f} | <= 0.2 ms |")
+                          f"{sp['p95_ms']:.3f} | {sp['median_in_baseline_ops']:.0f} | <= 0.2 ms |")
+    speed_rows.append(f"\nbaseline op (np.hypot on 78 x 10): {base_us:.2f} us median "
+                      f"(before/after: {baseline[0]:.2f} / {baseline[1]:.2f} us)")
     disagreements = [r for r in records if r["agree"] is False]
     table = "\n".join([header, sep, *rows, *speed_rows])
-    return {"table": table, "summary": summary, "speed": speed,
+    return {"table": table, "summary": summary, "speed": speed, "baseline_us": baseline,
             "disagreements": disagreements[:50], "records": records,
             "settings": {"per_stratum": per_stratum, "nominal_distance": d0,
                          "certification_levels": levels}}

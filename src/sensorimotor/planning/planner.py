@@ -296,8 +296,8 @@ class Bug2Planner:
         g, d, clearance = self._contacts()
         target = self.targets[self.mline] + self.shift
         to_goal = self._torus_diff(self.goal, self.theta)
-        if (np.linalg.norm(to_goal) <= opt.step
-                and self._safe_scale(to_goal, clearance) >= 1.0):
+        gap = float(np.linalg.norm(to_goal))
+        if gap <= opt.step and (gap < 1e-6 or self._safe_scale(to_goal, clearance) >= 1.0):
             self._move(to_goal)
             return self._finish("reached", "reached the goal")
         to_target = target - self.theta
@@ -308,7 +308,9 @@ class Bug2Planner:
             blocking = (d <= opt.nominal_distance) & ((gn @ direction) < 0) if len(g) else []
             if not np.any(blocking):
                 dtheta = direction * min(opt.step, dist_target)
-                self._move(dtheta * self._safe_scale(dtheta, clearance))
+                # creep where too close to certify a step: nothing close lies ahead
+                scale = max(self._safe_scale(dtheta, clearance), opt.min_scale)
+                self._move(dtheta * scale)
                 return self.status
             self.follow = _Follow(self.theta.copy(), dist_target, opt.side)
             self._event("hit")
