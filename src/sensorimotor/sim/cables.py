@@ -26,8 +26,8 @@ __all__ = [
     "CableScene",
     "CableSceneOptions",
     "TrueGrasps",
-    "simulate_cable_scene",
     "render_cable",
+    "simulate_cable_scene",
     "true_grasps",
     "write_cable_scenes",
 ]
