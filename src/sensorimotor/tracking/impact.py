@@ -9,6 +9,7 @@ current state (first order). With drag the state is propagated in short steps fi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,6 +71,9 @@ class Board:
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "up", u)
         object.__setattr__(self, "_axes", axes)
+        object.__setattr__(self, "_n", tuple(n.tolist()))
+        object.__setattr__(self, "_o", tuple(p.tolist()))
+        object.__setattr__(self, "_e", (tuple(axes[0].tolist()), tuple(axes[1].tolist())))
 
     @property
     def axes(self) -> NDArray[np.float64]:
@@ -136,11 +140,11 @@ def _first_crossing(c: float, b: float, a: float) -> float:
     disc = b * b - 4 * a * c
     if disc < 0:
         return float("nan")
-    sq = np.sqrt(disc)
+    sq = math.sqrt(disc)
     # numerically stable roots
-    qv = -0.5 * (b + np.copysign(sq, b))
-    roots = [r for r in ((qv / a) if a != 0 else np.nan, (c / qv) if qv != 0 else np.nan)
-             if np.isfinite(r) and r > 0]
+    qv = -0.5 * (b + math.copysign(sq, b))
+    roots = [r for r in ((qv / a) if a != 0 else math.nan, (c / qv) if qv != 0 else math.nan)
+             if math.isfinite(r) and r > 0]
     return min(roots) if roots else float("nan")
 
 
@@ -168,7 +172,7 @@ def predict_impact(x: NDArray[np.float64], P: NDArray[np.float64], board: Board,
         board, moving away or never reaching it within the horizon.
     """
     x = np.asarray(x, dtype=np.float64)
-    if x.shape != (6,) or not (np.isfinite(x).all() and np.isfinite(P).all()):
+    if x.shape != (6,) or not np.isfinite(x.sum() + P.sum()):
         return NoImpact("state is not finite")
     n = board.normal
     t0 = 0.0
@@ -186,35 +190,41 @@ def predict_impact(x: NDArray[np.float64], P: NDArray[np.float64], board: Board,
                 break
             x, P, _ = predict(x, P, drag_step_s, gravity, 0.0, drag_per_m)
             t0 += drag_step_s
-    p, v = x[:3], x[3:]
-    c = float((p - board.point) @ n)
+    # scalar arithmetic on the 3-vectors (this runs every frame for every trajectory)
+    px, py, pz, vx, vy, vz = x.tolist()
+    nx, ny, nz = board._n  # type: ignore[attr-defined]
+    ox, oy, oz = board._o  # type: ignore[attr-defined]
+    gx, gy, gz = (float(gravity[0]), float(gravity[1]), float(gravity[2]))
+    c = (px - ox) * nx + (py - oy) * ny + (pz - oz) * nz
     if c <= 0:
         return NoImpact("dart is behind the board plane")
-    b = float(v @ n)
-    a = 0.5 * float(gravity @ n)
+    b = vx * nx + vy * ny + vz * nz
+    a = 0.5 * (gx * nx + gy * ny + gz * nz)
     tau = _first_crossing(c, b, a)
     if not np.isfinite(tau):
         return NoImpact("dart is moving away from the board")
     if t0 + tau > horizon_s:
         return NoImpact(f"no impact within {horizon_s:g} s")
-    hit = p + v * tau + 0.5 * tau * tau * gravity
-    vel = v + gravity * tau
-    rate = float(vel @ n)
+    h = 0.5 * tau * tau
+    hit = (px + vx * tau + gx * h, py + vy * tau + gy * h, pz + vz * tau + gz * h)
+    vel = (vx + gx * tau, vy + gy * tau, vz + gz * tau)
+    rate = vel[0] * nx + vel[1] * ny + vel[2] * nz
     if rate >= 0:
         return NoImpact("dart grazes the board plane")
     # d hit / d x: dtau = -n.(dp + tau dv) / (n . vel); dhit = dp + tau dv + vel dtau,
     # so d hit = M (dp + tau dv) with M = I - w n^T, w = vel / (n . vel)
-    E = board.axes
-    EM = E - np.outer(E @ (vel / rate), n)  # (2, 3) = E M
-    JE = np.empty((2, 6))
-    JE[:, :3] = EM
-    JE[:, 3:] = tau * EM
+    (e1x, e1y, e1z), (e2x, e2y, e2z) = board._e  # type: ignore[attr-defined]
+    k1 = (e1x * vel[0] + e1y * vel[1] + e1z * vel[2]) / rate
+    k2 = (e2x * vel[0] + e2y * vel[1] + e2z * vel[2]) / rate
+    EM = [e1x - k1 * nx, e1y - k1 * ny, e1z - k1 * nz, e2x - k2 * nx, e2y - k2 * ny,
+          e2z - k2 * nz]
+    JE = np.array([EM[:3] + [tau * e for e in EM[:3]], EM[3:] + [tau * e for e in EM[3:]]])
     cov = JE @ P @ JE.T
-    jt = np.empty(6)
-    jt[:3] = n
-    jt[3:] = tau * n
+    jt = np.array([nx, ny, nz, tau * nx, tau * ny, tau * nz])
     t_var = float(jt @ P @ jt) / (rate * rate)
-    hb = E @ (hit - board.point)
-    return Impact(hit_board=hb, cov_board=0.5 * (cov + cov.T), hit_world=hit,
-                  time_to_impact=t0 + tau, time_sigma=float(np.sqrt(max(t_var, 0.0))),
-                  on_board=bool(hb @ hb <= board.radius_m ** 2))
+    dx, dy, dz = hit[0] - ox, hit[1] - oy, hit[2] - oz
+    hb = (e1x * dx + e1y * dy + e1z * dz, e2x * dx + e2y * dy + e2z * dz)
+    return Impact(hit_board=np.array(hb), cov_board=0.5 * (cov + cov.T),
+                  hit_world=np.array(hit), time_to_impact=t0 + tau,
+                  time_sigma=float(np.sqrt(max(t_var, 0.0))),
+                  on_board=bool(hb[0] * hb[0] + hb[1] * hb[1] <= board.radius_m ** 2))

@@ -130,11 +130,16 @@ def normalize_pixels(camera, uv: NDArray[np.float64]) -> NDArray[np.float64]:
 _EYE3 = np.eye(3)
 
 
+_I6 = np.eye(6)
+_U = np.eye(6, k=3)  # ones at (0, 3), (1, 4), (2, 5)
+_QA = np.diag([1.0, 1, 1, 0, 0, 0])
+_QB = _U + _U.T
+_QC = np.diag([0.0, 0, 0, 1, 1, 1])
+
+
 def transition_matrix(dt: float) -> NDArray[np.float64]:
     """F (6, 6) of the constant-velocity particle over ``dt`` seconds."""
-    F = np.eye(6)
-    F[0, 3] = F[1, 4] = F[2, 5] = dt
-    return F
+    return _I6 + dt * _U
 
 
 def control_matrix(dt: float) -> NDArray[np.float64]:
@@ -144,12 +149,7 @@ def control_matrix(dt: float) -> NDArray[np.float64]:
 
 def process_noise(dt: float, q: float) -> NDArray[np.float64]:
     """Q (6, 6) of continuous white-noise acceleration with spectral density ``q``."""
-    a, b, c = q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt
-    Q = np.zeros((6, 6))
-    Q[0, 0] = Q[1, 1] = Q[2, 2] = a
-    Q[3, 3] = Q[4, 4] = Q[5, 5] = c
-    Q[0, 3] = Q[1, 4] = Q[2, 5] = Q[3, 0] = Q[4, 1] = Q[5, 2] = b
-    return Q
+    return (q * dt ** 3 / 3.0) * _QA + (q * dt ** 2 / 2.0) * _QB + (q * dt) * _QC
 
 
 def predict(x: NDArray[np.float64], P: NDArray[np.float64], dt: float,
@@ -178,10 +178,10 @@ def predict(x: NDArray[np.float64], P: NDArray[np.float64], dt: float,
     """
     p, v = x[:3], x[3:]
     if drag_per_m == 0.0:
-        xn = np.empty(6)
-        xn[:3] = p + dt * v + (0.5 * dt * dt) * gravity
-        xn[3:] = v + dt * gravity
-        F = transition_matrix(dt)
+        xn = x + dt * (_U @ x)
+        xn[:3] += (0.5 * dt * dt) * gravity
+        xn[3:] += dt * gravity
+        F = _I6 + dt * _U
     else:
         k = drag_per_m
 
@@ -233,6 +233,32 @@ class CameraGeometry:
     c: NDArray[np.float64]  # (2,) cx, cy [px]
 
 
+@dataclass(frozen=True)
+class _Stacked:
+    r12: NDArray[np.float64]  # (2C, 3) rows r1, r2 of each camera
+    r3: NDArray[np.float64]  # (2C, 3) row r3, repeated
+    centers: NDArray[np.float64]  # (2C, 3) centres, repeated
+    f: NDArray[np.float64]  # (2C,) fx, fy
+
+
+_STACKS: dict[tuple[int, ...], tuple[tuple[CameraGeometry, ...], _Stacked]] = {}
+
+
+def _stack(cams: list[CameraGeometry]) -> _Stacked:
+    key = tuple(id(c) for c in cams)
+    hit = _STACKS.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], cams, strict=True)):
+        return hit[1]
+    st = _Stacked(r12=np.concatenate([c.R[:2] for c in cams]),
+                  r3=np.repeat(np.array([c.R[2] for c in cams]), 2, axis=0),
+                  centers=np.repeat(np.array([c.center for c in cams]), 2, axis=0),
+                  f=np.concatenate([c.f for c in cams]))
+    if len(_STACKS) > 64:
+        _STACKS.clear()
+    _STACKS[key] = (tuple(cams), st)
+    return st
+
+
 def camera_geometry(rig) -> tuple[CameraGeometry, ...]:
     """The :class:`CameraGeometry` of every camera of a :class:`~sensorimotor.camera.CameraRig`."""
     out = []
@@ -267,16 +293,15 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     residual (2C,), H (2C, 6), R (2C, 2C)
     """
     C = len(cams)
-    Rs = np.array([cam.R for cam in cams])  # (C, 3, 3)
-    m = np.asarray(xy, dtype=np.float64).reshape(C, 2)
-    N = Rs[:, :2, :] - m[:, :, None] * Rs[:, 2:3, :]  # (C, 2, 3): rows n1, n2
-    d = x[:3] - np.array([cam.center for cam in cams])  # (C, 3)
+    st = _stack(cams)
+    m = np.asarray(xy, dtype=np.float64).reshape(2 * C)
+    N = st.r12 - m[:, None] * st.r3  # (2C, 3): rows n
+    D = x[:3] - st.centers  # (2C, 3)
     H = np.zeros((2 * C, 6))
-    H[:, :3] = N.reshape(2 * C, 3)
-    res = -np.einsum("cij,cj->ci", N, d).ravel()
-    z = np.maximum(np.einsum("cj,cj->c", Rs[:, 2, :], d), 1e-3)
-    f = np.array([cam.f for cam in cams])  # (C, 2)
-    var = ((z[:, None] * sigma_px / f) ** 2 + sigma_m ** 2).ravel()
+    H[:, :3] = N
+    res = -(N * D).sum(axis=1)
+    z = np.maximum((st.r3 * D).sum(axis=1), 1e-3)
+    var = (z * (sigma_px / st.f)) ** 2 + sigma_m ** 2
     return res, H, np.diag(var)
 
 
