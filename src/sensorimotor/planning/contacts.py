@@ -15,8 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorimotor.planning.tangent import rot90
-
 __all__ = ["FollowChoice", "follow_direction", "keep_clear"]
 
 _SAME_CONTACT_COS = np.cos(np.deg2rad(25.0))  # normals this close belong to one contact
@@ -51,25 +49,27 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
     tolerance : float
         A tangent is free if it approaches no other contact faster than this (cosine).
     """
-    norm = np.linalg.norm(normals, axis=1, keepdims=True)
-    g = normals / norm
-    t = side * rot90(g)
-    approach = g @ t.T  # [j, k]: rate at which tangent k changes contact j's distance
-    # constraints: other contacts (not the same one seen twice) already at the nominal distance
-    other = ((g @ g.T) < _SAME_CONTACT_COS) & (distances <= nominal)[:, None]
-    worst = np.where(other, approach, np.inf).min(axis=0)  # (A,)
+    g = normals / np.sqrt((normals * normals).sum(axis=1))[:, None]
+    t = g[:, ::-1] * np.array([-side, side])  # side * R90 g
+    if len(g) == 1:
+        worst = np.full(1, np.inf)
+    else:
+        approach = g @ t.T  # [j, k]: rate at which tangent k changes contact j's distance
+        # constraints: other contacts (not one seen twice) already at the nominal distance
+        other = ((g @ g.T) < _SAME_CONTACT_COS) & (distances <= nominal)[:, None]
+        worst = np.where(other, approach, np.inf).min(axis=0)  # (A,)
     free = worst >= -tolerance
-    if np.any(free):
+    if free.any():
         k = int(np.argmin(np.where(free, distances, np.inf)))
-        turn = np.clip(gain * (nominal - distances[k]) / nominal, -max_turn, max_turn)
+        turn = min(max(gain * (nominal - distances[k]) / nominal, -max_turn), max_turn)
         is_free = True
     else:
         k = int(np.argmax(worst))
-        turn = np.clip(gain * (nominal - distances[k]) / nominal, 0.0, max_turn)
+        turn = min(max(gain * (nominal - distances[k]) / nominal, 0.0), max_turn)
         is_free = False
     v = np.cos(turn) * t[k] + np.sin(turn) * g[k]
     v = keep_clear(v, g, distances, nominal)
-    return FollowChoice(v, k, is_free)
+    return FollowChoice(v, k, bool(is_free))
 
 
 def keep_clear(v: np.ndarray, g: np.ndarray, distances: np.ndarray, nominal: float) -> np.ndarray:
@@ -77,7 +77,7 @@ def keep_clear(v: np.ndarray, g: np.ndarray, distances: np.ndarray, nominal: flo
     ``nominal`` (unit normals ``g`` (A, 2)); fall back to backing away along their mean
     normal where nothing is left."""
     close = distances < nominal
-    if not np.any(close):
+    if not close.any():
         return v
     out = v.copy()
     for j in np.flatnonzero(close)[np.argsort(distances[close])]:

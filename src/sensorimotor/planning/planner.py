@@ -238,8 +238,9 @@ class Bug2Planner:
             g = cspace_gradients(self.arm, self.theta, link, offset, -toward)
             near = d <= opt.nominal_distance + opt.band
             g, d = g[near], d[near]
-            ok = np.hypot(g[:, 0], g[:, 1]) > 1e-9
-            g, d = g[ok], d[ok]
+            ok = (g * g).sum(axis=1) > 1e-18
+            if not ok.all():
+                g, d = g[ok], d[ok]
         else:
             g, d = np.zeros((0, 2)), np.zeros(0)
         walls_g, walls_d = [], []
@@ -303,7 +304,7 @@ class Bug2Planner:
         to_target = target - self.theta
         dist_target = float(np.linalg.norm(to_target))
         direction = to_target / max(dist_target, 1e-12)
-        gn = g / np.linalg.norm(g, axis=1, keepdims=True) if len(g) else g
+        gn = g / np.sqrt((g * g).sum(axis=1))[:, None] if len(g) else g
         if self.follow is None:
             blocking = (d <= opt.nominal_distance) & ((gn @ direction) < 0) if len(g) else []
             if not np.any(blocking):
