@@ -357,7 +357,9 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
         ``(x0, y0, x1, y1)`` (end exclusive, full-frame pixels): analyse only this window
         (clipped to the image; a Bayer window starts on an even pixel).
     exhaustive : bool
-        Scan every box instead of the recursive search (the reference; same result).
+        Scan every box instead of the recursive search (the reference; same result). Regions
+        no larger than ``2 * leaf_px`` on either side are always scanned: there the
+        subdivision's bookkeeping costs more than it saves.
 
     Returns
     -------
@@ -376,7 +378,7 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
         image = image[y0:y1, x0:x1]
     mask = segment_mask(image, options)
     ii = integral_image(mask)
-    if exhaustive:
+    if exhaustive or max(mask.shape) <= 2 * options.leaf_px + options.box_px:
         tl, counts = exhaustive_candidates(ii, options)
     else:
         tl, counts = recursive_candidates(ii, options)
