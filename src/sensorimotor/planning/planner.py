@@ -15,8 +15,8 @@ complements around t1, t2 or both). Boundary following counts the change of t1 a
 the way: a loop back to the hit point with winding (0, 0) encloses S or T (the verdict is
 "unreachable"); a loop with non-zero winding is a band around the torus: the arm follows
 it once more the other way round, and if that finds no leave point either, the band cuts
-this M-line and the arm switches to the next one. When every M-line is cut, T is
-unreachable.
+this M-line (and every M-line whose target differs from its by whole turns along the
+band) and the arm switches to the next one. When every M-line is cut, T is unreachable.
 
 The planner reads the obstacles only through the skin (:class:`ProximitySkin`).
 """
@@ -386,6 +386,12 @@ class Bug2Planner:
                 self._event("reverse")
                 return self.status
             self.blocked.add(self.mline)
+            # the band is invariant under a shift by 2 pi * winding: an M-line whose target
+            # differs from this one's by such shifts lies beyond the same band
+            for j in range(len(self.targets)):
+                k = (self.targets[j] - self.targets[self.mline]) / TWO_PI
+                if abs(k[0] * winding[1] - k[1] * winding[0]) < 1e-6:
+                    self.blocked.add(j)
             free_lines = [i for i in range(len(self.targets)) if i not in self.blocked]
             if not free_lines:
                 w = winding.astype(int).tolist()
