@@ -9,7 +9,10 @@ JSON format (``World.load`` / ``World.save``)::
     {"obstacles": [{"vertices": [[x, y], ...], "reflectivity": 1.0, "name": "box"}, ...],
      "arm": {"link_lengths": [0.432, 0.432], "limits": [null, [-2.356, 2.356]]}}
 
-``arm`` is optional. Coordinates in m, the shoulder at the origin unless ``arm.base``.
+``arm`` is optional; so are ``start`` and ``goal`` (joint angles in rad, read by
+``sensorimotor plan`` when ``--start``/``--goal`` are not given) and the generator's
+``stratum``, ``seed`` and ``info``. Coordinates in m, the shoulder at the origin unless
+``arm.base``.
 """
 
 from __future__ import annotations
