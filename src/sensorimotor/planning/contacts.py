@@ -3,10 +3,15 @@
 Cheung and Lumelsky (1988, section IV): every sensing pair that sees an obstacle gives a
 local tangent; the arm follows the one that moves away from (or keeps its distance to)
 every other contact in the prescribed local direction, and distance keeping turns that
-tangent slightly towards or away from its obstacle to hold the nominal distance. Where no
-tangent is free (a pocket narrower than twice the nominal distance: every tangent runs
-into another contact) the arm takes the least-approaching tangent without turning towards
-any obstacle, which makes it turn back at the pocket's mouth as if the pocket were solid.
+tangent slightly towards or away from its obstacle to hold the nominal distance.
+
+In a pocket narrower than twice the nominal distance both walls are closer than nominal.
+With two contacts one of the two tangents always moves away from the other contact (the
+rates ``g_B . t_A`` and ``g_A . t_B`` are ``+-cross(g_A, g_B)``): that is the way back out
+of the pocket's mouth, so the arm turns back as if the pocket were solid. Where no
+tangent is free at all (three or more contacts boxing the arm in) it takes the
+least-approaching tangent without turning towards any obstacle, and :func:`keep_clear`
+removes whatever would still approach a contact closer than nominal.
 """
 
 from __future__ import annotations
