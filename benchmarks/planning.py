@@ -11,6 +11,7 @@ sensors, and every executed path is checked for collisions exactly (between step
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -76,6 +77,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     step_times = {name: [] for name in SKINS}
     baseline = [_baseline_us()]
     jobs = [(s, i) for i in range(per_stratum) for s in STRATA]
+    partial = Path(out_dir) / "planning_partial.jsonl"
+    partial.unlink(missing_ok=True)
     for stratum, i in tqdm(jobs, desc="planning worlds", disable=None):
         wseed = int(seed * 100003 + STRATA.index(stratum) * 1009 + i)
         gen = random_world(stratum, np.random.default_rng(wseed), seed=wseed)
@@ -103,6 +106,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
                             "length": result.length, "steps": result.steps,
                             "bound": bound, "reason": result.reason,
                             "seconds": float(times.sum())})
+            with partial.open("a") as fh:  # progress that survives an interrupted run
+                fh.write(json.dumps(records[-1], default=float) + "\n")
     rows = []
     header = ("| stratum | skin | runs | certified | agree | collisions | min clearance m | "
               "no verdict | path/shortest med | p95 | Bug2 bound/shortest med | "
