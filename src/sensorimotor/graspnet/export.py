@@ -91,3 +91,24 @@ def quantize_int8(onnx_path: Path, out: Path, calibration: np.ndarray) -> Path:
         entry.key, entry.value = p.key, p.value
     onnx.save(dst, str(out))
     return out
+
+
+def write_release(weights: Path, out_dir: Path, *, info: dict, crop_px: float = 320.0,
+                  size_px: int = 224, name: str = "graspnet") -> dict[str, Path]:
+    """Write the files shipped in the package: ``<name>.onnx`` (with the crop in its
+    metadata), ``<name>.safetensors`` and ``<name>.json`` (``info``: how the weights were
+    made and what they scored)."""
+    out_dir = Path(out_dir)
+    model = load_model(Path(weights))
+    onnx_path = export_model(model, out_dir / f"{name}.onnx", size_px=size_px,
+                             metadata={"crop_px": crop_px})
+    from sensorimotor.graspnet.checkpoint import save_weights
+    from sensorimotor.graspnet.model import count_parameters
+
+    st_path = save_weights(model, out_dir / f"{name}.safetensors")
+    st_path.chmod(0o644)
+    meta = {"config": model.config.to_dict(), "parameters": count_parameters(model),
+            "crop_px": crop_px, "input_size": size_px, **info}
+    json_path = out_dir / f"{name}.json"
+    json_path.write_text(json.dumps(meta, indent=2) + "\n")
+    return {"onnx": onnx_path, "safetensors": st_path, "json": json_path}
