@@ -75,6 +75,9 @@ def test_closest_point_matches_brute_force(seed):
         brute = np.min(np.hypot(*(dense - q).T))
         assert d <= brute + 1e-3
         assert abs(d - brute) < 1e-3 * max(1.0, a)
+        one, d_one = closest_point_on_ellipse(ell, q)  # the scalar path agrees
+        np.testing.assert_allclose(one, c, atol=1e-8)
+        assert abs(d_one - d) < 1e-8
         # the closest point lies on the ellipse
         local = (c - ell.center) @ ell.rotation
         assert abs((local[0] / a) ** 2 + (local[1] / b) ** 2 - 1.0) < 1e-9

@@ -162,7 +162,7 @@ def test_caller_mistakes_raise_value_error_naming_the_image(image, name):
 def test_grey_four_channel_uint16_and_float_images_are_accepted():
     image, _ = render_cable(_bar(20.0), 8)
     grey = image[:, :, 2]
-    bgra = np.concatenate([image, np.full(image.shape[:2] + (1,), 255, np.uint8)], axis=2)
+    bgra = np.concatenate([image, np.full((*image.shape[:2], 1), 255, np.uint8)], axis=2)
     for variant in (grey, bgra, image.astype(np.uint16) * 257, image / 255.0):
         result = estimate_grasps(variant)
         assert result, str(result)

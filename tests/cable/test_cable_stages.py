@@ -80,7 +80,7 @@ def test_segmentation_works_for_either_polarity_and_colour(cable, table):
 def test_low_and_high_light_and_a_gradient_are_segmented():
     image, truth = render_cable(S_CURVE, 7, cable_colour=(60, 60, 220),
                                 table_colour=(150, 150, 150))
-    h, w = truth.shape
+    _h, w = truth.shape
     ramp = np.linspace(0.35, 1.4, w)[None, :, None]
     rng = np.random.default_rng(0)
     for gain in (0.25, 1.8, ramp):

@@ -293,6 +293,8 @@ def closest_point_on_ellipse(ellipse: Ellipse, points: np.ndarray,
     """
     p = np.asarray(points, dtype=np.float64)
     single = p.ndim == 1
+    if single:
+        return _closest_point_scalar(ellipse, p, iterations)
     p = p.reshape(-1, 2)
     rot = ellipse.rotation
     q = (p - ellipse.center) @ rot  # into the ellipse frame
@@ -330,6 +332,43 @@ def closest_point_on_ellipse(ellipse: Ellipse, points: np.ndarray,
     if single:
         return closest[0], dist[0]
     return closest, dist
+
+
+def _closest_point_scalar(ellipse: Ellipse, p: np.ndarray,
+                          iterations: int) -> tuple[np.ndarray, float]:
+    """:func:`closest_point_on_ellipse` for one point, in plain floats (no array overhead)."""
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    dx, dy = float(p[0] - ellipse.center[0]), float(p[1] - ellipse.center[1])
+    q0, q1 = c * dx + s * dy, -s * dx + c * dy
+    e0, e1 = float(ellipse.axes[0]), float(ellipse.axes[1])
+    y0, y1 = abs(q0), abs(q1)
+    if y1 > 1e-12 * e1:
+        z0, z1 = y0 / e0, y1 / e1
+        g = z0 * z0 + z1 * z1 - 1.0
+        r0 = (e0 / e1) ** 2
+        n0 = r0 * z0
+        s0, s1 = z1 - 1.0, (0.0 if g < 0 else math.hypot(n0, z1) - 1.0)
+        sm = 0.5 * (s0 + s1)
+        for _ in range(iterations):
+            sm = 0.5 * (s0 + s1)
+            gs = (n0 / (sm + r0)) ** 2 + (z1 / (sm + 1.0)) ** 2 - 1.0
+            if gs > 0:
+                s0 = sm
+            else:
+                s1 = sm
+        x0, x1 = r0 * y0 / (sm + r0), y1 / (sm + 1.0)
+    else:
+        numer, denom = e0 * y0, e0 * e0 - e1 * e1
+        if numer < denom:
+            xde = numer / denom
+            x0, x1 = e0 * xde, e1 * math.sqrt(max(0.0, 1.0 - xde * xde))
+        else:
+            x0, x1 = e0, 0.0
+    x0 = math.copysign(x0, q0) if q0 != 0 else x0
+    x1 = -x1 if q1 < 0 else x1
+    u = ellipse.center[0] + c * x0 - s * x1
+    v = ellipse.center[1] + s * x0 + c * x1
+    return np.array([u, v]), math.hypot(u - p[0], v - p[1])
 
 
 def _ellipse_tangent(ellipse: Ellipse, point: np.ndarray) -> np.ndarray:
@@ -450,11 +489,15 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
         return spline("no ellipse") if opts.mode == "auto" else \
             Tangent(line.point, line.direction, "line", line.residual_px, None,
                     note="no ellipse")
-    closest, dist = closest_point_on_ellipse(ell, p)
-    local = (closest - ell.center) @ ell.rotation
+    # residual by Sampson's first-order distance |F| / |grad F| and the arc span by the
+    # points' eccentric anomaly: both closed-form (Eberly's bisection is for the query)
+    local = (p - ell.center) @ ell.rotation
+    a2, b2 = ell.axes[0] ** 2, ell.axes[1] ** 2
+    f = local[:, 0] ** 2 / a2 + local[:, 1] ** 2 / b2 - 1.0
+    grad = 2.0 * np.hypot(local[:, 0] / a2, local[:, 1] / b2)
+    rms = float(np.sqrt(np.mean((f / np.maximum(grad, 1e-12)) ** 2)))
     theta = np.unwrap(np.arctan2(local[:, 1] / ell.axes[1], local[:, 0] / ell.axes[0]))
     span = float(np.degrees(abs(theta[-1] - theta[0])))
-    rms = float(np.sqrt(np.mean(dist ** 2)))
     extent = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
     if opts.mode == "auto":
         problems = []

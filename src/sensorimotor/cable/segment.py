@@ -183,7 +183,8 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
 
     Parameters
     ----------
-    values : ndarray of uint8, any shape
+    values : ndarray of uint8, shape (H, W) or (N,)
+        (Large images are read every second row and column.)
 
     Returns
     -------
@@ -195,7 +196,9 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     gap : float
         The distance between the two class means, grey levels.
     """
-    hist = cv2.calcHist([values], [0], None, [256], [0, 256]).ravel().astype(np.float64)
+    step = 2 if values.size > 40000 else 1  # a quarter of the pixels is plenty
+    sample = values[::step, ::step] if values.ndim == 2 else values[::step]
+    hist = np.bincount(sample.ravel(), minlength=256).astype(np.float64)
     total = hist.sum()
     p = hist / total
     levels = np.arange(256, dtype=np.float64)
@@ -265,19 +268,22 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     h, w = image.shape[:2]
     small = cv2.resize(image, (max(1, w // scale), max(1, h // scale)),
                        interpolation=cv2.INTER_AREA)
-    side = max(3, int(round(min(h, w) * kernel_per_px)) | 1)
+    side = max(3, round(min(h, w) * kernel_per_px) | 1)
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
     closed = cv2.morphologyEx(small, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
-    bright = cv2.subtract(small, opened).reshape(-1, 3)
-    dark = cv2.subtract(closed, small).reshape(-1, 3)
-    is_bright = np.percentile(bright, 99.5, axis=0) >= np.percentile(dark, 99.5, axis=0)
+    bright = cv2.subtract(small, opened)[::2, ::2].reshape(-1, 3)
+    dark = cv2.subtract(closed, small)[::2, ::2].reshape(-1, 3)
+    k = max(0, int(0.995 * len(bright)) - 1)  # the 99.5th percentile, by partition
+    is_bright = (np.partition(bright, k, axis=0)[k].astype(np.int16)
+                 >= np.partition(dark, k, axis=0)[k])
     model = np.where(is_bright[None, None, :], opened, closed)
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
-    up = cv2.split(cv2.subtract(image, model))
-    down = cv2.split(cv2.subtract(model, image))
-    channels = [up[c] if is_bright[c] else down[c] for c in range(3)]
-    return cv2.max(cv2.max(channels[0], channels[1]), channels[2])
+    # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all
+    flip = tuple(0.0 if b else 255.0 for b in is_bright) + (0.0,)
+    residue = cv2.subtract(cv2.bitwise_xor(image, flip), cv2.bitwise_xor(model, flip))
+    b, g, r = cv2.split(residue)
+    return cv2.max(cv2.max(b, g), r)
 
 
 def score_image(image: np.ndarray, method: str,
@@ -378,9 +384,9 @@ def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
     around = cv2.dilate(filled, np.ones((5, 5), np.uint8)) > filled
     if around.sum() < 16:
         return False
-    c_hole = image[hole].mean(axis=0)
-    c_out = image[around].mean(axis=0)
-    c_blob = image[blob > 0].mean(axis=0)
+    c_hole = np.array(cv2.mean(image, hole.view(np.uint8))[:3])
+    c_out = np.array(cv2.mean(image, around.view(np.uint8))[:3])
+    c_blob = np.array(cv2.mean(image, blob)[:3])
     return float(np.max(np.abs(c_hole - c_out))) > 0.5 * float(np.max(np.abs(c_blob - c_out)))
 
 
@@ -389,9 +395,10 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
                  ) -> Segmentation | NoCable:
     """Choose the cable among the blobs of a binary mask: the longest elongated one.
 
-    Each of the largest components is measured by its contours (outer and holes): the
-    total perimeter ``P`` and area ``A`` give the width ``2A/P``, the length ``P/2`` and
-    the elongation ``P^2/(4A)`` (pi for a disc, length/width for a strip).
+    Each of the largest blobs (outer contours with their holes, ``cv2.findContours``)
+    is measured by its contours: the total perimeter ``P`` and area ``A`` give the
+    width ``2A/P``, the length ``P/2`` and the elongation ``P^2/(4A)`` (pi for a disc,
+    length/width for a strip).
 
     Parameters
     ----------
@@ -410,52 +417,72 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
     Segmentation or NoCable
     """
     opts = options or SegmentOptions()
-    n, labels, stats, _ = cv2.connectedComponentsWithStats((mask > 0).view(np.uint8),
-                                                           connectivity=8)
-    if n <= 1:
+    binary = (mask > 0).view(np.uint8)
+    contours, hierarchy = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if not contours:
         return NoCable("no foreground blob after binarisation")
-    areas = stats[1:, cv2.CC_STAT_AREA]
-    order = np.argsort(areas)[::-1][: opts.max_candidates] + 1
-    found = []  # (length, width, label, contour)
-    for label in order:
-        u0, v0, bw, bh, area = (int(x) for x in stats[label])
+    parent = hierarchy[0, :, 3]
+    children: dict[int, list[int]] = {}
+    for i, p in enumerate(parent):
+        if p >= 0:
+            children.setdefault(int(p), []).append(i)
+    outers = np.flatnonzero(parent < 0)
+    # pixel area of a blob: the polygon through the boundary pixels' centres misses
+    # about half a pixel along the boundary
+    polygon = np.array([cv2.contourArea(contours[i]) for i in range(len(contours))])
+    lengths = np.array([cv2.arcLength(contours[i], True) for i in range(len(contours))])
+    areas = {int(i): polygon[i] + 0.5 * lengths[i] + 1.0
+             - sum(max(0.0, polygon[j] - 0.5 * lengths[j]) for j in children.get(int(i), []))
+             for i in outers}
+    order = sorted(areas, key=lambda i: -areas[i])[: opts.max_candidates]
+    h, w = mask.shape
+    found = []  # (length, width, outer index, bbox)
+    for i in order:
+        area = areas[i]
         if area < 4 * opts.min_length_px:
             continue
-        crop = (labels[v0:v0 + bh, u0:u0 + bw] == label).view(np.uint8)
-        if not np.any(mask[v0:v0 + bh, u0:u0 + bw][crop > 0] == 255):
-            continue
-        contours, hierarchy = cv2.findContours(crop, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-        perimeter = sum(cv2.arcLength(c, True) for c in contours)
+        holes = children.get(i, [])
+        perimeter = float(lengths[i] + sum(lengths[j] for j in holes))
         if perimeter <= 0:
             continue
         elongation = perimeter ** 2 / (4.0 * area)
         length = perimeter / 2.0
         if elongation < opts.min_elongation or length < opts.min_length_px:
             continue
-        if 2.0 * area / perimeter > opts.max_width_per_px * min(mask.shape):
+        if 2.0 * area / perimeter > opts.max_width_per_px * min(h, w):
             continue
-        holes = [c for i, c in enumerate(contours) if hierarchy[0, i, 3] >= 0]
-        if image is not None and holes:
-            pu, pv = min(u0, 4), min(v0, 4)  # a margin for the ring around the blob
-            pad_u1, pad_v1 = min(mask.shape[1], u0 + bw + 4), min(mask.shape[0], v0 + bh + 4)
-            blob = (labels[v0 - pv:pad_v1, u0 - pu:pad_u1] == label).view(np.uint8)
-            shifted = [c + np.array([pu, pv]) for c in holes]
-            if _is_outline(image[v0 - pv:pad_v1, u0 - pu:pad_u1], blob, shifted):
+        u0, v0, bw, bh = cv2.boundingRect(contours[i])
+        pu, pv = min(u0, 4), min(v0, 4)  # a margin for the ring around the blob
+        u1, v1 = min(w, u0 + bw + 4), min(h, v0 + bh + 4)
+        blob = np.zeros((v1 - v0 + pv, u1 - u0 + pu), np.uint8)
+        offset = (pu - u0, pv - v0)
+        cv2.drawContours(blob, contours, i, 1, cv2.FILLED, offset=offset)
+        hole_list = [contours[j] for j in holes]
+        if hole_list:  # a hole's boundary pixels belong to the hole, not the blob
+            cv2.drawContours(blob, hole_list, -1, 0, cv2.FILLED, offset=offset)
+            cv2.drawContours(blob, hole_list, -1, 1, 1, offset=offset)
+        blob &= binary[v0 - pv:v1, u0 - pu:u1]
+        if not np.any(mask[v0 - pv:v1, u0 - pu:u1][blob > 0] == 255):
+            continue  # weak pixels only
+        if image is not None and hole_list:
+            shifted = [c + np.array(offset) for c in hole_list]
+            if _is_outline(image[v0 - pv:v1, u0 - pu:u1], blob, shifted):
                 continue
-        outer = max((c for i, c in enumerate(contours) if hierarchy[0, i, 3] < 0),
-                    key=len)
-        found.append((length, 2.0 * area / perimeter, int(label),
-                      outer[:, 0, :] + np.array([u0, v0]), (u0, v0, bw, bh)))
+        found.append((length, 2.0 * area / perimeter, i, (u0, v0, bw, bh),
+                      (blob, u0 - pu, v0 - pv)))
     if not found:
         return NoCable(f"{method + ': ' if method else ''}no elongated blob "
                        f"(elongation >= {opts.min_elongation}, length >= "
-                       f"{opts.min_length_px} px) among {n - 1} blobs")
+                       f"{opts.min_length_px} px) among {len(outers)} blobs")
     found.sort(key=lambda f: -f[0])
     best = found[0]
     n_cables = 1 + sum(1 for f in found[1:] if f[0] >= opts.several_ratio * best[0])
-    return Segmentation(mask=labels == best[2], contour=best[3].astype(np.int32),
+    blob, bu, bv = best[4]
+    full = np.zeros((h, w), dtype=bool)
+    full[bv:bv + blob.shape[0], bu:bu + blob.shape[1]] = blob > 0
+    return Segmentation(mask=full, contour=contours[best[2]][:, 0, :].astype(np.int32),
                         width_px=float(best[1]), length_px=float(best[0]), method=method,
-                        n_cables=n_cables, bbox=best[4])
+                        n_cables=n_cables, bbox=best[3])
 
 
 def segment_cable(image: np.ndarray,

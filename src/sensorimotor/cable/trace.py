@@ -125,25 +125,32 @@ class _Mask:
 def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
              r: int) -> tuple[float, int] | None:
     """The cable run nearest ``(x, y)`` along the normal: (centre offset, width) or None."""
-    at = m.at
+    buf, w, h = m.buf, m.w, m.h
+    floor = math.floor
+
+    def on(k: int) -> bool:
+        u = floor(x + k * nx + 0.5)
+        v = floor(y + k * ny + 0.5)
+        return 0 <= u < w and 0 <= v < h and buf[v * w + u] != 0
+
     t0 = None
-    if at(x, y):
+    if on(0):
         t0 = 0
     else:
         for k in range(1, r + 1):
-            if at(x + k * nx, y + k * ny):
+            if on(k):
                 t0 = k
                 break
-            if at(x - k * nx, y - k * ny):
+            if on(-k):
                 t0 = -k
                 break
     if t0 is None:
         return None
     lo = t0
-    while lo > -r and at(x + (lo - 1) * nx, y + (lo - 1) * ny):
+    while lo > -r and on(lo - 1):
         lo -= 1
     hi = t0
-    while hi < r and at(x + (hi + 1) * nx, y + (hi + 1) * ny):
+    while hi < r and on(hi + 1):
         hi += 1
     return 0.5 * (lo + hi), hi - lo + 1
 
@@ -228,9 +235,19 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             found = None
             # the cable ends before the border: fall through to the tip search below
         if found is None:
+            backed = not m.at(x, y)
+            if backed:  # a window's outer row reached past the end: back off
+                back = 0.5
+                while back < step and not m.at(x - back * dx, y - back * dy):
+                    back += 0.5
+                x, y = x - back * dx, y - back * dy
+                if points:
+                    points.pop()
+                    widths.pop()
+                    wide.pop()
             t = _march(m, x, y, dx, dy, step + r)
             tx, ty = x + (t + 0.25) * dx, y + (t + 0.25) * dy
-            if t > 0.0:
+            if t > 0.0 or backed:
                 points.append((tx, ty))
                 widths.append(widths[-1] if widths else width)
                 wide.append(False)
