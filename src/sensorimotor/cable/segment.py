@@ -280,7 +280,7 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     model = np.where(is_bright[None, None, :], opened, closed)
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all
-    flip = tuple(0.0 if b else 255.0 for b in is_bright) + (0.0,)
+    flip = (*tuple(0.0 if b else 255.0 for b in is_bright), 0.0)
     residue = cv2.subtract(cv2.bitwise_xor(image, flip), cv2.bitwise_xor(model, flip))
     b, g, r = cv2.split(residue)
     return cv2.max(cv2.max(b, g), r)

@@ -322,21 +322,27 @@ def _distractors(rng: np.random.Generator, img: np.ndarray, count: int,
 
 
 def _contrasting(rng: np.random.Generator, palette: np.ndarray, against: np.ndarray,
-                 least: float, also: np.ndarray | None = None) -> np.ndarray:
-    ok = np.max(np.abs(palette - against), axis=1) >= least
+                 least: float, also: np.ndarray | None = None,
+                 gain: float = 1.0) -> np.ndarray:
+    """A palette colour that stays ``least`` (scaled by a dimming gain) away from
+    ``against`` (and ``also``) after the light's gain and the sensor's clipping: a cable
+    the camera cannot see is not a fair test."""
+    def seen(c):
+        return np.clip(np.asarray(c, dtype=np.float64) * gain, 0, 255)
+
+    need = least * min(gain, 1.0)
+    ok = np.max(np.abs(seen(palette) - seen(against)), axis=1) >= need
     if also is not None:
-        ok &= np.max(np.abs(palette - also), axis=1) >= least
+        ok &= np.max(np.abs(seen(palette) - seen(also)), axis=1) >= need
     choices = palette[ok] if ok.any() else palette
     return choices[rng.integers(len(choices))].copy()
 
 
 def _light(rng: np.random.Generator, img: np.ndarray, lighting: str,
-           noise: float) -> np.ndarray:
+           noise: float, gain: float) -> np.ndarray:
     h, w = img.shape[:2]
-    if lighting == "low":
-        img = img * rng.uniform(0.2, 0.35)
-    elif lighting == "high":
-        img = img * rng.uniform(1.6, 2.3)
+    if lighting in ("low", "high"):
+        img = img * gain
     elif lighting == "gradient":
         ang = rng.uniform(0, 2 * np.pi)
         uu, vv = np.meshgrid(np.linspace(-1, 1, w), np.linspace(-1, 1, h))
@@ -430,9 +436,10 @@ def simulate_cable_scene(rng: np.random.Generator,
             break
     else:  # pragma: no cover - the limits above make this practically unreachable
         raise RuntimeError("could not place a cable in the image")
+    gain = {"low": rng.uniform(0.2, 0.35), "high": rng.uniform(1.5, 2.2)}.get(lighting, 1.0)
     img, table = _table(rng, w, h)
     mask = np.zeros((h, w), np.uint8)
-    cable_colour = _contrasting(rng, _CABLE_COLOURS, table, 70)
+    cable_colour = _contrasting(rng, _CABLE_COLOURS, table, 70, gain=gain)
     _draw_tube(img, mask, pts, width, cable_colour)
     connector = np.full((2, 2), np.nan)
     for end in (0, 1):
@@ -440,13 +447,13 @@ def simulate_cable_scene(rng: np.random.Generator,
             tip = pts[0] if end == 0 else pts[-1]
             ref = pts[int(plug_len[end])] if end == 0 else pts[-1 - int(plug_len[end])]
             inward = (ref - tip) / np.linalg.norm(ref - tip)
-            colour = _contrasting(rng, _PLUG_COLOURS, table, 60, cable_colour)
+            colour = _contrasting(rng, _PLUG_COLOURS, table, 60, cable_colour, gain=gain)
             connector[end] = _plug(img, mask, tip, inward, plug_len[end],
                                    plug_wf[end] * width, colour)
     lo, hi = opts.distractors
     count = int(rng.integers(lo, hi + 1)) if hi > 0 else 0
     n_placed = _distractors(rng, img, count, pts, table, 2 * width + 10) if count else 0
-    image = _light(rng, img, lighting, opts.noise_sigma)
+    image = _light(rng, img, lighting, opts.noise_sigma, gain)
     blur = rng.uniform(*opts.blur_sigma)
     if blur > 0.05:
         image = cv2.GaussianBlur(image, (0, 0), blur)
