@@ -4,7 +4,7 @@ Dart-Catching Robot"): hit-point errors per condition, measurement models, camer
 Conditions (each ``n`` simulated throws, seeded): friendly (no wobble), wobbling (with and
 without the orientation correction), two darts in flight at once, dart-coloured clutter.
 For the filter comparisons the detections are simulated analytically (the tail point's
-projection with 0.5 px noise, a 2 mm spread of the reported body point, 1 % random
+projection with 0.5 px noise, a 4 mm spread of the reported body point, 1 % random
 outliers, the clutter's detections, dropped frames); a representative subset of every
 condition goes through rendered Bayer frames, demosaicing and the segmentation (rows
 "rendered"). Speed: the image analysis of one 640x480 stereo pair, full frame and ROI, and
@@ -227,7 +227,7 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     details = {}
     for name, (nd, wob, clut) in CONDITIONS.items():
         seqs = list(_sequences(rng, n, nd, wob, clut, render=False))
-        obs = [sd.analytic_observations(rng, s, outlier_probability=0.01, point_sigma_m=0.002)
+        obs = [sd.analytic_observations(rng, s, outlier_probability=0.01, point_sigma_m=0.004)
                for s in seqs]
         variants = [("planes", 2, False)]
         if name == "friendly":

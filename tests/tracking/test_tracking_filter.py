@@ -176,7 +176,7 @@ def test_manager_rejects_outlier_inside_a_track():
     th = _throw(rng)
     times = np.arange(0.0, 0.2, 0.005)
     com, obs = _exact_observations(rig, th, times, noise=0.3, rng=rng)
-    shift = np.array([0.0, 40.0])
+    shift = np.array([0.0, 150.0])
     obs[25] = [CameraObservation(o.uv + shift) for o in obs[25]]  # planted outlier
     m = TrajectoryManager(rig, BOARD)
     for k, (t, row) in enumerate(zip(times, obs, strict=True)):

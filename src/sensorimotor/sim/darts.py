@@ -282,9 +282,10 @@ def _background(rng: np.random.Generator, size: tuple[int, int], options: Render
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     base = rng.uniform(70, 150)
     img = np.empty((h, w, 3), np.float32)
+    gx, gy = rng.normal(0, 30, 2)  # a brightness gradient (lighting) with a faint tint
     for c in range(3):
-        gx, gy = rng.normal(0, 30, 2)
-        img[..., c] = base + rng.normal(0, 8) + gx * xx / w + gy * yy / h
+        tx, ty = rng.normal(0, 6, 2)
+        img[..., c] = base + rng.normal(0, 8) + (gx + tx) * xx / w + (gy + ty) * yy / h
     small = rng.normal(0, 12, (h // 16 + 1, w // 16 + 1)).astype(np.float32)
     img += cv2.resize(small, (w, h), interpolation=cv2.INTER_CUBIC)[..., None]
     img = np.clip(img, 0, 255).astype(np.uint8)

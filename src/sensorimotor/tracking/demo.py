@@ -140,7 +140,7 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
         for kind in ("friendly", "wobble"):
             sq = sd.simulate_throws(rng, n_cameras=2, wobble=kind == "wobble", render=False)
             obs = sd.analytic_observations(rng, sq, outlier_probability=0.01,
-                                           point_sigma_m=0.002)
+                                           point_sigma_m=0.004)
             for orient in ((False, True) if kind == "wobble" else (False,)):
                 pr = _track_analytic(sq, obs, orient)
                 label = kind + ("+orientation" if orient else "")
@@ -220,7 +220,7 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
                "<= 50 us", bool(filt <= 50)),
     ]
     notes += ["Friendly and wobbling figures use analytic detections (projected tail point, "
-              "0.5 px noise, 2 mm body-point spread, 1 % outliers); the first two pictures "
+              "0.5 px noise, 4 mm body-point spread, 1 % outliers); the first two pictures "
               "run the whole chain on rendered Bayer frames. Timings on a shared 2-core "
               "machine are noisy; `sensorimotor bench tracking` gives medians beside a floor."]
     summary = ("Simulated throws from 2-3 m seen by two 200 frame/s cameras beside the board "

@@ -62,7 +62,7 @@ class FilterOptions:
     accel_noise: float = 0.5  # spectral density q of white-noise acceleration [m^2/s^3]
     drag_per_m: float = 0.0  # quadratic drag constant k, a = -k |v| v [1/m]; 0: no drag
     pixel_sigma_px: float = 0.8  # standard deviation of a measured dart position [px]
-    point_sigma_m: float = 0.004  # spread of the body point the segmentation reports [m]
+    point_sigma_m: float = 0.03  # spread of the body point the segmentation reports [m]
     gate_probability: float = 0.9999  # chi-square confidence of the NIS gate; 1: no gate
     max_gap_m: float = 0.03  # triangulation: longest accepted segment between viewlines [m]
     init_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # prior mean velocity [m/s]
