@@ -21,7 +21,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from sensorimotor.errors import InputError
-from sensorimotor.planning.arm import Arm, body_points
+from sensorimotor.planning.arm import Arm
 from sensorimotor.planning.world import World, point_edge_distances
 
 __all__ = ["ProximitySkin", "SensorLayout", "SimulatedSkin", "SkinOptions", "SkinReading",
@@ -211,6 +211,10 @@ class SimulatedSkin:
         self._offset = self.layout.offset[self.alive]
         self._axis = self.layout.axis_angle[self.alive]
         self._inv_sqrt_refl = 1.0 / np.sqrt(world.edge_reflectivity)
+        # radii from the shoulder and from the elbow of each live sensor (body_points)
+        self._on2 = (self._link == 1).astype(float)
+        self._r1 = np.where(self._link == 1, arm.l1, self._offset)
+        self._r2 = np.where(self._link == 1, self._offset, 0.0)
         self.n_reads = 0
 
     @property
@@ -221,7 +225,11 @@ class SimulatedSkin:
         """Read all live sensors at ``theta`` (2,)."""
         self.n_reads += 1
         opt = self.options
-        pts = body_points(self.arm, theta, self._link, self._offset)
+        c1, s1 = np.cos(theta[0]), np.sin(theta[0])
+        c12, s12 = np.cos(theta[0] + theta[1]), np.sin(theta[0] + theta[1])
+        pts = np.empty((len(self._r1), 2))
+        pts[:, 0] = self.arm.base[0] + self._r1 * c1 + self._r2 * c12
+        pts[:, 1] = self.arm.base[1] + self._r1 * s1 + self._r2 * s12
         k = len(pts)
         w = self.world
         if w.n_edges == 0:
@@ -255,7 +263,7 @@ class SimulatedSkin:
             toward[idx] = vec / np.maximum(np.hypot(vec[:, 0], vec[:, 1]), 1e-12)[:, None]
             dist[idx] = np.where(dmin <= opt.range, dmin, np.inf)
             return SkinReading(self._link, self._offset, dist, toward, opt.range)
-        axis = theta[0] + np.where(self._link == 1, theta[1], 0.0) + self._axis
+        axis = theta[0] + self._on2 * theta[1] + self._axis
         d = cone_distances(p, axis[idx], opt.cone_half_angle, ea, eb)
         measured = (d * self._inv_sqrt_refl[near][None]).min(axis=1)
         if opt.noise_std > 0:
