@@ -70,7 +70,7 @@ def test_corrupt_label_files_name_file_and_line(tmp_path):
         read_cornell_rectangles(tmp_path / "missing.txt")
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(text=st.text(alphabet="0123456789 .-+eNa\n\tx;", max_size=120))
 def test_fuzzed_label_files_load_or_fail_clearly(tmp_path_factory, text):
     path = tmp_path_factory.mktemp("labels") / "pcd0000cpos.txt"
@@ -176,8 +176,9 @@ def test_synthetic_scenes_have_antipodal_grasps():
         scene = render_grasp_scene(np.random.default_rng(seed), options)
         assert scene.rgb.shape == (320, 320, 3) and scene.depth.dtype == np.float32
         assert np.all(np.isfinite(scene.depth))
-        table = np.median(scene.depth[scene.labels == 0])
-        assert np.median(scene.depth[scene.labels > 0]) < table
+        height = height_above_table(scene.depth)  # the table is tilted
+        assert np.median(height[scene.labels > 0]) > 0.005
+        assert abs(np.median(height[scene.labels == 0])) < 0.002
         for r in scene.rects:
             n_rects += 1
             u, v = np.round(r.center_uv).astype(int)

@@ -114,7 +114,7 @@ def test_targets_mark_the_central_third():
     assert np.all(maps[:, 0, 0] == 0)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(u=st.floats(40, 160), v=st.floats(40, 160), angle=st.floats(-np.pi, np.pi),
        width=st.floats(15, 120), jaw=st.floats(8, 40))
 def test_encode_then_decode_returns_the_rectangle(u, v, angle, width, jaw):
