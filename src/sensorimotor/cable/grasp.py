@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 
 from sensorimotor.cable.ellipse import Tangent, TangentOptions, tangent_at
@@ -49,11 +50,12 @@ class GraspOptions:
     # from the cable's median colour that marks a connector
     min_connector_px: float = 4.0  # shortest connector, pixels (and never shorter than
     # the cable is wide)
+    max_connector_px: float = 60.0  # longest connector, pixels
 
     def __post_init__(self) -> None:
         for name in ("grasp_distance_px", "fit_radius_px", "sample_spacing_px",
                      "connector_search_px", "connector_width_factor",
-                     "connector_color_distance", "min_connector_px"):
+                     "connector_color_distance", "min_connector_px", "max_connector_px"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite non-negative number, got {value!r}")
@@ -198,6 +200,69 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     return float(t[i] + f * (t[i + 1] - t[i]))
 
 
+def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
+                 opts: GraspOptions) -> ConnectorEstimate | None:
+    """A plug that the cable's mask missed (e.g. dark where the cable is light), just
+    beyond the tip along the end's axis: a stretch, starting at the tip, of pixels that
+    differ from the table around them and span at least the cable's width across.
+    """
+    half = int(math.ceil(3.0 * width)) + 2
+    length = int(math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0)))
+    h, w = image.shape[:2]
+    for _ in range(2):  # shorten the look-ahead to stay inside the picture
+        ends = [tip + length * axis + sgn * half * np.array([-axis[1], axis[0]])
+                for sgn in (-1, 1)]
+        if all(0 <= p[0] <= w - 1 and 0 <= p[1] <= h - 1 for p in ends):
+            break
+        room = []
+        for p0 in (tip + sgn * half * np.array([-axis[1], axis[0]]) for sgn in (-1, 1)):
+            for c, d, hi in ((p0[0], axis[0], w - 1), (p0[1], axis[1], h - 1)):
+                if d > 1e-9:
+                    room.append((hi - c) / d)
+                elif d < -1e-9:
+                    room.append(-c / d)
+        length = int(max(0.0, min(room) - 1.0)) if room else length
+    if length < max(opts.min_connector_px, width) + 2:
+        return None
+    along = np.arange(0, length + 1, dtype=np.float32)
+    across = np.arange(-half, half + 1, dtype=np.float32)
+    nrm = np.array([-axis[1], axis[0]])
+    mx = (tip[0] + along[None, :] * axis[0] + across[:, None] * nrm[0]).astype(np.float32)
+    my = (tip[1] + along[None, :] * axis[1] + across[:, None] * nrm[1]).astype(np.float32)
+    if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
+        return None  # the tip itself is too close to the border
+    patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+    table = np.median(np.concatenate([patch[:3].reshape(-1, 3), patch[-3:].reshape(-1, 3),
+                                      patch[:, -3:].reshape(-1, 3)]), axis=0)
+    dist = np.max(np.abs(patch - table), axis=2)  # (across, along)
+    noise = float(np.median(np.abs(dist[:3]))) + 1.0
+    on = dist > max(opts.connector_color_distance * 0.5, 3.0 * noise)
+    centre = half
+    runs = []
+    for j in range(on.shape[1]):  # the run through the axis, column by column
+        col = on[:, j]
+        if not col[centre]:
+            if not runs and j < 3:  # the blurred seam between cable and plug
+                continue
+            break
+        lo = centre
+        while lo > 0 and col[lo - 1]:
+            lo -= 1
+        hi = centre
+        while hi < len(col) - 1 and col[hi + 1]:
+            hi += 1
+        if hi - lo + 1 < 0.6 * width or lo == 0 or hi == len(col) - 1:
+            break
+        runs.append((lo, hi))
+    span = float(len(runs))
+    if span < max(opts.min_connector_px, width) or span >= length:
+        return None
+    lateral = float(np.median([0.5 * (lo + hi) - centre for lo, hi in runs]))
+    end = tip + span * axis
+    centre_uv = tip + 0.5 * span * axis + lateral * nrm
+    return ConnectorEstimate(end, centre_uv, span, "colour")
+
+
 def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    cable_width_px: float, cable_color: np.ndarray,
                    options: GraspOptions | None = None,
@@ -251,7 +316,11 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     u = np.clip(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0, mask.shape[1] - 1)
     v = np.clip(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0, mask.shape[0] - 1)
     colour = image[v, u].astype(np.float64)
-    coloured = np.max(np.abs(colour - cable_color), axis=1) > opts.connector_color_distance
+    # the cable's colour here: the inner half of the searched stretch (light varies over
+    # the picture), or the whole cable's where the stretch is short
+    inner_half = (s > 0.5 * s[-1]) & ok
+    local = np.median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
+    coloured = np.max(np.abs(colour - local), axis=1) > opts.connector_color_distance
     flag = (wide | coloured) & ok
     # majority of three against single-sample noise
     padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
@@ -262,7 +331,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         stop = np.flatnonzero(~smooth[first:])
         last = first + int(stop[0]) if stop.size else len(smooth)
         shortest = max(opts.min_connector_px, cable_width_px)
-        if s[last - 1] - s[first] + 1.0 < shortest or last >= len(smooth):
+        span = s[last - 1] - s[first] + 1.0
+        if span < shortest or span > opts.max_connector_px or last >= len(smooth):
             first = last = 0
     found = last > first
     # the end's axis: the direction of the plain cable just behind the connector (a
@@ -303,6 +373,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         reach = _edge_along(score, base, axis, reach)
     end = base + reach * axis
     if not found:
+        plug = _plug_beyond(image, end, axis, cable_width_px, opts)
+        if plug is not None:
+            return plug
         return ConnectorEstimate(end, nothing, 0.0, "")
     inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
     length = float(np.dot(end - inner, axis))

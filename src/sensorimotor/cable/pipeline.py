@@ -290,6 +290,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         if side == 1:
             line, widths, wide = line[::-1], widths[::-1], wide[::-1]
         con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score)
+        reach = 2.0 * width + (con.length_px if con.found else 0.0)
+        if np.hypot(*(con.end_uv - line[0])) > reach:  # a refinement gone astray
+            con = replace(con, end_uv=line[0].copy(), connector_uv=np.full(2, np.nan),
+                          length_px=0.0, cue="")
         # start the centerline at the refined tip
         s_tip, _ = project_to_polyline(line, con.end_uv)
         keep = arc_length(line) > s_tip + 0.5
