@@ -206,8 +206,8 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     beyond the tip along the end's axis: a stretch, starting at the tip, of pixels that
     differ from the table around them and span at least the cable's width across.
     """
-    half = int(math.ceil(3.0 * width)) + 2
-    length = int(math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0)))
+    half = math.ceil(3.0 * width) + 2
+    length = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
     h, w = image.shape[:2]
     for _ in range(2):  # shorten the look-ahead to stay inside the picture
         ends = [tip + length * axis + sgn * half * np.array([-axis[1], axis[0]])
@@ -372,10 +372,10 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if score is not None:
         reach = _edge_along(score, base, axis, reach)
     end = base + reach * axis
+    plug = _plug_beyond(image, end, axis, cable_width_px, opts)
+    if plug is not None:  # a plug the mask missed beats a colour drift inside the mask
+        return plug
     if not found:
-        plug = _plug_beyond(image, end, axis, cable_width_px, opts)
-        if plug is not None:
-            return plug
         return ConnectorEstimate(end, nothing, 0.0, "")
     inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
     length = float(np.dot(end - inner, axis))

@@ -203,12 +203,17 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     for frac in (0.5, 1.0):
         tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
                   (frac * max_turn, 0.5), (-frac * max_turn, 0.5)]
+    # after a crossing, look further ahead before calling it an end
+    far = [(0.0, 1.5), (0.0, 2.0), (0.25 * max_turn, 1.5), (-0.25 * max_turn, 1.5),
+           (0.5 * max_turn, 2.0), (-0.5 * max_turn, 2.0)]
     points, widths, wide, windows = [], [], [], []
+    turns: list[float] = []  # signed turn of the last plain steps, radians
+    in_crossing = 0
     truncated = False
     for _ in range(max_steps):
         found = None
         leaves = False
-        for ang, frac in tries:
+        for ang, frac in tries + (far if in_crossing else []):
             c, s = math.cos(ang), math.sin(ang)
             ex, ey = c * dx - s * dy, s * dx + c * dy
             qx, qy = x + step * frac * ex, y + step * frac * ey
@@ -255,15 +260,22 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             return points, widths, wide, windows, truncated
         qx, qy, ex, ey, off, wid = found
         windows.append((qx, qy, ex, ey))
-        if wid > wide_thr:  # crossing or connector: straight on, re-centred only as
-            # far as needed to stay on the run (a crossing's run is lopsided)
+        if wid > wide_thr:  # crossing or connector: on along the recent curvature (the
+            # branch that bends least), re-centred only as far as needed to stay on the
+            # run (a crossing's run is lopsided)
             slack = 0.5 * (wid - width)
             shift = min(max(0.0, off - slack), off + slack)
-            x, y, dx, dy = qx - shift * ey, qy + shift * ex, ex, ey
+            x, y = qx - shift * ey, qy + shift * ex
+            bend = sum(turns[-3:]) / max(1, len(turns[-3:]))
+            bend = max(-0.5 * max_turn, min(0.5 * max_turn, bend))
+            c, s = math.cos(bend), math.sin(bend)
+            dx, dy = c * ex - s * ey, s * ex + c * ey
             points.append((x, y))
             widths.append(wid)
             wide.append(True)
+            in_crossing = 4
             continue
+        in_crossing = max(0, in_crossing - 1)
         cx, cy = qx - off * ey, qy + off * ex
         vx, vy = cx - x, cy - y
         norm = math.hypot(vx, vy)
@@ -275,6 +287,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             c, s = math.cos(sgn * max_turn), math.sin(sgn * max_turn)
             nx_, ny_ = c * dx - s * dy, s * dx + c * dy
             cx, cy = x + norm * nx_, y + norm * ny_
+        turns.append(math.atan2(dx * ny_ - dy * nx_, dx * nx_ + dy * ny_))
         x, y, dx, dy = cx, cy, nx_, ny_
         points.append((x, y))
         widths.append(wid)
