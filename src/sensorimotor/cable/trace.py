@@ -197,6 +197,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     step = max(opts.min_step_px, opts.step_per_width * width)
     r = math.ceil(opts.window_per_width * width) + 1
     wide_thr = opts.wide_factor * width
+    narrow = math.ceil(0.75 * width) + 1
     max_turn = math.radians(opts.max_turn_deg)
     cos_max = math.cos(max_turn)
     tries = [(0.0, 1.0), (0.0, 0.5)]
@@ -274,6 +275,22 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             widths.append(wid)
             wide.append(True)
             in_crossing = 4
+            # look past the crossing for the plain stretch that continues this branch
+            # (a narrow search across, so the other branch is not taken)
+            for k in (1.0, 1.5, 2.0, 2.5, 3.0):
+                jx, jy = x + k * step * dx, y + k * step * dy
+                if not m.inside(jx, jy):
+                    break
+                sec = _window(m, jx, jy, dx, dy, step, narrow, opts.rows)
+                if sec is not None and 0.6 * width <= sec[1] <= 1.4 * width + 1.0 \
+                        and abs(sec[0]) <= 0.5 * width:
+                    windows.append((jx, jy, dx, dy))
+                    x, y = jx - sec[0] * dy, jy + sec[0] * dx
+                    points.append((x, y))
+                    widths.append(sec[1])
+                    wide.append(False)
+                    in_crossing = 0
+                    break
             continue
         in_crossing = max(0, in_crossing - 1)
         cx, cy = qx - off * ey, qy + off * ex
@@ -328,6 +345,7 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     fractions = [0.25, 0.75, 0.5, 0.0, 0.125, 0.375, 0.625, 0.875]
     fractions += [i / 32 for i in range(1, 32, 2)]
     c = contour.astype(np.float64)
+    fallback = None  # the first candidate of plain width, if none is plain around too
     for f in fractions:
         i = int(f * n) % n
         t = c[(i + k) % n] - c[(i - k) % n]
@@ -345,9 +363,19 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
                 continue
             off, wid = sec
             if 0.5 * width_px <= wid <= 1.4 * width_px + 1.0:
-                start = np.array([px - off * ty, py + off * tx])
-                return start, np.array([tx, ty])
-    return None
+                sx, sy = px - off * ty, py + off * tx
+                # plain a little way both sides too: not on the edge of a crossing
+                plain = True
+                for a in (-2.0 * width_px, 2.0 * width_px):
+                    near = _window(m, sx + a * tx, sy + a * ty, tx, ty,
+                                   max(opts.min_step_px, width_px), r, opts.rows)
+                    if near is None or near[1] > 1.4 * width_px + 1.0:
+                        plain = False
+                if plain:
+                    return np.array([sx, sy]), np.array([tx, ty])
+                if fallback is None:
+                    fallback = (np.array([sx, sy]), np.array([tx, ty]))
+    return fallback
 
 
 def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
