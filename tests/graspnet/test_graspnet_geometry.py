@@ -154,3 +154,21 @@ def test_decode_smooths_cos_sin_not_the_angle():
     maps[3] = 0.2
     g = decode_grasps(maps, 1, DecodeOptions(angle_sigma_px=3.0))[0]
     assert abs(np.degrees(g.angle)) > 85
+
+
+def test_grasp_pose_from_a_rectangle_and_depth():
+    from sensorimotor.camera import CameraModel
+    from sensorimotor.graspnet.rectangles import grasp_pose_from_rectangle
+
+    cam = CameraModel.from_intrinsics(500.0, 500.0, 320.0, 240.0, image_size=(640, 480))
+    depth = np.full((480, 640), 0.8)
+    rect = GraspRectangle([420.0, 240.0], np.pi / 2, 50.0, 20.0)  # opening along +v
+    pose = grasp_pose_from_rectangle(rect, depth, cam)
+    np.testing.assert_allclose(pose.position, [0.16, 0.0, 0.8], atol=1e-9)  # 100 px * 0.8/500
+    assert pose.width == pytest.approx(50 * 0.8 / 500)
+    # opening axis along ±y (a parallel jaw is symmetric)
+    np.testing.assert_allclose(np.abs(pose.rotation[:, 0]), [0, 1, 0], atol=1e-9)
+    np.testing.assert_allclose(pose.rotation[:, 2], [0, 0, 1], atol=1e-9)  # approach
+    assert np.linalg.det(pose.rotation) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="no valid depth"):
+        grasp_pose_from_rectangle(rect, np.full((480, 640), np.nan), cam)
