@@ -201,7 +201,8 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
-                 opts: GraspOptions) -> ConnectorEstimate | None:
+                 opts: GraspOptions, cable_color: np.ndarray | None = None
+                 ) -> ConnectorEstimate | None:
     """A plug that the cable's mask missed (e.g. dark where the cable is light), just
     beyond the tip along the end's axis: a stretch, starting at the tip, of pixels that
     differ from the table around them and span at least the cable's width across.
@@ -236,7 +237,11 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
                                       patch[:, -3:].reshape(-1, 3)]), axis=0)
     dist = np.max(np.abs(patch - table), axis=2)  # (across, along)
     noise = float(np.median(np.abs(dist[:3]))) + 1.0
-    on = dist > max(opts.connector_color_distance * 0.5, 3.0 * noise)
+    level = 0.25 * opts.connector_color_distance
+    if cable_color is not None:  # in dim light every contrast shrinks alike
+        contrast = float(np.max(np.abs(np.asarray(cable_color, dtype=np.float32) - table)))
+        level = min(level, 0.4 * contrast)
+    on = dist > max(level, 3.0 * noise)
     centre = half
     runs = []
     for j in range(on.shape[1]):  # the run through the axis, column by column
@@ -372,7 +377,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if score is not None:
         reach = _edge_along(score, base, axis, reach)
     end = base + reach * axis
-    plug = _plug_beyond(image, end, axis, cable_width_px, opts)
+    plug = _plug_beyond(image, end, axis, cable_width_px, opts, cable_color)
     if plug is not None:  # a plug the mask missed beats a colour drift inside the mask
         return plug
     if not found:
