@@ -207,7 +207,8 @@ def _speed(rng, reps: int) -> dict:
 
     def step():
         x, P, _ = kalman.predict(x0, P0, 0.005, fo.g, fo.accel_noise)
-        res, H, R = kalman.plane_rows(list(geom), xy, x, fo.pixel_sigma_px, fo.point_sigma_m)
+        res, H, R = kalman.plane_rows(list(geom), xy, x, fo.pixel_sigma_px,
+                                    kalman.body_covariance(x, fo), fo.body_cap_px)
         up = kalman.update(x, P, res, H, R, gate)
         return predict_impact(up.x, up.P, board, fo.g)
 

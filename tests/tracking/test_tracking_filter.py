@@ -99,7 +99,7 @@ def test_noise_free_filter_reproduces_path_and_hit(method):
     times = np.arange(0.0, 0.2, 0.005)
     com, obs = _exact_observations(rig, th, times)
     fopt = kf.FilterOptions(accel_noise=0.0, pixel_sigma_px=1e-3, point_sigma_m=0.0,
-                            gate_probability=1.0)
+                            along_sigma_m=0.0, gate_probability=1.0)
     m = TrajectoryManager(rig, BOARD, fopt, ManagerOptions(method=method, min_speed=0.0))
     for t, row in zip(times, obs, strict=True):
         res = m.step(float(t), row)
@@ -116,7 +116,7 @@ def test_plane_rows_and_triangulation_agree_on_noise_free_data():
     th = _throw(rng)
     times = np.arange(0.0, 0.15, 0.005)
     _, obs = _exact_observations(rig, th, times)
-    fopt = kf.FilterOptions(pixel_sigma_px=0.5, point_sigma_m=0.0)
+    fopt = kf.FilterOptions(pixel_sigma_px=0.5, point_sigma_m=0.0, along_sigma_m=0.0)
     states = {}
     for method in ("triangulate", "planes"):
         m = TrajectoryManager(rig, BOARD, fopt, ManagerOptions(method=method))
@@ -134,7 +134,7 @@ def test_single_camera_updates_converge(method):
     t_hit, hit = sd.impact_truth(th, BOARD)
     times = np.arange(0.0, t_hit - 0.08, 0.005)
     com, obs = _exact_observations(rig, th, times, noise=0.3, rng=rng)
-    fopt = kf.FilterOptions(point_sigma_m=0.0, pixel_sigma_px=0.3)
+    fopt = kf.FilterOptions(point_sigma_m=0.0, along_sigma_m=0.0, pixel_sigma_px=0.3)
     geom = kf.camera_geometry(rig)
     x, P = kf.initial_state(com[0] + [0.03, -0.02, 0.15], np.eye(3) * 0.2 ** 2, fopt)
     first = predict_impact(x, P, BOARD, G)

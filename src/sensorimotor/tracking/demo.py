@@ -205,7 +205,8 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
 
     def step():
         x, P, _ = kalman.predict(x0, np.eye(6) * 1e-4, 0.005, fo.g, fo.accel_noise)
-        r, H, R = kalman.plane_rows(list(geom), xy, x, fo.pixel_sigma_px, fo.point_sigma_m)
+        r, H, R = kalman.plane_rows(list(geom), xy, x, fo.pixel_sigma_px,
+                                    kalman.body_covariance(x, fo), fo.body_cap_px)
         up = kalman.update(x, P, r, H, R)
         predict_impact(up.x, up.P, seq.scene.board, fo.g)
 

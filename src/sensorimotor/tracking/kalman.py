@@ -35,6 +35,7 @@ __all__ = [
     "CameraGeometry",
     "FilterOptions",
     "Update",
+    "body_covariance",
     "camera_geometry",
     "control_matrix",
     "gate_threshold",
@@ -62,7 +63,9 @@ class FilterOptions:
     accel_noise: float = 0.5  # spectral density q of white-noise acceleration [m^2/s^3]
     drag_per_m: float = 0.0  # quadratic drag constant k, a = -k |v| v [1/m]; 0: no drag
     pixel_sigma_px: float = 0.8  # standard deviation of a measured dart position [px]
-    point_sigma_m: float = 0.03  # spread of the body point the segmentation reports [m]
+    point_sigma_m: float = 0.02  # spread of the reported body point across the flight [m]
+    along_sigma_m: float = 0.04  # ... and along the flight (it wanders along the dart) [m]
+    body_cap_px: float = 30.0  # that spread counts at most this much in an image [px]
     gate_probability: float = 0.9999  # chi-square confidence of the NIS gate; 1: no gate
     max_gap_m: float = 0.03  # triangulation: longest accepted segment between viewlines [m]
     init_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # prior mean velocity [m/s]
@@ -81,6 +84,8 @@ class FilterOptions:
             raise ValueError(f"pixel_sigma_px: expected > 0, got {self.pixel_sigma_px}")
         if not 0 < self.gate_probability <= 1:
             raise ValueError(f"gate_probability: expected in (0, 1], got {self.gate_probability}")
+        if not (self.point_sigma_m >= 0 and self.along_sigma_m >= 0):
+            raise ValueError("point_sigma_m, along_sigma_m: expected >= 0")
         if not self.max_gap_m > 0:
             raise ValueError(f"max_gap_m: expected > 0, got {self.max_gap_m}")
         if not self.init_velocity_sigma > 0:
@@ -239,6 +244,7 @@ class _Stacked:
     r3: NDArray[np.float64]  # (2C, 3) row r3, repeated
     centers: NDArray[np.float64]  # (2C, 3) centres, repeated
     f: NDArray[np.float64]  # (2C,) fx, fy
+    blocks: NDArray[np.float64]  # (2C, 2C) ones on each camera's 2x2 diagonal block
 
 
 _STACKS: dict[tuple[int, ...], tuple[tuple[CameraGeometry, ...], _Stacked]] = {}
@@ -252,7 +258,8 @@ def _stack(cams: list[CameraGeometry]) -> _Stacked:
     st = _Stacked(r12=np.concatenate([c.R[:2] for c in cams]),
                   r3=np.repeat(np.array([c.R[2] for c in cams]), 2, axis=0),
                   centers=np.repeat(np.array([c.center for c in cams]), 2, axis=0),
-                  f=np.concatenate([c.f for c in cams]))
+                  f=np.concatenate([c.f for c in cams]),
+                  blocks=np.kron(np.eye(len(cams)), np.ones((2, 2))))
     if len(_STACKS) > 64:
         _STACKS.clear()
     _STACKS[key] = (tuple(cams), st)
@@ -278,15 +285,35 @@ def point_rows(point: NDArray[np.float64], cov: NDArray[np.float64], x: NDArray[
     return point - x[:3], H, cov
 
 
+def body_covariance(x: NDArray[np.float64], options: FilterOptions) -> NDArray[np.float64]:
+    """Covariance (3, 3) of the body point the segmentation reports about the tracked one.
+
+    The 5x5 box with the most dart pixels wanders along the dart (flights, barrel) as the
+    view changes, far more than across it: ``along_sigma_m`` along the flight direction
+    (the velocity of ``x``), ``point_sigma_m`` across it; isotropic ``point_sigma_m`` while
+    the velocity is unknown.
+    """
+    sp, sa = options.point_sigma_m, options.along_sigma_m
+    cov = np.eye(3) * sp * sp
+    v = x[3:]
+    speed2 = float(v @ v)
+    if speed2 > 1.0 and sa > sp:
+        cov += (sa * sa - sp * sp) / speed2 * np.outer(v, v)
+    return cov
+
+
 def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[np.float64],
-               sigma_px: float, sigma_m: float = 0.0) -> tuple[Array, Array, Array]:
+               sigma_px: float, body_cov: NDArray[np.float64] | None = None,
+               cap_px: float | None = None) -> tuple[Array, Array, Array]:
     """Two plane rows per camera from undistorted normalised measurements ``xy`` (C, 2).
 
     Camera ``i`` with world-to-camera rotation rows ``r1, r2, r3`` and centre ``c`` measures
     ``n . p = n . c`` for ``n = r1 - x_n r3`` and ``n = r2 - y_n r3``. The plane distance
     error is the depth times the angular error, so the noise uses the depth predicted
-    from the prior: ``sigma^2 = (z sigma_px / f)^2 + sigma_m^2``, where ``sigma_m`` is the
-    spread of the body point the segmentation reports (a larger share near the camera).
+    from the prior, ``(z sigma_px / f)^2``, plus the spread ``body_cov`` (3, 3) of the body
+    point the segmentation reports (:func:`body_covariance`) seen through each camera's rows,
+    limited to ``cap_px`` pixels in the image (near a camera a few centimetres would
+    otherwise open the gates to anything in view).
 
     Returns
     -------
@@ -301,17 +328,25 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     H[:, :3] = N
     res = -(N * D).sum(axis=1)
     z = np.maximum((st.r3 * D).sum(axis=1), 1e-3)
-    var = (z * (sigma_px / st.f)) ** 2 + sigma_m ** 2
-    return res, H, np.diag(var)
+    R = np.diag((z * (sigma_px / st.f)) ** 2)
+    if body_cov is not None:
+        B = (N @ body_cov @ N.T) * st.blocks
+        if cap_px is not None:  # rows are in metres at depth z: cap = cap_px z / f
+            lim = (cap_px * z / st.f) ** 2
+            scale = np.minimum(1.0, lim / np.maximum(np.diag(B), 1e-30))
+            B = B * np.sqrt(np.outer(scale, scale))
+        R += B
+    return res, H, R
 
 
 def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray[np.float64],
-                 sigma_px: float, sigma_m: float = 0.0) -> tuple[Array, Array, Array]:
+                 sigma_px: float, body_cov: NDArray[np.float64] | None = None,
+                 cap_px: float | None = None) -> tuple[Array, Array, Array]:
     """Extended-Kalman rows on undistorted pixels ``uv`` (C, 2) through the pinhole model.
 
     ``h(p) = f * (X / Z, Y / Z) + c`` with ``(X, Y, Z) = R p + t``; its Jacobian is
-    ``f / Z [[1, 0, -X/Z], [0, 1, -Y/Z]] R``. The pixel noise is
-    ``sigma_px^2 + (f sigma_m / Z)^2`` (``sigma_m`` as in :func:`plane_rows`).
+    ``f / Z [[1, 0, -X/Z], [0, 1, -Y/Z]] R``. The pixel noise is ``sigma_px^2`` plus
+    ``J body_cov J^T`` per camera (``body_cov``, ``cap_px`` as in :func:`plane_rows`).
 
     Returns
     -------
@@ -320,7 +355,6 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
     C = len(cams)
     H = np.zeros((2 * C, 6))
     res = np.empty(2 * C)
-    var = np.empty(2 * C)
     p = x[:3]
     for i, (cam, m) in enumerate(zip(cams, uv, strict=True)):
         X, Y, Z = cam.R @ p + cam.t
@@ -331,19 +365,26 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
         J = np.array([[1.0, 0.0, -xn], [0.0, 1.0, -yn]]) @ cam.R
         H[2 * i, :3] = cam.f[0] / Z * J[0]
         H[2 * i + 1, :3] = cam.f[1] / Z * J[1]
-        var[2 * i] = sigma_px ** 2 + (cam.f[0] * sigma_m / Z) ** 2
-        var[2 * i + 1] = sigma_px ** 2 + (cam.f[1] * sigma_m / Z) ** 2
-    return res, H, np.diag(var)
+    R = np.eye(2 * C) * sigma_px ** 2
+    if body_cov is not None:
+        J = H[:, :3]
+        B = (J @ body_cov @ J.T) * _stack(cams).blocks
+        if cap_px is not None:
+            scale = np.minimum(1.0, cap_px ** 2 / np.maximum(np.diag(B), 1e-30))
+            B = B * np.sqrt(np.outer(scale, scale))
+        R += B
+    return res, H, R
 
 
 def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_px: float,
-                     sigma_m: float = 0.0) -> tuple[Array, Array, float]:
+                     body_cov: NDArray[np.float64] | None = None
+                     ) -> tuple[Array, Array, float]:
     """The point nearest to the viewlines of normalised measurements ``xy`` (C, 2), C >= 2.
 
     For two cameras this is the midpoint of the shortest segment between the viewlines
     (Linderoth et al., Sec. 4.1). The covariance is that of the least-squares ray
     intersection, ``(sum_i (I - d_i d_i^T) / s_i^2)^-1`` with ``s_i = range_i sigma_px / f_i``,
-    plus ``sigma_m^2 I`` (the spread of the reported body point).
+    plus ``body_cov`` (3, 3), the spread of the reported body point.
 
     Returns
     -------
@@ -376,7 +417,9 @@ def triangulate_rays(cams: list[CameraGeometry], xy: NDArray[np.float64], sigma_
         M = np.eye(3) - np.outer(d, d)
         info += M / (s * s)
         dist2 += float(w @ M @ w)
-    cov = np.linalg.inv(info) + np.eye(3) * sigma_m ** 2
+    cov = np.linalg.inv(info)
+    if body_cov is not None:
+        cov = cov + body_cov
     gap = 2.0 * np.sqrt(max(dist2, 0.0) / len(cams))  # two cameras: exactly the segment length
     return point, cov, gap
 

@@ -53,6 +53,10 @@ class ManagerOptions:
     init_depth_sigma_m: float = 1.0  # one camera: its standard deviation [m]
     horizon_s: float = 2.0  # hits later than this are not predicted [s]
     min_separation_m: float = 0.12  # no new trajectory this close to an existing one [m]
+    edge_margin_px: float = 8.0  # a dart this near an image edge may be missed unseen [px]
+    past_board_m: float = 0.05  # a trajectory this far behind the board plane is deleted [m]
+    coast_min_updates: int = 15  # trajectories with this many updates coast out of view ...
+    coast_s: float = 0.25  # ... for at most this long after their last update [s]
     pair_window_s: float = 0.006  # unsynchronised cameras: pair detections this far apart [s]
     keep_history: bool = False  # store every posterior (for smoothing and plots)
 
@@ -107,6 +111,7 @@ class Track:
     hits: list[bool] = field(default_factory=list)  # last confirm_window frames
     updates: int = 1
     misses: int = 0
+    last_update: float = float("-inf")
     confirmed: bool = False
     history: list[tuple[float, NDArray[np.float64], NDArray[np.float64]]] = field(
         default_factory=list)
@@ -184,13 +189,15 @@ class TrajectoryManager:
         covariance S (2, 2)."""
         cam = self.geom[i]
         res, H, R = kalman.pinhole_rows([cam], np.zeros((1, 2)), track.x,
-                                        self.fopt.pixel_sigma_px, self.fopt.point_sigma_m)
+                                        self.fopt.pixel_sigma_px,
+                                        kalman.body_covariance(track.x, self.fopt),
+                                        self.fopt.body_cap_px)
         S = H @ track.P @ H.T + R
         return -res, S
 
     def _spawn(self, t: float, point: NDArray[np.float64], cov: NDArray[np.float64]) -> None:
         x, P = kalman.initial_state(point, cov, self.fopt)
-        tr = Track(id=self._next_id, x=x, P=P, t=t, born=t, hits=[True])
+        tr = Track(id=self._next_id, x=x, P=P, t=t, born=t, hits=[True], last_update=t)
         if self.options.keep_history:
             tr.history.append((t, x.copy(), P.copy()))
         self._next_id += 1
@@ -242,16 +249,22 @@ class TrajectoryManager:
         # association, camera by camera
         assigned: dict[int, dict[int, int]] = {tr.id: {} for tr in self.tracks}
         free = [np.ones(0 if m is None else m.shape[0], dtype=bool) for m in xy]
+        m_out = opt.edge_margin_px
         for i, m in enumerate(xy):
             if m is None or not self.tracks:
                 continue
             cam = self.geom[i]
             upx = m * cam.f + cam.c
             cost = np.full((len(self.tracks), m.shape[0]), np.inf)
+            w, h = self.rig.cameras[i].image_size
             for r, tr in enumerate(self.tracks):
-                z = (cam.R @ tr.x[:3] + cam.t)[2]
-                if z <= 1e-3:
+                pc = cam.R @ tr.x[:3] + cam.t
+                if pc[2] <= 1e-3:
                     continue
+                u = cam.f[0] * pc[0] / pc[2] + cam.c[0]
+                v = cam.f[1] * pc[1] / pc[2] + cam.c[1]
+                if tr.confirmed and not (-m_out <= u <= w + m_out and -m_out <= v <= h + m_out):
+                    continue  # predicted out of this view: nothing here can be the dart
                 pred, S = self.predicted_pixels(tr, i)
                 d = upx - pred
                 try:
@@ -296,19 +309,25 @@ class TrajectoryManager:
             if hit:
                 tr.updates += 1
                 tr.misses = 0
+                tr.last_update = t
             elif tr.born != t:
-                tr.misses += 1
+                # a well-established dart out of every view coasts on towards the board
+                coast = (tr.confirmed and tr.updates >= opt.coast_min_updates
+                         and t - tr.last_update <= opt.coast_s and not self._visible(tr))
+                if not coast:
+                    tr.misses += 1
             if not tr.confirmed and sum(tr.hits) >= opt.confirm_hits:
                 tr.confirmed = True
             limit = opt.max_misses if tr.confirmed else opt.tentative_max_misses
             too_old = (not tr.confirmed and len(tr.hits) >= opt.confirm_window)
-            if tr.misses > limit or too_old or not np.all(np.isfinite(tr.x)):
+            gone = self.board.signed_distance(tr.x[:3])[0] < -opt.past_board_m
+            if tr.misses > limit or too_old or gone or not np.all(np.isfinite(tr.x)):
                 self.deleted.append(tr)
                 continue
             if opt.keep_history:
                 tr.history.append((t, tr.x.copy(), tr.P.copy()))
             keep.append(tr)
-        self.tracks = keep
+        self.tracks = self._drop_duplicates(keep)
         # unsynchronised cameras: pair with another camera's recent left-over detections
         xy_sp, free_sp = list(xy), list(free)
         for i in range(len(xy)):
@@ -370,7 +389,7 @@ class TrajectoryManager:
     def _update(self, tr: Track, cams: list[int], meas: NDArray[np.float64]) -> bool:
         G = [self.geom[i] for i in cams]
         sigma = self.fopt.pixel_sigma_px
-        sm = self.fopt.point_sigma_m
+        sm = kalman.body_covariance(tr.x, self.fopt)
         method = self.options.method
         if method == "triangulate":
             if len(cams) < 2:
@@ -380,10 +399,10 @@ class TrajectoryManager:
                 return False
             res, H, R = kalman.point_rows(point, cov, tr.x)
         elif method == "planes":
-            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma, sm)
+            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma, sm, self.fopt.body_cap_px)
         else:
             upx = np.array([m * g.f + g.c for g, m in zip(G, meas, strict=True)])
-            res, H, R = kalman.pinhole_rows(G, upx, tr.x, sigma, sm)
+            res, H, R = kalman.pinhole_rows(G, upx, tr.x, sigma, sm, self.fopt.body_cap_px)
         gate = kalman.gate_threshold(res.shape[0], self.fopt.gate_probability)
         up = kalman.update(tr.x, tr.P, res, H, R, gate)
         if up.accepted:
@@ -429,8 +448,8 @@ class TrajectoryManager:
                     flat = np.where(ok, gap, np.inf)
                     r, c = np.unravel_index(int(np.argmin(flat)), flat.shape)
                     meas = np.array([xy[a][ka[r]], xy[b][kb[c]]])
-                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma,
-                                                            self.fopt.point_sigma_m)
+                    body = np.eye(3) * self.fopt.point_sigma_m ** 2
+                    point, cov, _ = kalman.triangulate_rays([ga, gb], meas, sigma, body)
                     if (np.all(np.isfinite(point)) and self.board.signed_distance(point)[0] > 0
                             and not self._near_track(point)):
                         self._spawn(t, point, cov)
@@ -439,6 +458,33 @@ class TrajectoryManager:
                     ok[r, :] = False
                     ok[:, c] = False
         return len(self.tracks) - n0
+
+    def _drop_duplicates(self, tracks: list[Track]) -> list[Track]:
+        """Of two trajectories closer than ``min_separation_m`` (one dart seen twice, e.g.
+        flights and barrel), keep the one with more measurements."""
+        lim = self.options.min_separation_m
+        order = sorted(tracks, key=lambda tr: (-tr.updates, tr.id))
+        kept: list[Track] = []
+        for tr in order:
+            if any(float(np.linalg.norm(tr.x[:3] - k.x[:3])) < lim for k in kept):
+                self.deleted.append(tr)
+                continue
+            kept.append(tr)
+        return sorted(kept, key=lambda tr: tr.id)
+
+    def _visible(self, tr: Track) -> bool:
+        """Whether a camera should see the trajectory now (its point inside an image)."""
+        for g, cam in zip(self.geom, self.rig.cameras, strict=True):
+            pc = g.R @ tr.x[:3] + g.t
+            if pc[2] <= 0.05:
+                continue
+            u = g.f[0] * pc[0] / pc[2] + g.c[0]
+            v = g.f[1] * pc[1] / pc[2] + g.c[1]
+            w, h = cam.image_size
+            m = self.options.edge_margin_px
+            if m <= u <= w - 1 - m and m <= v <= h - 1 - m:
+                return True
+        return False
 
     def _near_track(self, point: NDArray[np.float64]) -> bool:
         """Whether a trajectory lies within ``min_separation_m`` (the same dart seen twice)."""

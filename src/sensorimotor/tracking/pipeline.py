@@ -158,7 +158,8 @@ class Tracker:
             if not np.all(np.isfinite(uv)):
                 continue
             _, H, R = kalman.pinhole_rows([geom], np.zeros((1, 2)), x, m.fopt.pixel_sigma_px,
-                                         m.fopt.point_sigma_m)
+                                         kalman.body_covariance(x, m.fopt),
+                                         m.fopt.body_cap_px)
             S = H @ P @ H.T + R
             half = opt.roi_sigma * np.sqrt(np.max(np.linalg.eigvalsh(S))) + opt.roi_margin_px
             half = min(half, max(cam.image_size))
