@@ -80,7 +80,8 @@ def test_recursive_search_equals_exhaustive(seed, blobs, leaf):
         x, y = rng.integers(0, 125), rng.integers(0, 90)
         mask[y:y + rng.integers(2, 9), x:x + rng.integers(2, 9)] = 1
     ii = sg.integral_image(mask)
-    opt = sg.SegmentOptions(min_box_count=int(rng.integers(3, 20)), leaf_px=leaf)
+    opt = sg.SegmentOptions(min_box_count=int(rng.integers(3, 20)), leaf_px=leaf,
+                            tile_px=int(rng.choice([0, 40, 64])))
     a_tl, a_n = sg.exhaustive_candidates(ii, opt)
     b_tl, b_n = sg.recursive_candidates(ii, opt)
     np.testing.assert_array_equal(a_tl, b_tl)

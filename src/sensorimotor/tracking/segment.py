@@ -65,6 +65,7 @@ class SegmentOptions:
     box_px: int = 5  # side of the box whose dart-pixel count locates a dart [px]
     min_box_count: int = 8  # fewest dart pixels in the best box for a dart [pixels]
     leaf_px: int = 24  # the subdivision stops at rectangles this small [px]
+    tile_px: int = 96  # the subdivision starts from tiles this large (0: the whole image) [px]
     max_darts: int = 8  # most darts reported per frame
     separation_px: float = 16.0  # darts closer than this are one dart [px]
     bayer_pattern: str | None = None  # raw frames: colour order of the top-left 2x2 block
@@ -88,6 +89,8 @@ class SegmentOptions:
         if self.leaf_px < 2 * self.box_px:
             raise ValueError(f"leaf_px: expected >= 2 * box_px = {2 * self.box_px}, "
                              f"got {self.leaf_px}")
+        if self.tile_px and self.tile_px < self.leaf_px:
+            raise ValueError(f"tile_px: expected 0 or >= leaf_px, got {self.tile_px}")
         if self.max_darts < 1:
             raise ValueError(f"max_darts: expected >= 1, got {self.max_darts}")
         if self.separation_px < 0:
@@ -212,15 +215,32 @@ def box_counts(ii: NDArray[np.int32], box_px: int = 5) -> NDArray[np.int32]:
     return ii[b:, b:] - ii[:-b, b:] - ii[b:, :-b] + ii[:-b, :-b]
 
 
+def _tiles(w: int, h: int, tile: int, overlap: int) -> NDArray[np.int64]:
+    """Rectangles of about ``tile`` pixels covering (w, h), overlapping by ``overlap``."""
+    def cuts(n):
+        k = max(1, int(np.ceil(n / tile)))
+        starts = (np.arange(k) * n) // k
+        ends = np.minimum(np.append(starts[1:] + overlap, n), n)
+        return starts, ends
+
+    xs, xe = cuts(w)
+    ys, ye = cuts(h)
+    gx0, gy0 = np.meshgrid(xs, ys)
+    gx1, gy1 = np.meshgrid(xe, ye)
+    return np.stack([gx0.ravel(), gy0.ravel(), gx1.ravel(), gy1.ravel()], axis=1).astype(
+        np.int64)
+
+
 def recursive_search(ii: NDArray[np.int32], min_count: int, box_px: int = 5,
-                     leaf_px: int = 24) -> NDArray[np.int64]:
+                     leaf_px: int = 24, tile_px: int = 0) -> NDArray[np.int64]:
     """The recursive binary subdivision of the image (Linderoth et al., Sec. 3.3).
 
     A rectangle holding fewer than ``min_count`` dart pixels cannot hold a box of
     ``min_count`` and is discarded; otherwise it is halved along its longer side, the
     halves overlapping by ``box_px - 1`` pixels so that every box lies whole in one half.
     The recursion runs breadth-first on arrays of rectangles and stops at rectangles no
-    longer than ``leaf_px``.
+    longer than ``leaf_px``. With ``tile_px`` > 0 it starts from a grid of overlapping tiles
+    of that size instead of the whole image (the first levels, done at once).
 
     Returns
     -------
@@ -230,9 +250,12 @@ def recursive_search(ii: NDArray[np.int32], min_count: int, box_px: int = 5,
     h, w = ii.shape[0] - 1, ii.shape[1] - 1
     if h < box_px or w < box_px:
         return np.zeros((0, 4), dtype=np.int64)
-    rects = np.array([[0, 0, w, h]], dtype=np.int64)
-    leaves = []
     overlap = box_px - 1
+    if tile_px > 0:
+        rects = _tiles(w, h, tile_px, overlap)
+    else:
+        rects = np.array([[0, 0, w, h]], dtype=np.int64)
+    leaves = []
     while rects.shape[0]:
         rects = rects[rect_sums(ii, rects) >= min_count]
         width = rects[:, 2] - rects[:, 0]
@@ -260,7 +283,7 @@ def recursive_candidates(ii: NDArray[np.int32], options: SegmentOptions
     """Every box inside a surviving leaf: (top-left (K, 2) as (col, row), counts (K,)),
     sorted by raster order, restricted to counts >= ``options.min_box_count``."""
     b = options.box_px
-    leaves = recursive_search(ii, options.min_box_count, b, options.leaf_px)
+    leaves = recursive_search(ii, options.min_box_count, b, options.leaf_px, options.tile_px)
     width_b = ii.shape[1] - b  # boxes per row
     if not leaves.shape[0]:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
