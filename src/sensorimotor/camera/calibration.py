@@ -280,11 +280,110 @@ def _subpix(gray: NDArray[np.uint8], corners: NDArray[np.float64], board: BoardS
     return refined.reshape(-1, 2).astype(np.float64)
 
 
+def _extrapolate(line: NDArray[np.float64], t: float) -> NDArray[np.float64]:
+    """Point at index ``t`` on a row of corners (n, 2), from a quadratic through the four
+    corners nearest to ``t`` (perspective and lens distortion bend and shrink the row)."""
+    n = line.shape[0]
+    idx = np.arange(n, dtype=float)
+    near = np.argsort(np.abs(idx - t))[: min(4, n)]
+    deg = min(2, len(near) - 1)
+    return np.array([np.polyval(np.polyfit(idx[near], line[near, k], deg), t) for k in (0, 1)])
+
+
+def _board_continues(gray: NDArray[np.uint8], corners: NDArray[np.float64],
+                     board: BoardSpec) -> str:
+    """Which side the checker pattern goes on past the found grid ("" if none, "grid"
+    if the grid's own cells are not a checker).
+
+    Detectors happily return an ``8x6`` part of a ``9x6`` board. The squares just past the
+    outer squares of a whole board are its plain border; those of a part are still a
+    checker. Each row (column) of corners is extrapolated a quarter square into that next
+    ring (outer squares are often cut narrower, so not to its centre); if their gray levels
+    alternate with the checker's parity at more than half
+    the contrast of the board's own inner squares, the board is larger than ``board``.
+    """
+    import cv2
+
+    smooth = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), 1.0)
+    h, w = gray.shape
+    grid = corners.reshape(board.rows, board.cols, 2)
+
+    def contrast(uv: NDArray[np.float64], black: NDArray[np.bool_]) -> float:
+        ok = ((uv[:, 0] >= 1) & (uv[:, 0] <= w - 2) & (uv[:, 1] >= 1) & (uv[:, 1] <= h - 2))
+        if (black & ok).sum() < 2 or (~black & ok).sum() < 2:
+            return 0.0
+        vals = cv2.remap(smooth, uv[:, 0:1].astype(np.float32), uv[:, 1:2].astype(np.float32),
+                         cv2.INTER_LINEAR).ravel()
+        return float(vals[~black & ok].mean() - vals[black & ok].mean())
+
+    # Inner squares (a, b), a in 0..cols-2, b in 0..rows-2: centre = mean of 4 corners.
+    centres = (grid[:-1, :-1] + grid[1:, :-1] + grid[:-1, 1:] + grid[1:, 1:]) / 4
+    bb, aa = np.mgrid[0:board.rows - 1, 0:board.cols - 1]
+    reference = contrast(centres.reshape(-1, 2), ((aa + bb) % 2 == 0).ravel())
+    mask = np.zeros(gray.shape, np.uint8)
+    cv2.fillConvexPoly(mask, cv2.convexHull(corners.astype(np.int32)), 1)
+    inside = smooth[mask > 0]
+    spread = float(np.percentile(inside, 95) - np.percentile(inside, 5)) if inside.size else 0.0
+    if abs(reference) < 0.5 * spread or abs(reference) < 1.0:
+        return "grid"
+    # Each cell must be one square: one gray level at its four quarter points (a grid that
+    # skips every other corner, as SB returns for some wrong sizes, fails here).
+    p00, p01 = grid[:-1, :-1].reshape(-1, 2), grid[:-1, 1:].reshape(-1, 2)
+    p10, p11 = grid[1:, :-1].reshape(-1, 2), grid[1:, 1:].reshape(-1, 2)
+    quarters = []
+    for fx, fy in ((0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)):
+        uv = ((1 - fx) * (1 - fy) * p00 + fx * (1 - fy) * p01 + (1 - fx) * fy * p10
+              + fx * fy * p11)
+        quarters.append(cv2.remap(smooth, uv[:, 0:1].astype(np.float32),
+                                  uv[:, 1:2].astype(np.float32), cv2.INTER_LINEAR).ravel())
+    q = np.stack(quarters, axis=1)
+    white = (q.mean(axis=1) > q.mean()) == ((aa + bb) % 2 == (1 if reference > 0 else 0)).ravel()
+    if (float(np.percentile(q.max(axis=1) - q.min(axis=1), 90)) > 0.5 * abs(reference)
+            or white.mean() < 0.9):
+        return "grid"
+    r = np.arange(board.rows - 1)
+    c = np.arange(board.cols - 1)
+    strips = {}
+    for side, t, a_index in (("x+", board.cols + 0.25, board.cols), ("x-", -1.25, -2)):
+        uv = np.array([(_extrapolate(grid[i], t) + _extrapolate(grid[i + 1], t)) / 2 for i in r])
+        strips[side] = (uv, (a_index + r) % 2 == 0)
+    for side, t, b_index in (("y+", board.rows + 0.25, board.rows), ("y-", -1.25, -2)):
+        uv = np.array([(_extrapolate(grid[:, j], t) + _extrapolate(grid[:, j + 1], t)) / 2
+                       for j in c])
+        strips[side] = (uv, (c + b_index) % 2 == 0)
+    for side, (uv, black) in strips.items():
+        if contrast(uv, black) * np.sign(reference) > 0.5 * abs(reference):
+            return side
+    return ""
+
+
 def _hull_area(uv: NDArray[np.float64]) -> float:
     import cv2
 
     hull = cv2.convexHull(uv.astype(np.float32))
     return float(cv2.contourArea(hull))
+
+
+def _candidates(gray: NDArray[np.uint8], board: BoardSpec, options: DetectionOptions):
+    """Yield ``(method, corners (N, 2))`` from each detector that finds a grid, in order."""
+    import cv2
+
+    for spec in options.sb_flags:
+        ok, found = cv2.findChessboardCornersSB(gray, board.pattern_size,
+                                                flags=_sb_flag_value(spec))
+        if ok and found is not None and found.shape[0] == board.n_corners:
+            corners = found.reshape(-1, 2).astype(np.float64)
+            if options.refine_subpix:
+                yield f"sb {spec}+subpix", _subpix(gray, corners, board, options)
+            else:
+                yield f"sb {spec}", corners
+    if options.classic_fallback:
+        flags = (cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+                 | cv2.CALIB_CB_FILTER_QUADS)
+        ok, found = cv2.findChessboardCorners(gray, board.pattern_size, flags=flags)
+        if ok and found is not None and found.shape[0] == board.n_corners:
+            yield "classic+subpix", _subpix(gray, found.reshape(-1, 2).astype(np.float64),
+                                            board, options)
 
 
 def detect_chessboard(image: ArrayLike, board: BoardSpec,
@@ -306,42 +405,36 @@ def detect_chessboard(image: ArrayLike, board: BoardSpec,
         Truthy with ``corners`` (cols * rows, 2) in ``uv`` pixels when found; otherwise
         falsy with ``reason`` (no board of that size, degenerate view).
     """
-    import cv2
 
     if not isinstance(board, BoardSpec):
         raise ValueError(f"board: expected a BoardSpec, got {type(board).__name__}")
     options = options or DetectionOptions()
     gray = _to_gray(image, name or "image")
     size = (gray.shape[1], gray.shape[0])
-    corners = None
-    method = ""
-    for spec in options.sb_flags:
-        ok, found = cv2.findChessboardCornersSB(gray, board.pattern_size,
-                                                flags=_sb_flag_value(spec))
-        if ok and found is not None and found.shape[0] == board.n_corners:
-            corners, method = found.reshape(-1, 2).astype(np.float64), f"sb {spec}"
-            break
-    if corners is not None and options.refine_subpix:
-        corners = _subpix(gray, corners, board, options)
-        method += "+subpix"
-    if corners is None and options.classic_fallback:
-        flags = (cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-                 | cv2.CALIB_CB_FILTER_QUADS)
-        ok, found = cv2.findChessboardCorners(gray, board.pattern_size, flags=flags)
-        if ok and found is not None and found.shape[0] == board.n_corners:
-            corners = _subpix(gray, found.reshape(-1, 2).astype(np.float64), board, options)
-            method = "classic+subpix"
-    if corners is None:
-        tried = "findChessboardCornersSB" + (" and findChessboardCorners"
-                                             if options.classic_fallback else "")
-        return Detection(None, size, reason=f"no {board} chessboard (inner corners) found "
-                         f"by {tried}", name=name)
-    area = _hull_area(corners)
-    if area < options.min_area_fraction * size[0] * size[1]:
-        return Detection(None, size, method=method, name=name,
-                         reason=f"degenerate view: the board covers {area:.0f} px^2, under "
-                                f"{options.min_area_fraction:.2%} of the image")
-    return Detection(_canonical_order(corners, board), size, method=method, name=name)
+    rejected = ""  # why the last grid a detector returned was refused
+    for method, corners in _candidates(gray, board, options):
+        side = _board_continues(gray, corners, board)
+        if side == "grid":
+            rejected = (f"the {board} grid found does not follow the squares (its cells are "
+                        f"not alternately black and white); check the board size")
+            continue
+        if side:
+            axis = "columns" if side[0] == "x" else "rows"
+            rejected = (f"wrong board size: the checker pattern goes on past the {board} grid "
+                        f"found (more {axis} of squares than {board} inner corners)")
+            continue
+        area = _hull_area(corners)
+        if area < options.min_area_fraction * size[0] * size[1]:
+            return Detection(None, size, method=method, name=name,
+                             reason=f"degenerate view: the board covers {area:.0f} px^2, "
+                                    f"under {options.min_area_fraction:.2%} of the image")
+        return Detection(_canonical_order(corners, board), size, method=method, name=name)
+    if rejected:
+        return Detection(None, size, name=name, reason=rejected)
+    tried = "findChessboardCornersSB" + (" and findChessboardCorners"
+                                         if options.classic_fallback else "")
+    return Detection(None, size, name=name,
+                     reason=f"no {board} chessboard (inner corners) found by {tried}")
 
 
 @dataclass(frozen=True)
