@@ -66,7 +66,7 @@ class SegmentOptions:
     min_box_count: int = 8  # fewest dart pixels in the best box for a dart [pixels]
     leaf_px: int = 24  # the subdivision stops at rectangles this small [px]
     tile_px: int = 96  # the subdivision starts from tiles this large (0: the whole image) [px]
-    max_darts: int = 8  # most darts reported per frame
+    max_darts: int = 24  # most darts reported per frame
     separation_px: float = 16.0  # darts closer than this are one dart [px]
     bayer_pattern: str | None = None  # raw frames: colour order of the top-left 2x2 block
 

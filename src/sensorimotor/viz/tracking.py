@@ -103,8 +103,8 @@ def draw_overlay(image_bgr: np.ndarray, detections_uv: np.ndarray,
     for w in windows:
         cv2.rectangle(img, (int(w[0]), int(w[1])), (int(w[2]), int(w[3])), (255, 255, 255), 1)
     for i, path in enumerate(track_uv):
-        path = np.asarray(path)
-        ok = np.all(np.isfinite(path), axis=1)
+        path = np.asarray(path, dtype=np.float64)
+        ok = np.all(np.isfinite(path), axis=1) & np.all(np.abs(path) < 1e4, axis=1)
         if ok.sum() >= 2:
             cv2.polylines(img, [np.round(path[ok]).astype(np.int32)], False,
                           colours[i % 4], 1, cv2.LINE_AA)
