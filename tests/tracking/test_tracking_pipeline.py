@@ -184,3 +184,23 @@ def test_io_helpers(tmp_path):
     folder.mkdir()
     with pytest.raises(ValueError, match="no image files"):
         FolderSource([folder], np.zeros((1, 1)))
+
+
+def test_video_source(tmp_path):
+    import cv2
+
+    path = tmp_path / "cam0.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 100.0, (64, 48))
+    if not writer.isOpened():
+        pytest.skip("no video writer available")
+    for k in range(5):
+        frame = np.full((48, 64, 3), 120, np.uint8)
+        cv2.circle(frame, (10 + 8 * k, 24), 5, (25, 95, 235), -1)
+        writer.write(frame)
+    writer.release()
+    src = FolderSource([path])
+    sets = list(src)
+    assert len(sets) == 5
+    np.testing.assert_allclose(sets[1].times - sets[0].times, [0.01])
+    det = detect_darts(sets[2].images[0])
+    assert len(det) == 1 and abs(det.uv[0, 0] - 26) < 1.5
