@@ -204,3 +204,22 @@ def test_video_source(tmp_path):
     np.testing.assert_allclose(sets[1].times - sets[0].times, [0.01])
     det = detect_darts(sets[2].images[0])
     assert len(det) == 1 and abs(det.uv[0, 0] - 26) < 1.5
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from sensorimotor.errors import InputError  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=st.text(alphabet="0123456789.,-+eEnaif# :[]{}\n", max_size=200))
+def test_fuzzed_board_and_timestamp_files(tmp_path, text):
+    p = tmp_path / "f.yaml"
+    p.write_text(text)
+    for load in (lambda: load_board(p), lambda: load_timestamps(p, 2)):
+        try:
+            load()
+        except InputError as exc:
+            assert str(p) in str(exc)
