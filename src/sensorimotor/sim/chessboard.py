@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -33,10 +35,12 @@ __all__ = [
     "PixelRays",
     "StereoChessboardViews",
     "board_outline",
+    "default_stereo_rig",
     "pixel_rays",
     "random_board_poses",
     "render_chessboard",
     "render_stereo_views",
+    "write_stereo_views",
 ]
 
 
@@ -337,3 +341,48 @@ def render_stereo_views(rig: CameraRig, board: BoardSpec, n: int, rng: np.random
     right = tuple(render_chessboard(cam1, board, left2right @ T, rng, options, rays=rays1)
                   for T in poses)
     return StereoChessboardViews(rig=rig, left=left, right=right)
+
+
+def default_stereo_rig(baseline: float = 3.6) -> CameraRig:
+    """The simulated rig of the demo and tests: two 640x480 cameras with different,
+    realistic intrinsics and barrel distortion, the right one ``baseline`` to the right
+    (length unit of the board's square), turned by about 3 degrees."""
+    if not np.isfinite(baseline) or baseline <= 0:
+        raise ValueError(f"baseline: expected a positive length, got {baseline}")
+    left = CameraModel.from_intrinsics(610.0, 606.0, 322.0, 238.0, (640, 480),
+                                       dist=[-0.28, 0.11, 0.0005, -0.0003, -0.02])
+    right = CameraModel.from_intrinsics(600.0, 598.0, 316.0, 244.0, (640, 480),
+                                        dist=[-0.25, 0.08, -0.0004, 0.0002, -0.01])
+    R = _rotation(np.array([0.2, -1.0, 0.1]), np.radians(3.0))
+    T = np.array([-baseline, 0.02 * baseline, 0.01 * baseline])
+    return CameraRig.stereo(left, right, R, T)
+
+
+def write_stereo_views(out_dir: str | Path, rig: CameraRig, board: BoardSpec, n: int,
+                       rng: np.random.Generator,
+                       options: ChessboardRenderOptions | None = None) -> dict[str, Any]:
+    """Render ``n`` stereo views into ``out_dir`` as ``left_NN.png`` / ``right_NN.png``
+    with the true rig (``rig_true.yaml``) and the true corners and board poses
+    (``truth.json``); return the truth as a JSON-ready mapping."""
+    import json
+
+    import cv2
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    views = render_stereo_views(rig, board, n, rng, options)
+    files = []
+    for i, (a, b) in enumerate(zip(views.left, views.right, strict=True)):
+        names = (f"left_{i + 1:02d}.png", f"right_{i + 1:02d}.png")
+        for name, view in zip(names, (a, b), strict=True):
+            if not cv2.imwrite(str(out / name), view.image):
+                raise OSError(f"{out / name}: could not write the image")
+        files.append(names)
+    rig.save(out / "rig_true.yaml")
+    truth = {"board": str(board), "square": board.square, "rig": rig.to_dict(),
+             "baseline": rig.baseline(0, 1), "files": files,
+             "corners_left": [v.corners.tolist() for v in views.left],
+             "corners_right": [v.corners.tolist() for v in views.right],
+             "board2left": [v.board2cam.tolist() for v in views.left]}
+    (out / "truth.json").write_text(json.dumps(truth))
+    return {k: v for k, v in truth.items() if not k.startswith("corners")}
