@@ -6,8 +6,11 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from sensorimotor.cli import main
+from sensorimotor.errors import InputError
 from sensorimotor.sim import darts as sd
 from sensorimotor.tracking.io import FolderSource, load_board, load_timestamps
 from sensorimotor.tracking.pipeline import FrameSet, Tracker, TrackerOptions
@@ -204,12 +207,6 @@ def test_video_source(tmp_path):
     np.testing.assert_allclose(sets[1].times - sets[0].times, [0.01])
     det = detect_darts(sets[2].images[0])
     assert len(det) == 1 and abs(det.uv[0, 0] - 26) < 1.5
-
-
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from sensorimotor.errors import InputError  # noqa: E402
 
 
 @settings(max_examples=60, deadline=None,
