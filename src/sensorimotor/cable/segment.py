@@ -58,7 +58,7 @@ class SegmentOptions:
     methods: tuple[str, ...] = ("background", "colour", "otsu")  # binarisations to try,
     # in order, until one yields a cable (see :func:`binarize`)
     min_eta: float = 0.7  # least Otsu bimodality sigma_B^2/sigma_T^2 (0..1) to trust Otsu
-    hysteresis: float = 0.6  # weak threshold as a share of Otsu's (colour scores only)
+    hysteresis: float = 0.8  # weak threshold as a share of Otsu's (colour scores only)
     noise_sigmas: float = 5.0  # ... but at least this many std above the table's mean
     min_contrast: float = 6.0  # least grey-level gap between Otsu's class means (0..255)
     max_foreground: float = 0.35  # largest share of the image the cable may cover (0..1)
@@ -338,6 +338,10 @@ def binarize(image: np.ndarray, method: str = "otsu",
     if method != "otsu":  # hysteresis: a weaker threshold, above the table's noise
         below = values[::4, ::4]
         below = below[below <= threshold]
+        mean0 = float(below.mean()) if below.size else 0.0
+        # the cable's edge lies half way between the two classes' means; Otsu's split
+        # of a small bright class from a large dark one sits lower, widening the mask
+        threshold = max(threshold, mean0 + 0.5 * gap)
         floor = float(below.mean() + opts.noise_sigmas * below.std()) if below.size else 0.0
         low = max(opts.hysteresis * threshold, floor)
         if low < threshold:
