@@ -32,10 +32,12 @@ class FollowChoice:
     direction: np.ndarray  # (2,) unit vector in (t1, t2)
     contact: int  # index of the contact whose tangent was followed
     free: bool  # False where no tangent was free (the pocket rule)
+    normal: np.ndarray  # (2,) unit configuration-space normal of that contact
 
 
 def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, nominal: float,
-                     gain: float, tolerance: float, max_turn: float = 0.7) -> FollowChoice:
+                     gain: float, tolerance: float, max_turn: float = 0.7,
+                     previous: np.ndarray | None = None) -> FollowChoice:
     """Choose the direction of one boundary-following step.
 
     Parameters
@@ -53,6 +55,14 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
         (clipped to ``max_turn``) away from the obstacle.
     tolerance : float
         A tangent is free if it approaches no other contact faster than this (cosine).
+    previous : ndarray of shape (2,), optional
+        Unit normal of the contact followed at the previous step. Where no contact is
+        within the nominal distance (the arm has drifted off the boundary, e.g. round a
+        convex corner) the arm keeps to that surface rather than turn to another obstacle
+        that merely happens to be nearer.
+
+    A contact within the nominal distance is a constraint; among the free tangents of the
+    constraints the nearest contact's is followed.
     """
     g = normals / np.sqrt((normals * normals).sum(axis=1))[:, None]
     t = g[:, ::-1] * np.array([-side, side])  # side * R90 g
@@ -64,8 +74,16 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
         other = ((g @ g.T) < _SAME_CONTACT_COS) & (distances <= nominal)[:, None]
         worst = np.where(other, approach, np.inf).min(axis=0)  # (A,)
     free = worst >= -tolerance
-    if free.any():
-        k = int(np.argmin(np.where(free, distances, np.inf)))
+    close = distances <= nominal
+    if (free & close).any():
+        k = int(np.argmin(np.where(free & close, distances, np.inf)))
+        turn = min(max(gain * (nominal - distances[k]) / nominal, -max_turn), max_turn)
+        is_free = True
+    elif free.any():
+        if previous is not None and not close.any():
+            k = int(np.argmax(np.where(free, g @ previous, -np.inf)))
+        else:
+            k = int(np.argmin(np.where(free, distances, np.inf)))
         turn = min(max(gain * (nominal - distances[k]) / nominal, -max_turn), max_turn)
         is_free = True
     else:
@@ -74,7 +92,7 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
         is_free = False
     v = np.cos(turn) * t[k] + np.sin(turn) * g[k]
     v = keep_clear(v, g, distances, nominal)
-    return FollowChoice(v, k, bool(is_free))
+    return FollowChoice(v, k, bool(is_free), g[k])
 
 
 def keep_clear(v: np.ndarray, g: np.ndarray, distances: np.ndarray, nominal: float) -> np.ndarray:

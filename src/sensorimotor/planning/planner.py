@@ -45,9 +45,10 @@ class PlannerOptions:
     step: float = 0.02  # rad, length of one step in (t1, t2)
     gain: float = 0.8  # rad of tangent turn per unit relative distance error
     side: int = 1  # local direction: +1 obstacle on the left in (t1, t2), -1 on the right
-    free_tolerance: float = 0.17  # cosine: a tangent approaching another contact faster is not free
+    free_tolerance: float = 0.02  # cosine: a tangent approaching another contact faster is not free
     limit_scale: float = 0.864  # m/rad, converts the angle to a joint limit into a distance
     max_steps: int = 40000  # the step cap; a run that reaches it ends without a verdict
+    graze_tolerance: float = 0.25  # cosine: free motion grazing a near contact slower goes on
     min_scale: float = 0.25  # fraction of a step taken when only first-order safety holds
     leave_margin: float = 0.004  # rad, a leave point must be this much closer to T than the hit
 
@@ -172,6 +173,7 @@ class _Follow:
     side: int
     reversed: bool = False
     left: bool = False  # has the arm left the neighbourhood of the hit point yet
+    normal: np.ndarray | None = None  # c-space normal of the contact followed last
     travelled: float = 0.0
 
 
@@ -211,6 +213,10 @@ class Bug2Planner:
         self.shift = np.zeros(2)  # multiple of 2 pi added to the M-line targets
         self._periodic = np.array(self.arm.periodic)
         self._groups: tuple[np.ndarray, np.ndarray] | None = None
+        # whole turns (rad) to try around the nearest lift of the M-line
+        steps = [(-TWO_PI, 0.0, TWO_PI) if p else (0.0,) for p in self.arm.periodic]
+        self._turns = [np.array([x, y]) for x in steps[0] for y in steps[1]]
+        self._turns.sort(key=lambda v: float(np.abs(v).sum()))
 
     # --- helpers ------------------------------------------------------------------------
     def _torus_diff(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -306,7 +312,8 @@ class Bug2Planner:
         direction = to_target / max(dist_target, 1e-12)
         gn = g / np.sqrt((g * g).sum(axis=1))[:, None] if len(g) else g
         if self.follow is None:
-            blocking = (d <= opt.nominal_distance) & ((gn @ direction) < 0) if len(g) else []
+            blocking = ((d <= opt.nominal_distance) & ((gn @ direction) < -opt.graze_tolerance)
+                        if len(g) else [])
             if not np.any(blocking):
                 dtheta = direction * min(opt.step, dist_target)
                 # creep where too close to certify a step: nothing close lies ahead
@@ -327,8 +334,10 @@ class Bug2Planner:
             c, s = np.cos(f.side * 0.5), np.sin(f.side * 0.5)
             v = np.array([c * heading[0] - s * heading[1], s * heading[0] + c * heading[1]])
         else:
-            v = follow_direction(g, d, f.side, opt.nominal_distance, opt.gain,
-                                 opt.free_tolerance).direction
+            choice = follow_direction(g, d, f.side, opt.nominal_distance, opt.gain,
+                                      opt.free_tolerance, previous=f.normal)
+            v = choice.direction
+            f.normal = choice.normal
         dtheta = v * opt.step
         old = self.theta.copy()
         scale = self._safe_scale(dtheta, clearance)
@@ -342,14 +351,23 @@ class Bug2Planner:
         # leave point: the M-line crossed closer to the target than the hit point. Where
         # T's way is in fact blocked the next step hits again right there, a hit point
         # closer to T (as Bug2 would after leaving towards T).
-        a = self.anchor
-        m = target - a
-        s_old = m[0] * (old[1] - a[1]) - m[1] * (old[0] - a[0])
-        s_new = m[0] * (self.theta[1] - a[1]) - m[1] * (self.theta[0] - a[0])
-        if s_old * s_new <= 0 and s_old != s_new:
+        # On the torus the M-line is met wherever the path crosses any of its lifts: test
+        # the copies of the segment shifted by whole turns around the one nearest the arm.
+        a0 = self.anchor + self.shift
+        m = target - a0
+        mid = 0.5 * (a0 + target)
+        base = np.where(self._periodic, TWO_PI * np.round((self.theta - mid) / TWO_PI), 0.0)
+        for k in self._turns:
+            a = a0 + base + k
+            s_old = m[0] * (old[1] - a[1]) - m[1] * (old[0] - a[0])
+            s_new = m[0] * (self.theta[1] - a[1]) - m[1] * (self.theta[0] - a[0])
+            if s_old * s_new > 0 or s_old == s_new:
+                continue
             q = old + (self.theta - old) * (s_old / (s_old - s_new))
             u = float((q - a) @ m) / float(m @ m)
-            if 0 <= u <= 1 and float(np.linalg.norm(target - q)) < f.hit_dist - opt.leave_margin:
+            t_k = target + base + k
+            if 0 <= u <= 1 and float(np.linalg.norm(t_k - q)) < f.hit_dist - opt.leave_margin:
+                self.shift = self.shift + base + k
                 self.follow = None
                 self._event("leave")
                 return self.status
@@ -400,7 +418,7 @@ class Bug2Planner:
                     f"all {len(self.targets)} M-lines are cut by obstacle images that wrap "
                     f"around the configuration space (last winding {w})")
             self.mline = free_lines[0]
-            self.anchor = self.theta.copy()
+            self.anchor = self.theta - self.shift
             self.follow = None
             self._event("switch")
         return self.status
