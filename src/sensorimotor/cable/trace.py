@@ -42,7 +42,7 @@ class TraceOptions:
     step_per_width: float = 1.0  # window length (step) per cable width
     min_step_px: float = 4.0  # shortest step, pixels
     window_per_width: float = 1.5  # half the window's width per cable width
-    rows: int = 3  # cross-sections read per window
+    rows: int = 2  # cross-sections read per window
     max_turn_deg: float = 35.0  # largest change of direction per step, degrees
     wide_factor: float = 1.6  # a run wider than this many cable widths is a crossing
     max_length_factor: float = 2.5  # the trace stops after this many cable lengths
