@@ -237,4 +237,4 @@ def test_end_to_end_on_seeded_simulated_scenes():
             near = np.hypot(*(scene.ends_uv[k] - end.end_uv)) <= 5.0
             angle = angle_difference_deg(end.cable_angle_deg, truth.angle_deg[k]) <= 5.0
             ok += bool(near and angle)
-    assert ok / total >= 0.6
+    assert ok / total >= 0.8  # 18 of 20 when written
