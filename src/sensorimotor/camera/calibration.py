@@ -147,8 +147,7 @@ class DetectionOptions:
     """How :func:`detect_chessboard` looks for the board."""
 
     # Flag sets for findChessboardCornersSB, tried in order until one finds the board.
-    sb_flags: tuple[str, ...] = ("ACCURACY|NORMALIZE_IMAGE", "ACCURACY",
-                                 "ACCURACY|EXHAUSTIVE", "ACCURACY|EXHAUSTIVE|NORMALIZE_IMAGE")
+    sb_flags: tuple[str, ...] = ("ACCURACY|NORMALIZE_IMAGE", "ACCURACY", "ACCURACY|EXHAUSTIVE")
     # Refine the SB corners with cornerSubPix too: on tilted, blurred boards SB's own
     # estimate is biased by a tenth of a pixel, enough to bias the focal length by ~0.5 %.
     refine_subpix: bool = True
@@ -369,8 +368,11 @@ def _candidates(gray: NDArray[np.uint8], board: BoardSpec, options: DetectionOpt
     import cv2
 
     for spec in options.sb_flags:
-        ok, found = cv2.findChessboardCornersSB(gray, board.pattern_size,
-                                                flags=_sb_flag_value(spec))
+        try:
+            ok, found = cv2.findChessboardCornersSB(gray, board.pattern_size,
+                                                    flags=_sb_flag_value(spec))
+        except cv2.error:  # OpenCV asserts on some tiny or flat images: no board there
+            continue
         if ok and found is not None and found.shape[0] == board.n_corners:
             corners = found.reshape(-1, 2).astype(np.float64)
             if options.refine_subpix:
@@ -380,7 +382,10 @@ def _candidates(gray: NDArray[np.uint8], board: BoardSpec, options: DetectionOpt
     if options.classic_fallback:
         flags = (cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
                  | cv2.CALIB_CB_FILTER_QUADS)
-        ok, found = cv2.findChessboardCorners(gray, board.pattern_size, flags=flags)
+        try:
+            ok, found = cv2.findChessboardCorners(gray, board.pattern_size, flags=flags)
+        except cv2.error:
+            ok, found = False, None
         if ok and found is not None and found.shape[0] == board.n_corners:
             yield "classic+subpix", _subpix(gray, found.reshape(-1, 2).astype(np.float64),
                                             board, options)
