@@ -48,7 +48,7 @@ class PlannerOptions:
     free_tolerance: float = 0.02  # cosine: a tangent approaching another contact faster is not free
     limit_scale: float = 0.864  # m/rad, converts the angle to a joint limit into a distance
     max_steps: int = 40000  # the step cap; a run that reaches it ends without a verdict
-    graze_tolerance: float = 0.25  # cosine: free motion grazing a near contact slower goes on
+    graze_tolerance: float = 0.4  # cosine: free motion grazing a near contact slower goes on
     min_scale: float = 0.25  # fraction of a step taken when only first-order safety holds
     leave_margin: float = 0.004  # rad, a leave point must be this much closer to T than the hit
 
@@ -312,12 +312,17 @@ class Bug2Planner:
         direction = to_target / max(dist_target, 1e-12)
         gn = g / np.sqrt((g * g).sum(axis=1))[:, None] if len(g) else g
         if self.follow is None:
-            blocking = ((d <= opt.nominal_distance) & ((gn @ direction) < -opt.graze_tolerance)
-                        if len(g) else [])
+            rate = gn @ direction if len(g) else np.zeros(0)
+            # a contact within the nominal distance blocks the M-line unless merely grazed;
+            # closer than halfway to the safety distance, any approach blocks
+            inner = 0.5 * (opt.nominal_distance + opt.safety_distance)
+            blocking = (((d <= opt.nominal_distance) & (rate < -opt.graze_tolerance))
+                        | ((d <= inner) & (rate < 0)))
             if not np.any(blocking):
                 dtheta = direction * min(opt.step, dist_target)
-                # creep where too close to certify a step: nothing close lies ahead
-                scale = max(self._safe_scale(dtheta, clearance), opt.min_scale)
+                scale = self._safe_scale(dtheta, clearance)
+                if scale < opt.min_scale and not np.any((d < opt.nominal_distance) & (rate < 0)):
+                    scale = opt.min_scale  # creep: nothing close lies ahead
                 self._move(dtheta * scale)
                 return self.status
             self.follow = _Follow(self.theta.copy(), dist_target, opt.side)
@@ -378,6 +383,8 @@ class Bug2Planner:
         if not f.left and gap > 3 * radius:
             f.left = True
         back = f.left and gap < radius
+        if np.any(self._periodic & (np.abs(self.theta - f.hit) > 1.25 * TWO_PI)):
+            back = True  # wound more than a full turn past the hit point's level: missed it
         if f.left and not back and gap < 4 * radius:
             lift = f.hit + np.where(self._periodic,
                                     TWO_PI * np.round((self.theta - f.hit) / TWO_PI), 0.0)
