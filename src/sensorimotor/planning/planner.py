@@ -11,12 +11,20 @@ amidst unknown obstacles of arbitrary shape", Algorithmica 2, 1987; Cheung and L
 On the torus (Lumelsky, IEEE J. Robot. Autom. 3(3), 1987) an obstacle image can wrap
 around without enclosing T, so there are four M-lines: the straight segments from S to the
 four nearest images of T in the plane that covers the torus (the direct one and its
-complements around t1, t2 or both). Boundary following counts the change of t1 and t2 on
-the way: a loop back to the hit point with winding (0, 0) encloses S or T (the verdict is
-"unreachable"); a loop with non-zero winding is a band around the torus: the arm follows
-it once more the other way round, and if that finds no leave point either, the band cuts
-this M-line (and every M-line whose target differs from its by whole turns along the
-band) and the arm switches to the next one. When every M-line is cut, T is unreachable.
+complements around t1, t2 or both). The M-line counts as met wherever the path crosses
+any of its lifts (it is one curve on the torus). Boundary following counts the change of
+t1 and t2 on the way: a loop back to the hit point with winding (0, 0) encloses S or T
+(the verdict is "unreachable"); a loop with non-zero winding is a band around the torus:
+the arm follows it once more the other way round, and if that finds no leave point
+either, the band cuts this M-line (and every M-line whose target differs from its by
+whole turns along the band) and the arm switches to the next one. When every M-line is
+cut, T is unreachable.
+
+Safety: no step moves any body point farther than the sensed clearance minus
+``safety_distance`` (the arm's Lipschitz bound,
+:func:`~sensorimotor.planning.arm.motion_bound`); where that allows no step, the arm only
+creeps along directions that back away from or slide along every contact closer than the
+nominal distance.
 
 The planner reads the obstacles only through the skin (:class:`ProximitySkin`).
 """
