@@ -211,17 +211,18 @@ def update(x: NDArray[np.float64], P: NDArray[np.float64], residual: NDArray[np.
            ) -> Update:
     """The Kalman update with innovation ``residual = z - h(x)`` (m,), rows ``H`` (m, 6) and
     noise ``R`` (m, m), accepted only when the NIS ``y^T S^-1 y`` is at most ``gate``."""
-    S = H @ P @ H.T + R
+    PHt = P @ H.T
+    S = H @ PHt + R
     try:
         Si = np.linalg.inv(S)
     except np.linalg.LinAlgError:
         return Update(x, P, float("inf"), False, residual.shape[0])
-    nis = float(residual @ Si @ residual)
+    Siy = Si @ residual
+    nis = float(residual @ Siy)
     if not nis <= gate:  # NaN fails too
         return Update(x, P, nis, False, residual.shape[0])
-    PHt = P @ H.T
     K = PHt @ Si
-    xn = x + K @ residual
+    xn = x + PHt @ Siy
     Pn = P - K @ PHt.T
     Pn = 0.5 * (Pn + Pn.T)
     return Update(xn, Pn, nis, True, residual.shape[0])
