@@ -306,3 +306,19 @@ def test_options_validation():
         Board(point=np.zeros(3), normal=np.zeros(3), up=np.array([0, 1.0, 0]))
     with pytest.raises(ValueError, match="up"):
         Board(point=np.zeros(3), normal=np.array([0, 1.0, 0]), up=np.array([0, 2.0, 0]))
+
+
+def test_dart_flying_away_gives_no_prediction():
+    rng = np.random.default_rng(10)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    away = sd.Throw(**{**th.__dict__, "p0": np.array([0.0, 0.1, 1.0]),
+                       "v0": np.array([0.0, 1.0, 5.0])})
+    times = np.arange(0.0, 0.1, 0.005)
+    _, obs = _exact_observations(rig, away, times, noise=0.3, rng=rng)
+    m = TrajectoryManager(rig, BOARD)
+    for t, row in zip(times, obs, strict=True):
+        res = m.step(float(t), row)
+    assert res.primary is None
+    confirmed = [tr for tr in res.tracks if tr.confirmed]
+    assert confirmed and all("away" in tr.impact.reason for tr in confirmed)
