@@ -322,3 +322,23 @@ def test_dart_flying_away_gives_no_prediction():
     assert res.primary is None
     confirmed = [tr for tr in res.tracks if tr.confirmed]
     assert confirmed and all("away" in tr.impact.reason for tr in confirmed)
+
+
+def test_smooth_a_managed_track():
+    from sensorimotor.tracking.smoother import smooth_history
+
+    rng = np.random.default_rng(13)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    times = np.arange(0.0, 0.2, 0.005)
+    _, obs = _exact_observations(rig, th, times, noise=0.5, rng=rng)
+    m = TrajectoryManager(rig, BOARD, options=ManagerOptions(keep_history=True))
+    for t, row in zip(times, obs, strict=True):
+        m.step(float(t), row)
+    tr = m.tracks[0]
+    ts, xsm, _ = smooth_history(tr.history, G, m.fopt.accel_noise)
+    truth, _, _ = sd.flight(th, ts)
+    filt = np.array([h[1][:3] for h in tr.history])
+    assert np.abs(xsm[:, :3] - truth).mean() < np.abs(filt - truth).mean()
+    with pytest.raises(ValueError, match="history"):
+        smooth_history([], G, 1.0)

@@ -8,6 +8,7 @@ pinhole-model update, drag, RTS smoothing and the dart's orientation.
 """
 
 from sensorimotor.tracking.impact import Board, Impact, NoImpact, predict_impact
+from sensorimotor.tracking.io import FolderSource, load_board, load_timestamps
 from sensorimotor.tracking.kalman import FilterOptions, Update, predict, update
 from sensorimotor.tracking.manager import (
     CameraObservation,
@@ -16,25 +17,41 @@ from sensorimotor.tracking.manager import (
     TrackReport,
     TrajectoryManager,
 )
+from sensorimotor.tracking.pipeline import (
+    FramePrediction,
+    FrameSet,
+    Tracker,
+    TrackerOptions,
+    track_sequence,
+)
 from sensorimotor.tracking.segment import Detections, SegmentOptions, detect_darts
-from sensorimotor.tracking.smoother import rts_smooth
+from sensorimotor.tracking.smoother import rts_smooth, smooth_history
 
 __all__ = [
     "Board",
     "CameraObservation",
     "Detections",
     "FilterOptions",
+    "FolderSource",
+    "FramePrediction",
+    "FrameSet",
     "Impact",
     "ManagerOptions",
     "NoImpact",
     "SegmentOptions",
     "StepResult",
     "TrackReport",
+    "Tracker",
+    "TrackerOptions",
     "TrajectoryManager",
     "Update",
     "detect_darts",
+    "load_board",
+    "load_timestamps",
     "predict",
     "predict_impact",
     "rts_smooth",
+    "smooth_history",
+    "track_sequence",
     "update",
 ]

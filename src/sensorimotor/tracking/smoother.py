@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from sensorimotor.tracking.kalman import predict
 
-__all__ = ["rts_smooth"]
+__all__ = ["rts_smooth", "smooth_history"]
 
 
 def rts_smooth(xs: NDArray[np.float64], Ps: NDArray[np.float64], times: NDArray[np.float64],
@@ -54,3 +54,21 @@ def rts_smooth(xs: NDArray[np.float64], Ps: NDArray[np.float64], times: NDArray[
         xsm[k] = xs[k] + C @ (xsm[k + 1] - x_pred)
         Psm[k] = Ps[k] + C @ (Psm[k + 1] - P_pred) @ C.T
     return xsm, Psm
+
+
+def smooth_history(history, gravity: NDArray[np.float64], q: float, drag_per_m: float = 0.0
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Smooth a trajectory's stored posteriors (``Track.history``: (t, x, P) tuples, kept
+    with ``ManagerOptions(keep_history=True)``).
+
+    Returns
+    -------
+    times (N,), xs (N, 6), Ps (N, 6, 6)
+    """
+    if not history:
+        raise ValueError("history: empty (run the manager with keep_history=True)")
+    times = np.array([h[0] for h in history])
+    xs = np.array([h[1] for h in history])
+    Ps = np.array([h[2] for h in history])
+    xsm, Psm = rts_smooth(xs, Ps, times, gravity, q, drag_per_m)
+    return times, xsm, Psm
