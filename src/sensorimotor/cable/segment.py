@@ -64,7 +64,7 @@ class SegmentOptions:
     max_foreground: float = 0.35  # largest share of the image the cable may cover (0..1)
     morph_per_px: float = 1.0 / 240.0  # morphology kernel side per pixel of min(H, W)
     background_scale: int = 4  # down-sampling factor of the background model
-    background_kernel_per_px: float = 1 / 56  # its element side (down-sampled px) per
+    background_kernel_per_px: float = 1 / 68  # its element side (down-sampled px) per
     # pixel of min(H, W): wider than any cable or plug
     min_elongation: float = 5.0  # least length/width (P^2 / 4A) of a blob to be a cable
     min_length_px: float = 30.0  # least cable length (half the total perimeter), pixels
@@ -239,7 +239,7 @@ def colour_score(image: np.ndarray) -> np.ndarray:
     return cv2.max(cv2.max(b, g), r)
 
 
-def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 56
+def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 68
                      ) -> np.ndarray:
     """How far each pixel stands out from a model of the background without the cable.
 
