@@ -282,6 +282,12 @@ class Bug2Planner:
             return 1.0
         return max(room, 0.0) / reach
 
+    def _creep_scale(self, dtheta: np.ndarray, clearance: float) -> float:
+        """A step too close to certify: at most ``min_scale`` of it, and no body point moving
+        more than half the sensed clearance (first-order safe directions only)."""
+        reach = motion_bound(self.arm, dtheta)
+        return min(self.options.min_scale, 0.5 * max(clearance, 0.0) / max(reach, 1e-12))
+
     def _move(self, dtheta: np.ndarray) -> None:
         new = self.theta + dtheta
         for j, lim in enumerate(self.arm.limits):
@@ -330,7 +336,7 @@ class Bug2Planner:
                 dtheta = direction * min(opt.step, dist_target)
                 scale = self._safe_scale(dtheta, clearance)
                 if scale < opt.min_scale and not np.any((d < opt.nominal_distance) & (rate < 0)):
-                    scale = opt.min_scale  # creep: nothing close lies ahead
+                    scale = self._creep_scale(dtheta, clearance)  # nothing close lies ahead
                 self._move(dtheta * scale)
                 return self.status
             self.follow = _Follow(self.theta.copy(), dist_target, opt.side)
@@ -358,7 +364,7 @@ class Bug2Planner:
                 (gn @ v)[d < opt.nominal_distance] >= -1e-9):
             # too close to certify any step, but v backs away from (or slides along) every
             # close contact: creep, rather than stop for good
-            scale = opt.min_scale
+            scale = self._creep_scale(dtheta, clearance)
         self._move(dtheta * scale)
         f.travelled += float(np.linalg.norm(self.theta - old))
         # leave point: the M-line crossed closer to the target than the hit point. Where
