@@ -13,7 +13,8 @@ from sensorimotor.cli import main
 @pytest.fixture(scope="module")
 def simset(tmp_path_factory):
     out = tmp_path_factory.mktemp("simset")
-    assert main(["sim", "chessboard", "--views", "5", "--seed", "3", "--out", str(out)]) == 0
+    assert main(["sim", "chessboard", "--views", "5", "--seed", "3", "--supersample", "2",
+                 "--out", str(out)]) == 0
     return out
 
 

@@ -93,14 +93,19 @@ def _sim_chessboard(args: argparse.Namespace) -> int:
 
     from sensorimotor.camera.calibration import BoardSpec
     from sensorimotor.cli import emit
-    from sensorimotor.sim.chessboard import default_stereo_rig, write_stereo_views
+    from sensorimotor.sim.chessboard import (
+        ChessboardRenderOptions,
+        default_stereo_rig,
+        write_stereo_views,
+    )
 
     board = BoardSpec.parse(args.board, args.square)
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.force:
         raise ValueError(f"{out}: folder exists and is not empty (pass --force)")
     rig = default_stereo_rig(baseline=args.baseline)
-    truth = write_stereo_views(out, rig, board, args.views, np.random.default_rng(args.seed))
+    truth = write_stereo_views(out, rig, board, args.views, np.random.default_rng(args.seed),
+                               ChessboardRenderOptions(supersample=args.supersample))
     emit(args, truth, f"wrote {2 * args.views} images, {out / 'rig_true.yaml'} and "
          f"{out / 'truth.json'} into {out}\n{json.dumps(truth['rig'], indent=None)}")
     return 0
@@ -150,6 +155,8 @@ def register(commands) -> None:
     sim.add_argument("--baseline", type=float, default=3.6,
                      help="baseline of the simulated rig, in the unit of --square (default 3.6)")
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument("--supersample", type=int, default=3,
+                     help="anti-aliasing samples per pixel side (default 3)")
     sim.add_argument("--out", required=True, help="folder for the images and truth")
     sim.add_argument("--force", action="store_true", help="write into a non-empty folder")
 
