@@ -37,16 +37,20 @@ def _real(quick: bool) -> dict:
     if quick:
         left, right = left[:4], right[:4]
     repeats = 1 if quick else 5
-    times, result = [], None
+    times, cpu, result = [], [], None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = calibrate_stereo(left, right, board)
         times.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
     assert result is not None
     out = {
         "n_images": len(left) + len(right),
         "n_detected": result.left.detections.n_found + result.right.detections.n_found,
         "seconds_median": statistics.median(times), "seconds_all": times,
+        # CPU time of this process: less sensitive than wall time to the other jobs
+        # sharing the machine's cores.
+        "cpu_seconds_median": statistics.median(cpu),
         "mono_rms_px": {"left": result.left.rms_px, "right": result.right.rms_px},
         "stereo_rms_px": result.rms_px,
         "adjacent_distance_squares": result.adjacent_distance,
@@ -123,8 +127,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
             f"| < 1e-3 squares |",
             f"| baseline | {real['baseline_squares']:.4f} squares | OpenCV ref. ≈ 3.34 |",
             f"| whole stereo calibration, {real['n_images']} images (median of "
-            f"{len(real['seconds_all'])}) | {real['seconds_median']:.2f} s | < 20 s "
-            f"(paper: 2 h by hand) |",
+            f"{len(real['seconds_all'])}) | {real['seconds_median']:.2f} s wall, "
+            f"{real['cpu_seconds_median']:.2f} s CPU | < 20 s (paper: 2 h by hand) |",
         ]
         for e in real["estimates"]:
             lines.append(f"| extrinsics {e['method']} | baseline {e['baseline']:.4f}, rotation "
