@@ -14,10 +14,11 @@ The pipeline is the one every OpenCV user runs, without a single click:
 3. :func:`calibrate_stereo` calibrates both cameras and then the left-to-right transform
    in three ways, reported side by side (:class:`ExtrinsicsEstimate`):
 
-   - ``nelder-mead``: the dart-tracking paper's method (Sec. III-B of the paper used by
-     ``sensorimotor.tracking``): every board corner is placed in 3D by each camera's
-     board pose, and the rigid transform minimising the RMS distance between the two
-     point sets is found with the Nelder-Mead simplex, started from the identity;
+   - ``nelder-mead``: the method of the dart-tracking paper behind
+     ``sensorimotor.tracking`` (which clicked the corners by hand): every board corner is
+     placed in 3D by each camera's board pose, and the rigid transform minimising the
+     RMS distance between the two point sets is found with the Nelder-Mead simplex,
+     started from the identity;
    - ``kabsch``: the same least-squares problem solved in closed form (Kabsch 1976,
      Umeyama PAMI 1991, without scale);
    - ``stereo-calibrate``: ``cv2.stereoCalibrate`` with the intrinsics fixed, which
