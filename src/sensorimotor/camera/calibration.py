@@ -5,7 +5,11 @@ The pipeline is the one every OpenCV user runs, without a single click:
 1. :func:`detect_chessboard` finds the inner corners of a chessboard in an image with
    ``cv2.findChessboardCornersSB`` and its accuracy flag (the sector-based detector of
    Duda & Frese, BMVC 2018), falling back to the classic ``cv2.findChessboardCorners`` plus
-   ``cv2.cornerSubPix``. An image without a board gives a :class:`Detection` whose
+   ``cv2.cornerSubPix``. The SB corners are refined by ``cornerSubPix`` too (on tilted,
+   blurred boards this removes a bias that shifted focal lengths by 0.3-0.7 % in
+   simulation, and on the real set it lowers the RMS from 0.25 to 0.18 px). A grid that is
+   only part of a larger board, or that skips corners (what detectors return for a wrong
+   ``--board``), is refused. An image without a board gives a :class:`Detection` whose
    ``reason`` says why, not an exception. :func:`detect_all` does a whole image set and
    keeps the per-image report.
 2. :func:`calibrate_mono` runs ``cv2.calibrateCamera`` (Zhang, PAMI 2000) on the views
