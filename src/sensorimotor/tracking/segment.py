@@ -21,6 +21,7 @@ inside a region of interest (ROI mode, the paper's proposal for speed).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -215,8 +216,10 @@ def box_counts(ii: NDArray[np.int32], box_px: int = 5) -> NDArray[np.int32]:
     return ii[b:, b:] - ii[:-b, b:] - ii[b:, :-b] + ii[:-b, :-b]
 
 
+@lru_cache(maxsize=64)
 def _tiles(w: int, h: int, tile: int, overlap: int) -> NDArray[np.int64]:
-    """Rectangles of about ``tile`` pixels covering (w, h), overlapping by ``overlap``."""
+    """Rectangles of about ``tile`` pixels covering (w, h), overlapping by ``overlap``
+    (cached and read-only)."""
     def cuts(n):
         k = max(1, int(np.ceil(n / tile)))
         starts = (np.arange(k) * n) // k
@@ -227,8 +230,10 @@ def _tiles(w: int, h: int, tile: int, overlap: int) -> NDArray[np.int64]:
     ys, ye = cuts(h)
     gx0, gy0 = np.meshgrid(xs, ys)
     gx1, gy1 = np.meshgrid(xe, ye)
-    return np.stack([gx0.ravel(), gy0.ravel(), gx1.ravel(), gy1.ravel()], axis=1).astype(
+    out = np.stack([gx0.ravel(), gy0.ravel(), gx1.ravel(), gy1.ravel()], axis=1).astype(
         np.int64)
+    out.setflags(write=False)
+    return out
 
 
 def recursive_search(ii: NDArray[np.int32], min_count: int, box_px: int = 5,
@@ -281,25 +286,30 @@ def recursive_search(ii: NDArray[np.int32], min_count: int, box_px: int = 5,
 def recursive_candidates(ii: NDArray[np.int32], options: SegmentOptions
                          ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Every box inside a surviving leaf: (top-left (K, 2) as (col, row), counts (K,)),
-    sorted by raster order, restricted to counts >= ``options.min_box_count``."""
+    sorted by raster order, restricted to counts >= ``options.min_box_count``.
+
+    Leaves overlap by ``box_px - 1`` pixels, so the top-left positions of the boxes they
+    hold are disjoint: each box is counted once, from four slices of the integral image.
+    """
     b = options.box_px
     leaves = recursive_search(ii, options.min_box_count, b, options.leaf_px, options.tile_px)
     width_b = ii.shape[1] - b  # boxes per row
-    if not leaves.shape[0]:
+    xs_all, ys_all, cs_all = [], [], []
+    for x0, y0, x1, y1 in leaves.tolist():
+        blk = ii[y0:y1 + 1, x0:x1 + 1]
+        counts = blk[b:, b:] - blk[:-b, b:] - blk[b:, :-b] + blk[:-b, :-b]
+        ys, xs = np.nonzero(counts >= options.min_box_count)
+        if xs.size:
+            xs_all.append(xs + x0)
+            ys_all.append(ys + y0)
+            cs_all.append(counts[ys, xs])
+    if not xs_all:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    span = options.leaf_px + b  # a leaf is at most leaf_px (+ overlap) wide
-    off = np.arange(span)
-    ax = leaves[:, 0, None] + off[None, :]  # (N, span)
-    ay = leaves[:, 1, None] + off[None, :]
-    okx = ax <= (leaves[:, 2, None] - b)
-    oky = ay <= (leaves[:, 3, None] - b)
-    valid = oky[:, :, None] & okx[:, None, :]
-    lin = (ay[:, :, None] * width_b + ax[:, None, :])[valid]
-    lin = np.unique(lin)
-    ys, xs = np.divmod(lin, width_b)
-    counts = box_counts_at(ii, xs, ys, b)
-    keep = counts >= options.min_box_count
-    return np.stack([xs[keep], ys[keep]], axis=1), counts[keep]
+    xs = np.concatenate(xs_all)
+    ys = np.concatenate(ys_all)
+    cs = np.concatenate(cs_all).astype(np.int64)
+    order = np.argsort(ys * width_b + xs, kind="stable")
+    return np.stack([xs[order], ys[order]], axis=1).astype(np.int64), cs[order]
 
 
 def box_counts_at(ii: NDArray[np.int32], xs: NDArray[np.int64], ys: NDArray[np.int64],
