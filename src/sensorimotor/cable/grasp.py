@@ -369,7 +369,12 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     else:
         c = centres[int(np.argmax(ok))]
         axis = tan[0].copy()
-    outward = -tan[0]
+    # outwards: from the cable a few widths in to the tip (the tangent at the tip itself
+    # follows the trace's last, shortest step, which may point anywhere)
+    back = centres[ok][min(int(ok.sum()) - 1, max(2, int(3.0 * cable_width_px)))]
+    outward = centres[ok][0] - back
+    if not np.any(outward):
+        outward = -tan[0]
     if np.dot(axis, outward) < 0:
         axis = -axis
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis

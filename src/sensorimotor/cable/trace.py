@@ -122,6 +122,42 @@ class _Mask:
         return -0.5 <= x <= self.w - 0.5 and -0.5 <= y <= self.h - 0.5
 
 
+class _Visited:
+    """The points traced so far on a grid of cells one cable width wide: whether a new
+    point lies on cable already traced, running the same way (or back)."""
+
+    __slots__ = ("cell", "cells", "radius2")
+
+    def __init__(self, width: float) -> None:
+        self.cell = max(1.0, width)
+        self.radius2 = (0.75 * width) ** 2
+        self.cells: dict[tuple[int, int], list[tuple[float, float, float, float, int, int]]] = {}
+
+    def add(self, x: float, y: float, dx: float, dy: float, side: int, index: int) -> None:
+        key = (math.floor(x / self.cell), math.floor(y / self.cell))
+        self.cells.setdefault(key, []).append((x, y, dx, dy, side, index))
+
+    def forget(self, side: int, index: int) -> None:
+        """Drop this side's points from ``index`` on."""
+        for key, items in self.cells.items():
+            self.cells[key] = [p for p in items if p[4] != side or p[5] < index]
+
+    def retraces(self, x: float, y: float, dx: float, dy: float, side: int,
+                 recent: int, cos_min: float) -> bool:
+        """A traced point within 0.75 widths whose direction is within ``acos(cos_min)``
+        of (dx, dy) or of its reverse, not one of this side's last ``recent`` points."""
+        i, j = math.floor(x / self.cell), math.floor(y / self.cell)
+        for a in (i - 1, i, i + 1):
+            for b in (j - 1, j, j + 1):
+                for px, py, pdx, pdy, ps, pk in self.cells.get((a, b), ()):
+                    if pk >= recent if ps == side else pk < 2:
+                        continue  # this side's last points, the other's first
+                    if (px - x) ** 2 + (py - y) ** 2 <= self.radius2 \
+                            and abs(pdx * dx + pdy * dy) >= cos_min:
+                        return True
+        return False
+
+
 def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
              r: int) -> tuple[float, int] | None:
     """The cable run nearest ``(x, y)`` along the normal: (centre offset, width) or None."""
@@ -193,7 +229,8 @@ def _border_exit(m: _Mask, x: float, y: float, dx: float, dy: float) -> float:
 
 
 def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
-                opts: TraceOptions, max_steps: int):
+                opts: TraceOptions, max_steps: int, visited: _Visited | None = None,
+                side: int = 0):
     step = max(opts.min_step_px, opts.step_per_width * width)
     r = math.ceil(opts.window_per_width * width) + 1
     wide_thr = opts.wide_factor * width
@@ -211,6 +248,14 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     turns: list[float] = []  # signed turn of the last plain steps, radians
     in_crossing = 0
     truncated = False
+    # a trace that meets cable it has already traced, running along it (not across, as
+    # at a crossing), took a wrong turn (at a plug, or where the cable touches itself)
+    recent_gap = math.ceil(4.0 * width / step) + 2
+    cos_parallel = math.cos(math.radians(20.0))
+    retraced = 0
+    snapshot = None  # the state on entering the last crossing
+    alternatives: list[float] | None = None  # bends through it not yet tried, radians
+    override: float | None = None  # the bend to take through it on a retry
     for _ in range(max_steps):
         found = None
         leaves = False
@@ -264,11 +309,20 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
         if wid > wide_thr:  # crossing or connector: on along the recent curvature (the
             # branch that bends least), re-centred only as far as needed to stay on the
             # run (a crossing's run is lopsided)
+            if not in_crossing and override is None:  # entering: remember the way back
+                snapshot = (x, y, dx, dy, len(points), len(windows), list(turns))
+                alternatives = None
             slack = 0.5 * (wid - width)
             shift = min(max(0.0, off - slack), off + slack)
             x, y = qx - shift * ey, qy + shift * ex
             bend = sum(turns[-3:]) / max(1, len(turns[-3:]))
             bend = max(-0.5 * max_turn, min(0.5 * max_turn, bend))
+            if override is not None:
+                bend, override = override, None
+            elif alternatives is None and snapshot is not None:
+                alternatives = [b for b in (-0.5 * max_turn, 0.0, 0.5 * max_turn)
+                                if abs(b - bend) > 0.2 * max_turn]
+                alternatives.sort(key=lambda b: -abs(b - bend))
             c, s = math.cos(bend), math.sin(bend)
             dx, dy = c * ex - s * ey, s * ex + c * ey
             points.append((x, y))
@@ -304,8 +358,34 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             c, s = math.cos(sgn * max_turn), math.sin(sgn * max_turn)
             nx_, ny_ = c * dx - s * dy, s * dx + c * dy
             cx, cy = x + norm * nx_, y + norm * ny_
+        if visited is not None and visited.retraces(
+                cx, cy, nx_, ny_, side, len(points) - recent_gap, cos_parallel):
+            retraced += 1
+            if retraced >= 4 and snapshot is not None and alternatives:
+                # the crossing sent the trace back along itself: go back there and take
+                # the next way through it
+                x, y, dx, dy, n_pts, n_win, turns = snapshot
+                turns = list(turns)
+                visited.forget(side, n_pts)
+                del points[n_pts:], widths[n_pts:], wide[n_pts:], windows[n_win:]
+                override = alternatives.pop(0)
+                in_crossing = 0
+                retraced = 0
+                continue
+            if retraced >= 4:  # four steps along traced cable: not a shallow crossing
+                del points[len(points) - 3:], widths[len(widths) - 3:]
+                del wide[len(wide) - 3:], windows[len(windows) - 4:]
+                while points and wide[-1]:  # back out of the plug or crossing
+                    points.pop()
+                    widths.pop()
+                    wide.pop()
+                return points, widths, wide, windows, False
+        else:
+            retraced = 0
         turns.append(math.atan2(dx * ny_ - dy * nx_, dx * nx_ + dy * ny_))
         x, y, dx, dy = cx, cy, nx_, ny_
+        if visited is not None:
+            visited.add(x, y, dx, dy, side, len(points))
         points.append((x, y))
         widths.append(wid)
         wide.append(False)
@@ -412,8 +492,11 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     length = float(length_px) if length_px else float(math.hypot(m.w, m.h))
     max_steps = int(opts.max_length_factor * length / step) + 10
     x0, y0 = float(start[0]), float(start[1])
-    fwd = _trace_side(m, x0, y0, float(d[0]), float(d[1]), width_px, opts, max_steps)
-    bwd = _trace_side(m, x0, y0, -float(d[0]), -float(d[1]), width_px, opts, max_steps)
+    visited = _Visited(width_px)
+    fwd = _trace_side(m, x0, y0, float(d[0]), float(d[1]), width_px, opts, max_steps,
+                      visited, 0)
+    bwd = _trace_side(m, x0, y0, -float(d[0]), -float(d[1]), width_px, opts, max_steps,
+                      visited, 1)
     pts = bwd[0][::-1] + [(x0, y0)] + fwd[0]
     wid = bwd[1][::-1] + [width_px] + fwd[1]
     wide = bwd[2][::-1] + [False] + fwd[2]
