@@ -397,8 +397,8 @@ class Bug2Planner:
         if not f.left and gap > 3 * radius:
             f.left = True
         back = f.left and gap < radius
-        if np.any(self._periodic & (np.abs(self.theta - f.hit) > 1.25 * TWO_PI)):
-            back = True  # wound more than a full turn past the hit point's level: missed it
+        if np.any(self._periodic & (np.abs(self.theta - f.hit) > 2.5 * TWO_PI)):
+            back = True  # a loop winds at most a turn plus its detours: missed the hit point
         if f.left and not back and gap < 4 * radius:
             lift = f.hit + np.where(self._periodic,
                                     TWO_PI * np.round((self.theta - f.hit) / TWO_PI), 0.0)
