@@ -378,6 +378,18 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if np.dot(axis, outward) < 0:
         axis = -axis
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
+    if not found and sel.size >= 5:
+        # a bare end may bend right up to its tip: a parabola across the axis through
+        # the re-centred samples, followed from the one nearest the tip along its tangent
+        nrm = np.array([-axis[1], axis[0]])
+        t = (centres[sel] - c) @ axis
+        n = (centres[sel] - c) @ nrm
+        if float(np.ptp(t)) > cable_width_px:
+            q = np.polyfit(t, n, 2)
+            t0 = float(t.max())
+            base = c + t0 * axis + float(np.polyval(q, t0)) * nrm
+            d = axis + float(np.polyval(np.polyder(q), t0)) * nrm
+            axis = d / np.linalg.norm(d)
     reach = _march_mask(mask, base, axis, s[-1] + 2.0 * cable_width_px)
     if score is not None:
         reach = _edge_along(score, base, axis, reach)
