@@ -378,7 +378,8 @@ def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
     A background model keeps objects larger than its element, whose edges then stand
     out as thin rings. Inside a cable's loop lies the table, like outside the blob;
     inside an outline lies the object. The blob is an outline when its holes' mean
-    colour differs from the colour around the blob by more than half the blob's own.
+    colour differs from the colour around the blob near them (within the holes' extent
+    again: light and shadow vary over the picture) by more than half the blob's own.
     """
     filled = blob.copy()
     cv2.drawContours(filled, holes, -1, 1, thickness=cv2.FILLED)
@@ -386,6 +387,11 @@ def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
     if hole.sum() < 16:
         return False
     around = cv2.dilate(filled, np.ones((5, 5), np.uint8)) > filled
+    u0, v0, bw, bh = cv2.boundingRect(np.vstack(holes))
+    near = np.zeros_like(around)
+    near[max(0, v0 - bh):v0 + 2 * bh + 1, max(0, u0 - bw):u0 + 2 * bw + 1] = True
+    if (around & near).sum() >= 16:
+        around &= near
     if around.sum() < 16:
         return False
     c_hole = np.array(cv2.mean(image, hole.view(np.uint8))[:3])
