@@ -257,3 +257,18 @@ def test_nelder_mead_matches_closed_form_on_noisy_points():
         assert gap < 1e-6, gap
         assert evaluations > 100  # it searched: it did not start at the answer
         assert rms_point_distance(T_nm, a, b) <= rms_point_distance(T_k, a, b) + 1e-9
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(0, 5),
+       scale=st.sampled_from([0.0, 1e-3, 1.0, 300.0, 1e6]))
+def test_calibrate_mono_fuzzed_corners_end_in_a_clear_error_or_a_camera(seed, n, scale):
+    rng = np.random.default_rng(seed)
+    dets = [Detection(rng.normal(160.0, 1.0, (54, 2)) + scale * rng.normal(size=(54, 2)),
+                      (320, 240), name=f"v{i}") for i in range(n)]
+    try:
+        result = calibrate_mono(dets, BOARD)
+    except ValueError as exc:
+        assert str(exc).startswith("views:")
+    else:
+        assert np.all(np.isfinite(result.camera.K)) and np.isfinite(result.rms_px)
