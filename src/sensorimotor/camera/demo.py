@@ -21,6 +21,8 @@ _VIEWS = 12
 
 
 def section(out_dir: Path, rng: np.random.Generator):
+    import cv2
+
     from sensorimotor.camera.calibration import BoardSpec, calibrate_stereo
     from sensorimotor.sim.chessboard import default_stereo_rig, render_stereo_views
     from sensorimotor.viz import camera as vizcam
@@ -37,8 +39,11 @@ def section(out_dir: Path, rng: np.random.Generator):
     k = int(np.argmax(result.left.per_view_rms_px))  # the hardest view
     det = result.left.detections[int(result.left.used[k])]
     img = vizcam.draw_corners(views.left[k].image, det.corners, board.pattern_size,
-                              views.left[k].corners)
-    vizcam.save_png(img, out_dir / "camera_corners.png")
+                              views.left[k].corners, scale=1)
+    zoom = vizcam.draw_corner_zoom(views.left[k].image, det.corners, views.left[k].corners,
+                                   centre=board.n_corners // 2, half_px=15, scale=16)
+    zoom = cv2.resize(zoom, (img.shape[0], img.shape[0]), interpolation=cv2.INTER_AREA)
+    vizcam.save_png(np.hstack([img, zoom]), out_dir / "camera_corners.png")
     err = np.linalg.norm(np.concatenate([d.corners - v.corners for d, v in
                                          zip(result.left.detections, views.left, strict=True)]),
                          axis=1)
@@ -118,7 +123,8 @@ def section(out_dir: Path, rng: np.random.Generator):
                  "stereoCalibrate with the intrinsics fixed."),
         figures=[Figure("camera_corners.png",
                         f"Corners found on left view {k + 1} (the one with the largest "
-                        "reprojection error), with the exact corners as white crosses."),
+                        "reprojection error); right: a corner enlarged 16 times, detected "
+                        "(red) against the exact truth (green)."),
                  Figure("camera_parameters.png", "Recovered versus true parameters."),
                  Figure("camera_extrinsics.png",
                         "The three extrinsics methods side by side (errors against the truth)."),

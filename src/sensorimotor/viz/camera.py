@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["draw_corners", "plot_parameter_table", "plot_reprojection_errors", "plot_rig",
-           "save_png"]
+__all__ = ["draw_corner_zoom", "draw_corners", "plot_parameter_table",
+           "plot_reprojection_errors", "plot_rig", "save_png"]
 
 
 def save_png(image: NDArray[np.uint8], path: str | Path) -> Path:
@@ -60,6 +60,44 @@ def draw_corners(image: NDArray[np.uint8], corners: NDArray[np.float64] | None,
                 cv2.drawMarker(img, (round(u), round(v)), (255, 255, 255),
                                cv2.MARKER_CROSS, 6, 1)
     return img
+
+
+def draw_corner_zoom(image: NDArray[np.uint8], detected: NDArray[np.float64],
+                     truth: NDArray[np.float64], centre: int, *, half_px: int = 12,
+                     scale: int = 16) -> NDArray[np.uint8]:
+    """A ``2 half_px`` pixel crop around corner ``centre``, enlarged ``scale`` times, with
+    every detected corner in it as a red dot and the true corner as a green cross.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W) or (H, W, 3)
+    detected, truth : ndarray of shape (N, 2)
+        ``uv`` of the corners.
+    centre : int
+        Index of the corner to centre the crop on.
+    """
+    import cv2
+
+    img = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    u0 = int(np.round(truth[centre, 0])) - half_px
+    v0 = int(np.round(truth[centre, 1])) - half_px
+    h, w = img.shape[:2]
+    u0 = min(max(u0, 0), w - 2 * half_px)
+    v0 = min(max(v0, 0), h - 2 * half_px)
+    crop = img[v0:v0 + 2 * half_px, u0:u0 + 2 * half_px]
+    big = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+
+    def px(uv: NDArray[np.float64]) -> tuple[int, int]:
+        return (round((uv[0] - u0 + 0.5) * scale - 0.5), round((uv[1] - v0 + 0.5) * scale - 0.5))
+
+    for d, t in zip(detected, truth, strict=True):
+        if not (u0 <= t[0] < u0 + 2 * half_px and v0 <= t[1] < v0 + 2 * half_px):
+            continue
+        cv2.drawMarker(big, px(t), (0, 200, 0), cv2.MARKER_CROSS, 3 * scale, 2)
+        cv2.circle(big, px(d), max(3, scale // 3), (0, 0, 255), -1)
+    cv2.putText(big, f"x{scale}: red detected, green truth", (8, 24),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 80, 0), 2)
+    return big
 
 
 def plot_reprojection_errors(per_view: Sequence[NDArray[np.float64]], labels: Sequence[str],
