@@ -276,6 +276,19 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         return NoCable("no plain stretch of cable to start the trace from", "start", timings)
     trace = trace_cable(seg.mask, start[0], start[1], seg.width_px, opts.trace,
                         seg.length_px)
+    # a trace much shorter than the blob got stuck (a start next to a tight loop): try
+    # again from starts away from the traces so far and keep the longest
+    tried = [trace.centerline]
+    longest = float(arc_length(trace.centerline)[-1])
+    while longest < 0.7 * seg.length_px and len(tried) < 3:
+        again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace, tried)
+        if again is None:
+            break
+        other = trace_cable(seg.mask, again[0], again[1], seg.width_px, opts.trace,
+                            seg.length_px)
+        tried.append(other.centerline)
+        if float(arc_length(other.centerline)[-1]) > longest:
+            trace, longest = other, float(arc_length(other.centerline)[-1])
     t2 = time.perf_counter()
     timings["trace"] = t2 - t1
     length = float(arc_length(trace.centerline)[-1])

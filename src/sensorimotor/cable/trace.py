@@ -393,7 +393,8 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
 
 
 def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
-               options: TraceOptions | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+               options: TraceOptions | None = None,
+               avoid: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """Stage 2: a start point on the cable's centre line and the direction there.
 
     Candidates are taken along the outer contour (a quarter, three quarters, half way,
@@ -409,6 +410,9 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
         The outer contour, ``uv``.
     width_px : float
     options : TraceOptions, optional
+    avoid : list of ndarray of shape (M, 2), optional
+        Polylines (earlier traces) whose neighbourhood, within two widths, is no
+        candidate: for another try where a trace from the first start came out short.
 
     Returns
     -------
@@ -444,6 +448,9 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
             off, wid = sec
             if 0.5 * width_px <= wid <= 1.4 * width_px + 1.0:
                 sx, sy = px - off * ty, py + off * tx
+                if avoid and any(float(np.min(np.hypot(line[:, 0] - sx, line[:, 1] - sy)))
+                                 < 2.0 * width_px for line in avoid):
+                    continue
                 # plain a little way both sides too: not on the edge of a crossing
                 plain = True
                 for a in (-2.0 * width_px, 2.0 * width_px):
