@@ -185,6 +185,7 @@ def plot_parameter_table(rows: Sequence[Sequence[str]], header: Sequence[str],
                      cellLoc="right", colLoc="right")
     table.auto_set_font_size(False)
     table.set_fontsize(8.5)
+    table.auto_set_column_width(list(range(len(header))))
     table.scale(1.0, 1.25)
     if title:
         ax.set_title(title, fontsize=10)
