@@ -331,7 +331,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
     smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
     first, last = 0, 0
-    if smooth[: max(3, int(opts.min_connector_px))].any():
+    # the run starts at the tip, give or take the blurred, rounded end face
+    if smooth[: max(3, int(opts.min_connector_px), round(0.75 * cable_width_px))].any():
         first = int(np.argmax(smooth))
         stop = np.flatnonzero(~smooth[first:])
         last = first + int(stop[0]) if stop.size else len(smooth)
