@@ -442,7 +442,7 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
     normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
-    good = np.isfinite(off) & (width <= 1.6 * cable_width_px + 1.0)
+    good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0)
     clean = float(good.mean()) if good.size else 0.0
     if good.sum() < 5:
         good = np.isfinite(off)
