@@ -702,7 +702,13 @@ def calibrate_mono(views: Any, board: BoardSpec, options: CalibrationOptions | N
     size = _check_sizes(report, "views")
     used = np.flatnonzero(report.found)
     if len(used) < options.min_views:
-        missing = "; ".join(f"{d.name}: {d.reason}" for d in report if not d.found)
+        groups: dict[str, list[str]] = {}
+        for d in report:
+            if not d.found:
+                groups.setdefault(d.reason, []).append(d.name)
+        missing = "; ".join(f"{names[0]}" + (f" and {len(names) - 1} more" if len(names) > 1
+                                              else "") + f": {reason}"
+                            for reason, names in groups.items())
         raise ValueError(f"views: the board ({board}) was found in {len(used)} of {len(report)} "
                          f"images, calibration needs at least {options.min_views}"
                          + (f" ({missing})" if missing else ""))
