@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 __all__ = [
@@ -105,18 +106,29 @@ class Trace:
 
 
 class _Mask:
-    """A bool mask as a flat byte string: fast single-pixel reads from Python."""
+    """A bool mask as a flat byte string: fast single-pixel reads from Python.
 
-    __slots__ = ("buf", "h", "w")
+    ``pbuf`` holds the mask inside a border of ``pad`` zeros, ``pw`` bytes a row, so
+    that a cross-section reaching at most ``pad - 1`` px beyond the picture reads it
+    without bounds checks.
+    """
 
-    def __init__(self, mask: np.ndarray) -> None:
+    __slots__ = ("h", "pad", "pbuf", "pw", "w")
+
+    def __init__(self, mask: np.ndarray, pad: int = 0) -> None:
         self.h, self.w = mask.shape
-        self.buf = np.ascontiguousarray(mask, dtype=np.uint8).tobytes()
+        self.pad = int(pad)
+        self.pw = self.w + 2 * self.pad
+        bytes_ = np.ascontiguousarray(mask).view(np.uint8) if mask.dtype == bool else \
+            (mask != 0).view(np.uint8)
+        self.pbuf = cv2.copyMakeBorder(bytes_, self.pad, self.pad, self.pad, self.pad,
+                                       cv2.BORDER_CONSTANT, value=0).tobytes()
 
     def at(self, x: float, y: float) -> bool:
         u = math.floor(x + 0.5)
         v = math.floor(y + 0.5)
-        return 0 <= u < self.w and 0 <= v < self.h and self.buf[v * self.w + u] != 0
+        return 0 <= u < self.w and 0 <= v < self.h and \
+            self.pbuf[(v + self.pad) * self.pw + u + self.pad] != 0
 
     def inside(self, x: float, y: float) -> bool:
         return -0.5 <= x <= self.w - 0.5 and -0.5 <= y <= self.h - 0.5
@@ -161,13 +173,12 @@ class _Visited:
 def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
              r: int) -> tuple[float, int] | None:
     """The cable run nearest ``(x, y)`` along the normal: (centre offset, width) or None."""
-    buf, w, h = m.buf, m.w, m.h
-    floor = math.floor
+    buf, pw = m.pbuf, m.pw
+    # int() truncates like floor() on the padded, positive coordinates
+    bx, by = x + m.pad + 0.5, y + m.pad + 0.5
 
-    def on(k: int) -> bool:
-        u = floor(x + k * nx + 0.5)
-        v = floor(y + k * ny + 0.5)
-        return 0 <= u < w and 0 <= v < h and buf[v * w + u] != 0
+    def on(k: int) -> int:
+        return buf[int(by + k * ny) * pw + int(bx + k * nx)]
 
     t0 = None
     if on(0):
@@ -420,12 +431,12 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
         None where no candidate lies on a plain stretch of cable.
     """
     opts = options or TraceOptions()
-    m = _Mask(mask)
+    k = max(2, round(width_px))
+    r = math.ceil(opts.window_per_width * width_px) + 1
+    m = _Mask(mask, r + math.ceil(3.0 * width_px + opts.min_step_px) + 4)
     n = len(contour)
     if n < 8:
         return None
-    k = max(2, round(width_px))
-    r = math.ceil(opts.window_per_width * width_px) + 1
     fractions = [0.25, 0.75, 0.5, 0.0, 0.125, 0.375, 0.625, 0.875]
     fractions += [i / 32 for i in range(1, 32, 2)]
     c = contour.astype(np.float64)
@@ -494,8 +505,8 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     start = np.asarray(start_uv, dtype=np.float64).reshape(2)
     d = np.asarray(direction, dtype=np.float64).reshape(2)
     d = d / np.linalg.norm(d)
-    m = _Mask(mask)
     step = max(opts.min_step_px, opts.step_per_width * width_px)
+    m = _Mask(mask, math.ceil(opts.window_per_width * width_px + 3.0 * step) + 4)
     length = float(length_px) if length_px else float(math.hypot(m.w, m.h))
     max_steps = int(opts.max_length_factor * length / step) + 10
     x0, y0 = float(start[0]), float(start[1])
