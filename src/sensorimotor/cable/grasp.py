@@ -243,23 +243,35 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         level = min(level, 0.4 * contrast)
     on = dist > max(level, 3.0 * noise)
     centre = half
-    runs = []
-    for j in range(on.shape[1]):  # the run through the axis, column by column
+    # per column, the run through the axis: (lo, hi), or None where it is not plug-like
+    # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
+    cols: list[tuple[int, int] | None] = []
+    for j in range(on.shape[1]):
         col = on[:, j]
         if not col[centre]:
-            if not runs and j < 3:  # the blurred seam between cable and plug
-                continue
-            break
+            cols.append(None)
+            continue
         lo = centre
         while lo > 0 and col[lo - 1]:
             lo -= 1
         hi = centre
         while hi < len(col) - 1 and col[hi + 1]:
             hi += 1
-        if hi - lo + 1 < 0.6 * width or lo == 0 or hi == len(col) - 1:
-            break
-        runs.append((lo, hi))
-    span = float(len(runs))
+        ok = hi - lo + 1 >= 0.6 * width and lo > 0 and hi < len(col) - 1
+        cols.append((lo, hi) if ok else None)
+    # the plug: the longest run of plug-like columns that starts within the blurred seam
+    # between cable and plug (where their colours mix into the table's), seam included
+    seam = max(3, math.ceil(0.75 * width))
+    best, runs = 0, []
+    for j0 in range(min(seam + 1, len(cols))):
+        if cols[j0] is None or (j0 > 0 and cols[j0 - 1] is not None):
+            continue
+        j1 = j0
+        while j1 < len(cols) and cols[j1] is not None:
+            j1 += 1
+        if j1 - j0 > len(runs):
+            best, runs = j1, [c for c in cols[j0:j1] if c is not None]
+    span = float(best) if runs else 0.0
     if span < max(opts.min_connector_px, width) or span >= length:
         return None
     lateral = float(np.median([0.5 * (lo + hi) - centre for lo, hi in runs]))
