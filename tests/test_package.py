@@ -44,3 +44,13 @@ def test_report_refuses_a_missing_figure(tmp_path):
     section = Section(title="x", summary="y", figures=[Figure("missing.png", "z")])
     with pytest.raises(FileNotFoundError, match=r"missing\.png"):
         write_report([section], tmp_path)
+
+
+@pytest.mark.parametrize("package", ["camera", "cable", "graspnet", "tracking", "planning",
+                                     "sim"])
+def test_every_public_name_resolves(package):
+    import importlib
+
+    module = importlib.import_module(f"sensorimotor.{package}")
+    missing = [name for name in module.__all__ if getattr(module, name, None) is None]
+    assert not missing

@@ -9,31 +9,37 @@ pixel; camera frame x right, y down, z forward; ``cam2world`` maps camera coordi
 into the world frame.
 """
 
-from sensorimotor.camera.io import read_image
-from sensorimotor.camera.model import (
-    CameraModel,
-    Viewline,
-    distort_normalized,
-    undistort_normalized,
-)
-from sensorimotor.camera.rig import CameraRig, invert_transform
-from sensorimotor.camera.triangulation import (
-    Midpoint,
-    reprojection_errors,
-    triangulate_dlt,
-    triangulate_midpoint,
-)
+from sensorimotor._lazy import lazy_exports
 
-__all__ = [
-    "CameraModel",
-    "CameraRig",
-    "Midpoint",
-    "Viewline",
-    "distort_normalized",
-    "invert_transform",
-    "read_image",
-    "reprojection_errors",
-    "triangulate_dlt",
-    "triangulate_midpoint",
-    "undistort_normalized",
-]
+# Public names and the submodule defining each: imported on first use, so that
+# `import sensorimotor.camera` (and the command line's start-up) stays light.
+_EXPORTS = {
+    "BoardSpec": "calibration",
+    "Detection": "calibration",
+    "DetectionReport": "calibration",
+    "DetectionOptions": "calibration",
+    "CalibrationOptions": "calibration",
+    "MonoCalibration": "calibration",
+    "StereoCalibration": "calibration",
+    "ExtrinsicsEstimate": "calibration",
+    "detect_chessboard": "calibration",
+    "detect_all": "calibration",
+    "calibrate_mono": "calibration",
+    "calibrate_stereo": "calibration",
+    "extrinsics_kabsch": "calibration",
+    "extrinsics_nelder_mead": "calibration",
+    "CameraModel": "model",
+    "CameraRig": "rig",
+    "Midpoint": "triangulation",
+    "Viewline": "model",
+    "distort_normalized": "model",
+    "invert_transform": "rig",
+    "read_image": "io",
+    "reprojection_errors": "triangulation",
+    "triangulate_dlt": "triangulation",
+    "triangulate_midpoint": "triangulation",
+    "undistort_normalized": "model",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
