@@ -274,6 +274,17 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     span = float(best) if runs else 0.0
     if span < max(opts.min_connector_px, width) or span >= length:
         return None
+    # the plug's far face where its contrast on the axis falls to half its plateau (the
+    # low threshold above widens a blurred plug by a pixel or two)
+    profile = dist[centre]
+    plateau = float(np.median(profile[best - len(runs):best]))
+    j = best - 1
+    while j + 1 < len(profile) and profile[j + 1] >= 0.5 * plateau:
+        j += 1
+    while j > best - len(runs) and profile[j] < 0.5 * plateau:
+        j -= 1
+    if j + 1 < len(profile) and profile[j] > profile[j + 1]:
+        span = j + float((profile[j] - 0.5 * plateau) / (profile[j] - profile[j + 1]))
     lateral = float(np.median([0.5 * (lo + hi) - centre for lo, hi in runs]))
     end = tip + span * axis
     centre_uv = tip + 0.5 * span * axis + lateral * nrm

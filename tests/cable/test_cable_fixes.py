@@ -1,0 +1,74 @@
+"""Hand-made cases for failures seen on simulated scenes: tight loops and bent ends, a plug
+the mask misses behind a blurred seam, a looped cable whose loop lies in a hard shadow."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from sensorimotor.cable import arc_length, estimate_grasps, segment_cable
+from sensorimotor.sim.cables import render_cable
+
+
+def _loop(k: float, r: float) -> np.ndarray:
+    """A prolate cycloid with one loop: ``k / r`` sets how tight the loop is."""
+    t = np.linspace(-np.pi - 2.0, np.pi + 2.0, 900)
+    return np.stack([320 + k * t - r * np.sin(t), 250 - r * np.cos(t)], axis=1)
+
+
+def _end_error(result, truth: np.ndarray) -> float:
+    got = np.array([e.end_uv for e in result.ends])
+    return float(min(np.hypot(*(got - truth).T).max(), np.hypot(*(got - truth[::-1]).T).max()))
+
+
+@pytest.mark.parametrize(("k", "r", "width"), [(12, 40, 8), (9, 30, 7), (7.5, 25, 6),
+                                               (8, 32, 8)])
+def test_tight_loops_are_traced_through_to_both_bent_ends(k, r, width):
+    line = _loop(k, r)
+    image, _ = render_cable(line, width)
+    result = estimate_grasps(image)
+    assert result, str(result)
+    # both ends, which bend right up to the tip, within 3 px
+    assert _end_error(result, line[[0, -1]]) <= 3.0
+    length = arc_length(result.centerline)[-1]
+    assert abs(length - arc_length(line)[-1]) <= 0.1 * arc_length(line)[-1]
+
+
+def test_bent_bare_end_tip_is_found_across_the_cable():
+    t = np.radians(np.linspace(150.0, 390.0, 500))
+    line = np.array([320.0, 240.0]) + 45.0 * np.stack([np.cos(t), np.sin(t)], axis=1)
+    image, _ = render_cable(line, 8)
+    result = estimate_grasps(image)
+    assert result, str(result)
+    assert _end_error(result, line[[0, -1]]) <= 2.0
+
+
+def test_dark_plug_behind_a_seam_is_found_though_the_mask_misses_it():
+    line = np.stack([np.linspace(120.0, 420.0, 300), np.full(300, 240.0)], axis=1)
+    image, _ = render_cable(line, 8, cable_colour=(235, 235, 235),
+                            table_colour=(120, 130, 140))
+    # the bright cable's mask ends at u = 420.5; a dark plug 2.2 widths wide, u from
+    # 425 to 444, lies beyond a seam of table colour (strain relief, blur)
+    cv2.rectangle(image, (425, 231), (444, 248), (25, 25, 25), thickness=cv2.FILLED)
+    image = cv2.GaussianBlur(image, (0, 0), 1.0)
+    result = estimate_grasps(image)
+    assert result, str(result)
+    end = max(result.ends, key=lambda e: e.end_uv[0])
+    assert end.has_connector
+    assert np.hypot(*(end.end_uv - [444.5, 239.5])) <= 1.0  # the far face, half contrast
+    # the connector spans tip to face, seam included
+    assert np.hypot(*(end.connector_uv - [432.5, 239.5])) <= 1.5
+
+
+def test_looped_cable_with_its_loop_in_a_hard_shadow_is_no_object_outline():
+    line = _loop(30, 60)
+    image, truth = render_cable(line, 8, cable_colour=(60, 170, 60),
+                                table_colour=(170, 180, 185))
+    shadow = np.zeros(image.shape[:2], np.uint8)
+    cv2.fillPoly(shadow, [np.array([[220, 120], [470, 120], [470, 300], [220, 300]])], 1)
+    image[shadow > 0] = (image[shadow > 0] * 0.45).astype(np.uint8)
+    seg = segment_cable(image)
+    assert seg, str(seg)
+    overlap = (seg.mask & truth).sum() / truth.sum()
+    assert overlap > 0.9
