@@ -72,13 +72,17 @@ class SegmentOptions:
     # counts as a second cable
     max_width_per_px: float = 1.0 / 15.0  # widest cable per pixel of min(H, W)
     max_candidates: int = 8  # largest blobs examined for elongation
+    recheck_length_per_px: float = 0.5  # a background-model cable shorter than this
+    # times min(H, W) is compared with the best blob of the other polarity (a dark
+    # distractor can outvote a thin bright cable); the longer one is kept
 
     def __post_init__(self) -> None:
         for name in ("min_eta", "max_foreground", "several_ratio"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}: must lie in [0, 1], got {value}")
-        for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px"):
+        for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px",
+                     "recheck_length_per_px"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if self.background_scale < 1 or not self.background_kernel_per_px > 0:
@@ -239,8 +243,8 @@ def colour_score(image: np.ndarray) -> np.ndarray:
     return cv2.max(cv2.max(b, g), r)
 
 
-def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 68
-                     ) -> np.ndarray:
+def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 68,
+                     flip: bool = False) -> np.ndarray:
     """How far each pixel stands out from a model of the background without the cable.
 
     Per colour channel, a morphological opening (for a cable brighter than the table in
@@ -260,6 +264,8 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
         Down-sampling factor of the model.
     kernel_per_px : float
         Element side, in down-sampled pixels, per pixel of ``min(H, W)``.
+    flip : bool
+        Take every channel's other polarity.
 
     Returns
     -------
@@ -276,7 +282,7 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     dark = cv2.subtract(closed, small)[::2, ::2].reshape(-1, 3)
     k = max(0, int(0.995 * len(bright)) - 1)  # the 99.5th percentile, by partition
     is_bright = (np.partition(bright, k, axis=0)[k].astype(np.int16)
-                 >= np.partition(dark, k, axis=0)[k])
+                 >= np.partition(dark, k, axis=0)[k]) != flip
     model = np.where(is_bright[None, None, :], opened, closed)
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all
@@ -534,6 +540,18 @@ def segment_cable(image: np.ndarray,
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
         result = select_cable(mask, opts, method, bgr)
+        if result and method == "background" and \
+                result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
+            other_values = cv2.GaussianBlur(background_score(
+                bgr, opts.background_scale, opts.background_kernel_per_px, flip=True),
+                (3, 3), 0)
+            other, refused = binarize(bgr, method, opts, other_values)
+            if refused is None:
+                other = cv2.morphologyEx(other, cv2.MORPH_OPEN, kernel)
+                other = cv2.morphologyEx(other, cv2.MORPH_CLOSE, kernel)
+                alt = select_cable(other, opts, method, bgr)
+                if alt and alt.length_px > result.length_px:
+                    result, values = alt, other_values
         if result:
             if method == "otsu":  # the cable's contrast, whatever its polarity
                 level = float(np.median(values[::4, ::4]))
