@@ -219,6 +219,36 @@ def _cable_colour(image: np.ndarray, centerline: np.ndarray) -> np.ndarray:
     return np.median(image[v, u].astype(np.float64), axis=0)
 
 
+def _border_crossing(mask: np.ndarray, end_uv: np.ndarray, width: float) -> np.ndarray:
+    """Where a cable cut by the border crosses it: the centre of the mask's run on the
+    border row or column nearest ``end_uv`` (on the pixel grid's edge, like the truth),
+    within two widths of it; ``end_uv`` itself where there is none.
+
+    The trace reaches the border by extrapolating its last window's direction, which
+    misses the crossing by pixels where the cable bends near the border.
+    """
+    h, w = mask.shape
+    u, v = float(end_uv[0]), float(end_uv[1])
+    gaps = (u + 0.5, w - 0.5 - u, v + 0.5, h - 0.5 - v)
+    side = int(np.argmin(gaps))
+    if gaps[side] > 2.0:
+        return end_uv
+    line = (mask[:, 0], mask[:, -1], mask[0, :], mask[-1, :])[side]
+    along = v if side < 2 else u
+    reach = 2.0 * width + 2.0
+    lo, hi = max(0, math.floor(along - reach)), min(len(line), math.ceil(along + reach) + 1)
+    idx = np.flatnonzero(line[lo:hi]) + lo
+    if idx.size == 0:
+        return end_uv
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate([[0], breaks + 1])
+    stops = np.concatenate([breaks, [idx.size - 1]])
+    centres = 0.5 * (idx[starts] + idx[stops])
+    c = float(centres[int(np.argmin(np.abs(centres - along)))])
+    edge = (-0.5, w - 0.5, -0.5, h - 0.5)[side]
+    return np.array([edge, c]) if side < 2 else np.array([c, edge])
+
+
 def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
                     camera: Any = None, table_z: float | None = None,
                     cam2world: np.ndarray | None = None) -> CableGrasps | NoCable:
@@ -320,6 +350,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             0.5 <= con.end_uv[0] <= w - 1.5 and 0.5 <= con.end_uv[1] <= h - 1.5)
         if cut and con.found:  # a cut end shows no whole connector
             con = replace(con, connector_uv=np.full(2, np.nan), length_px=0.0, cue="")
+        if cut:
+            tip = _border_crossing(seg.mask, con.end_uv, width)
+            line = np.vstack([tip, line[1:]])
+            con = replace(con, end_uv=tip)
         s_ref = 0.5 * con.length_px if con.found else 0.0
         got = grasp_tangent(seg.mask, line, s_ref + opts.grasp.grasp_distance_px, width,
                             opts.grasp, opts.tangent)
