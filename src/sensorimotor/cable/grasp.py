@@ -418,8 +418,12 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if score is not None:
         reach = _edge_along(score, base, axis, reach)
     end = base + reach * axis
-    plug = _plug_beyond(image, end, axis, cable_width_px, opts, cable_color)
-    if plug is not None:  # a plug the mask missed beats a colour drift inside the mask
+    # a plug the mask missed beats a colour drift inside the mask; but no plug sits
+    # beyond one the mask holds, wider than the cable (the table's texture would pass)
+    in_mask = found and bool(wide[first:last].mean() > 0.5)
+    plug = None if in_mask else _plug_beyond(image, end, axis, cable_width_px, opts,
+                                             cable_color)
+    if plug is not None:
         return plug
     if not found:
         return ConnectorEstimate(end, nothing, 0.0, "")
