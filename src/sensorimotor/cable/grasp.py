@@ -41,7 +41,7 @@ class GraspOptions:
 
     grasp_distance_px: float = 40.0  # centerline distance from the connector centre (or
     # the end) back to the grasp point, pixels
-    fit_radius_px: float = 30.0  # centerline within this arc length of the grasp point
+    fit_radius_px: float = 20.0  # centerline within this arc length of the grasp point
     # is fitted, pixels
     sample_spacing_px: float = 2.0  # spacing of the re-centred samples, pixels
     connector_search_px: float = 80.0  # a connector is looked for this far from each end
