@@ -20,7 +20,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from sensorimotor.cable.ellipse import Tangent, TangentOptions, tangent_at
+from sensorimotor.cable.ellipse import Tangent, TangentOptions, fit_line, tangent_at
 from sensorimotor.cable.trace import arc_length, cross_sections, resample_polyline
 
 __all__ = [
@@ -41,8 +41,10 @@ class GraspOptions:
 
     grasp_distance_px: float = 40.0  # centerline distance from the connector centre (or
     # the end) back to the grasp point, pixels
-    fit_radius_px: float = 20.0  # centerline within this arc length of the grasp point
-    # is fitted, pixels
+    fit_radius_px: float = 30.0  # centerline within this arc length of the grasp point
+    # is fitted where it is straight, pixels
+    curved_fit_radius_px: float = 20.0  # ... and where it bends (a longer stretch spans
+    # the straight part behind a plug and the bend after it: no one ellipse), pixels
     sample_spacing_px: float = 2.0  # spacing of the re-centred samples, pixels
     connector_search_px: float = 80.0  # a connector is looked for this far from each end
     connector_width_factor: float = 1.35  # wider than this many cable widths: connector
@@ -53,7 +55,8 @@ class GraspOptions:
     max_connector_px: float = 60.0  # longest connector, pixels
 
     def __post_init__(self) -> None:
-        for name in ("grasp_distance_px", "fit_radius_px", "sample_spacing_px",
+        for name in ("grasp_distance_px", "fit_radius_px", "curved_fit_radius_px",
+                     "sample_spacing_px",
                      "connector_search_px", "connector_width_factor",
                      "connector_color_distance", "min_connector_px", "max_connector_px"):
             value = getattr(self, name)
@@ -479,7 +482,13 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     sg = s[good]
     grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
                          np.interp(s_grasp, sg, centred[:, 1])])
-    tangent = tangent_at(centred, sg, s_grasp, grasp_uv, tangent_options)
+    t_opts = tangent_options or TangentOptions()
+    near = np.abs(sg - s_grasp) <= opts.curved_fit_radius_px
+    if near.sum() >= 5 and near.sum() < len(sg):
+        _, _, res = fit_line(centred)
+        if float(np.sqrt(np.mean(res ** 2))) >= t_opts.straight_tol_px:  # it bends
+            centred, sg = centred[near], sg[near]
+    tangent = tangent_at(centred, sg, s_grasp, grasp_uv, t_opts)
     # ``tangent_at`` points along increasing s (away from the tip): turn it round
     tangent = Tangent(tangent.point, -tangent.direction, tangent.method, tangent.residual_px,
                       tangent.ellipse, tangent.arc_span_deg, tangent.note)
