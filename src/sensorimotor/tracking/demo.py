@@ -194,6 +194,7 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
 
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # timing on a shared machine: no thread-pool waits
+    floor = med(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs]) * 1e3
     full = med(lambda: [detect_darts(b, opt) for b in bgrs]) * 1e3
     uv = [d.uv[0] for d in (detect_darts(b, opt) for b in bgrs) if len(d)]
     roi = med(lambda: [detect_darts(b, opt, roi=(u[0] - 24, u[1] - 24, u[0] + 25, u[1] + 25))
@@ -213,8 +214,9 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
     filt = med(step, 200) * 1e6
     cv2.setNumThreads(threads)
     metrics += [
-        Metric(f"image analysis, full frame, {len(bgrs)} 640x480 frames", f"{full:.2f} ms", "",
-               "<= 2 ms", bool(full <= 2.0)),
+        Metric(f"floor: BGR to HSV of the same {len(bgrs)} frames", f"{floor:.2f} ms", "", ""),
+        Metric(f"image analysis, full frame, {len(bgrs)} 640x480 frames (3 clutter objects)",
+               f"{full:.2f} ms ({full / floor:.1f} x floor)", "", "<= 2 ms", bool(full <= 2.0)),
         Metric("image analysis, ROI 49x49 per camera", f"{roi:.3f} ms", "", "<= 0.2 ms",
                bool(roi <= 0.2)),
         Metric("filter step + hit prediction", f"{filt:.0f} us", "a fraction of a ms",
