@@ -297,7 +297,8 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
 def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    cable_width_px: float, cable_color: np.ndarray,
                    options: GraspOptions | None = None,
-                   score: np.ndarray | None = None) -> ConnectorEstimate:
+                   score: np.ndarray | None = None,
+                   table_color: np.ndarray | None = None) -> ConnectorEstimate:
     """Stage 4: the tip of one end and its connector, where one is seen.
 
     The last stretch of the centerline is resampled every pixel and re-centred across
@@ -322,6 +323,10 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     score : ndarray of uint8, shape (H, W), optional
         The contrast image the mask came from: the tip is then put at its half-contrast
         crossing (sub-pixel, free of the mask's blur halo) instead of the mask's edge.
+    table_color : ndarray of shape (3,), optional
+        The table's median BGR colour: in dim light every colour difference shrinks
+        with the cable's contrast, and so does the colour step that marks a connector
+        (at most half the cable's largest channel difference from the table).
 
     Returns
     -------
@@ -351,7 +356,11 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # the picture), or the whole cable's where the stretch is short
     inner_half = (s > 0.5 * s[-1]) & ok
     local = np.median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
-    coloured = np.max(np.abs(colour - local), axis=1) > opts.connector_color_distance
+    step = opts.connector_color_distance
+    if table_color is not None:
+        contrast = float(np.max(np.abs(np.asarray(cable_color, np.float64) - table_color)))
+        step = min(step, max(0.5 * contrast, 12.0))
+    coloured = np.max(np.abs(colour - local), axis=1) > step
     flag = (wide | coloured) & ok
     # majority of three against single-sample noise
     padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)

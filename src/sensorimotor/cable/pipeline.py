@@ -327,12 +327,15 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     plain = trace.widths[~trace.wide]
     width = float(np.median(plain)) if plain.size else seg.width_px
     colour = _cable_colour(bgr, trace.centerline)
+    step = max(1, int(math.sqrt(bgr.shape[0] * bgr.shape[1] / 4096)))
+    table = np.median(bgr[::step, ::step].reshape(-1, 3), axis=0)  # most of the picture
     ends = []
     line, widths, wide = trace.centerline, trace.widths, trace.wide
     for side in (0, 1):
         if side == 1:
             line, widths, wide = line[::-1], widths[::-1], wide[::-1]
-        con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score)
+        con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score,
+                             table)
         reach = 2.0 * width + (con.length_px if con.found else 0.0)
         if np.hypot(*(con.end_uv - line[0])) > reach:  # a refinement gone astray
             con = replace(con, end_uv=line[0].copy(), connector_uv=np.full(2, np.nan),
