@@ -383,14 +383,18 @@ def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
 
     A background model keeps objects larger than its element, whose edges then stand
     out as thin rings. Inside a cable's loop lies the table, like outside the blob;
-    inside an outline lies the object. The blob is an outline when its holes' mean
+    inside an outline lies the object, larger than the ring itself (holes smaller than
+    half the blob's area are a plug's two-tone mask or a small loop). The blob is an
+    outline when its holes' mean
     colour differs from the colour around the blob near them (within the holes' extent
     again: light and shadow vary over the picture) by more than half the blob's own.
     """
     filled = blob.copy()
     cv2.drawContours(filled, holes, -1, 1, thickness=cv2.FILLED)
     hole = (filled > 0) & (blob == 0)
-    if hole.sum() < 16:
+    # an outline's hole is the object, larger than the thin ring around it; a plug's
+    # two-tone mask or a cable's small loop leaves a hole smaller than the blob
+    if hole.sum() < max(16, 0.5 * np.count_nonzero(blob)):
         return False
     around = cv2.dilate(filled, np.ones((5, 5), np.uint8)) > filled
     u0, v0, bw, bh = cv2.boundingRect(np.vstack(holes))
