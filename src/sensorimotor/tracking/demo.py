@@ -128,7 +128,16 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
                              title="two darts in flight at once (rendered frames)")
     figures.append(Figure(p.name, "Two darts thrown 50-150 ms apart, tracked at once: one "
                           "trajectory each, both converging on their true hits."))
-    mid2 = int(np.argmin(np.abs(np.nanmax(seq2.times, axis=1) - seq2.darts[0].t_impact + 0.05)))
+    mid2, best = 0, -1.0  # a frame where camera 0 sees both darts well apart
+    for k in range(len(seq2.frames)):
+        t = seq2.times[k, 0]
+        if not np.isfinite(t) or t < max(d.throw.t0 for d in seq2.darts) + 0.03:
+            continue
+        uv = np.array([seq2.scene.rig.project(0, _tail(d, t)[None])[0] for d in seq2.darts])
+        ok = np.all(np.isfinite(uv)) and seq2.scene.rig.cameras[0].in_image(uv, 20).all()
+        gap = float(np.linalg.norm(uv[0] - uv[1])) if ok else -1.0
+        if gap > best and any(tr.confirmed for tr in preds2[k].tracks):
+            mid2, best = k, gap
     p = _overlay(out_dir / "tracking_two_darts_overlay.png", seq2, preds2, mid2,
                  "two darts")
     figures.append(Figure(p.name, "Overlays with two darts in view and their two trajectories."))

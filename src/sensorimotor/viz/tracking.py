@@ -58,7 +58,8 @@ def plot_hit_convergence(path: str | Path, series: Sequence[dict], board_radius_
                    zorder=3, label=f"{s['label']} estimates")
         tr = np.asarray(s["truth"]) * 100
         ax.plot(*tr, "x", color="k", ms=11, mew=2.5, zorder=4)
-        all_pts.append(hit * 100)
+        near = np.linalg.norm(hit * 100 - tr, axis=1) < 25.0  # zoom past the first guesses
+        all_pts.append(hit[near] * 100)
         all_pts.append(tr[None])
         err = np.linalg.norm(hit - s["truth"], axis=1) * 100
         sig = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[:, 1], 0)) * 100
@@ -81,7 +82,8 @@ def plot_hit_convergence(path: str | Path, series: Sequence[dict], board_radius_
     ax2.invert_xaxis()
     ax2.set_xlabel("time to impact [ms]")
     ax2.set_ylabel("hit error [cm] (band: predicted 1-sigma)")
-    ax2.set_ylim(0, None)
+    top = ax2.get_ylim()[1]
+    ax2.set_ylim(0, min(top, 20.0))
     ax2.set_title("error of the hit prediction over the flight", fontsize=9)
     ax2.legend(fontsize=7)
     if title:
