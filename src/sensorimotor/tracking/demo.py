@@ -161,9 +161,9 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
     p = plot_hit_convergence(out_dir / "tracking_wobble.png", wob_series,
                              title="a wobbling throw (analytic detections): tail point as "
                                    "measured vs. corrected with the dart axis")
-    figures.append(Figure(p.name, "A wobbling dart: the tail swings around the centre of mass "
-                          "and spoils the velocity; removing the wobble with the axis seen in "
-                          "both views steadies the prediction."))
+    figures.append(Figure(p.name, "A wobbling dart: the tail swings around the centre of mass; "
+                          "predictions from the tail as measured and with the wobble removed "
+                          "using the dart axis seen in both views."))
 
     def q(a, pc):
         a = np.asarray(a)
@@ -233,7 +233,11 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
     ]
     notes += ["Friendly and wobbling figures use analytic detections (projected tail point, "
               "0.5 px noise, 4 mm body-point spread, 1 % outliers); the first two pictures "
-              "run the whole chain on rendered Bayer frames. Timings on a shared 2-core "
+              "run the whole chain on rendered Bayer frames. With the body-point noise model "
+              "(the filter expects the reported point to wander 2 cm across and 4 cm along "
+              "the dart) the wobble hardly hurts, and the orientation correction does not "
+              "improve on it (its axis noise costs as much as the wobble). Timings on a "
+              "shared 2-core "
               "machine are noisy; `sensorimotor bench tracking` gives medians beside a floor."]
     summary = ("Simulated throws from 2-3 m seen by two 200 frame/s cameras beside the board "
                "(realistic intrinsics and distortion, raw Bayer frames with noise, motion "
