@@ -332,7 +332,15 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     -------
     ConnectorEstimate
     """
-    opts = options or GraspOptions()
+    return _find_connector(mask, image, from_end, cable_width_px, cable_color,
+                           options or GraspOptions(), score, table_color, False)
+
+
+def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
+                    cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
+                    score: np.ndarray | None, table_color: np.ndarray | None,
+                    bare: bool) -> ConnectorEstimate:
+    """:func:`find_connector`; ``bare``: take the end for one without a connector."""
     total = float(arc_length(from_end)[-1])
     search = min(opts.connector_search_px, 0.45 * total)
     pts, s, tan = resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
@@ -375,6 +383,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         span = s[last - 1] - s[first] + 1.0
         if span < shortest or span > opts.max_connector_px or last >= len(smooth):
             first = last = 0
+    if bare:
+        first = last = 0
     found = last > first
     # the end's axis: the direction of the plain cable just behind the connector (a
     # plug is often nearly square, its own samples fix its axis poorly), through the
@@ -441,8 +451,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         return ConnectorEstimate(end, nothing, 0.0, "")
     inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
     length = float(np.dot(end - inner, axis))
-    if length < max(opts.min_connector_px, cable_width_px):
-        return ConnectorEstimate(end, nothing, 0.0, "")
+    if length < max(opts.min_connector_px, cable_width_px):  # too short: a bare end
+        return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
+                               score, table_color, True)
     idx = np.arange(first, last)
     cues = [name for name, f in (("width", wide), ("colour", coloured)) if f[idx].mean() > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")

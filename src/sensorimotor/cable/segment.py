@@ -74,7 +74,7 @@ class SegmentOptions:
     max_candidates: int = 8  # largest blobs examined for elongation
     recheck_length_per_px: float = 0.5  # a background-model cable shorter than this
     # times min(H, W) is compared with the best blob of the other polarity (a dark
-    # distractor can outvote a thin bright cable); the longer one is kept
+    # distractor can outvote a thin bright cable); one 1.5 times longer is taken
 
     def __post_init__(self) -> None:
         for name in ("min_eta", "max_foreground", "several_ratio"):
@@ -378,23 +378,23 @@ def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
 
 
-def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list) -> bool:
+def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list, width: float) -> bool:
     """Whether a ring-shaped blob is the outline of a larger object, not a cable loop.
 
     A background model keeps objects larger than its element, whose edges then stand
     out as thin rings. Inside a cable's loop lies the table, like outside the blob;
-    inside an outline lies the object, larger than the ring itself (holes smaller than
-    half the blob's area are a plug's two-tone mask or a small loop). The blob is an
-    outline when its holes' mean
+    inside an outline lies the object (holes less than two widths across, a plug's
+    two-tone mask, are left out). The blob is an outline when its holes' mean
     colour differs from the colour around the blob near them (within the holes' extent
     again: light and shadow vary over the picture) by more than half the blob's own.
     """
+    holes = [c for c in holes if cv2.contourArea(c) >= 4.0 * width * width]
+    if not holes:
+        return False
     filled = blob.copy()
     cv2.drawContours(filled, holes, -1, 1, thickness=cv2.FILLED)
     hole = (filled > 0) & (blob == 0)
-    # an outline's hole is the object, larger than the thin ring around it; a plug's
-    # two-tone mask or a cable's small loop leaves a hole smaller than the blob
-    if hole.sum() < max(16, 0.5 * np.count_nonzero(blob)):
+    if hole.sum() < 16:
         return False
     around = cv2.dilate(filled, np.ones((5, 5), np.uint8)) > filled
     u0, v0, bw, bh = cv2.boundingRect(np.vstack(holes))
@@ -486,7 +486,8 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
             continue  # weak pixels only
         if image is not None and hole_list:
             shifted = [c + np.array(offset) for c in hole_list]
-            if _is_outline(image[v0 - pv:v1, u0 - pu:u1], blob, shifted):
+            if _is_outline(image[v0 - pv:v1, u0 - pu:u1], blob, shifted,
+                           2.0 * area / perimeter):
                 continue
         found.append((length, 2.0 * area / perimeter, i, (u0, v0, bw, bh),
                       (blob, u0 - pu, v0 - pv)))
@@ -554,7 +555,8 @@ def segment_cable(image: np.ndarray,
                 other = cv2.morphologyEx(other, cv2.MORPH_OPEN, kernel)
                 other = cv2.morphologyEx(other, cv2.MORPH_CLOSE, kernel)
                 alt = select_cable(other, opts, method, bgr)
-                if alt and alt.length_px > result.length_px:
+                # clearly longer, not merely a fatter outline of the same cable
+                if alt and alt.length_px > 1.5 * result.length_px:
                     result, values = alt, other_values
         if result:
             if method == "otsu":  # the cable's contrast, whatever its polarity
