@@ -200,7 +200,7 @@ def _speed(rng, reps: int) -> dict:
     fo = kalman.FilterOptions()
     x0 = np.concatenate([seq.darts[0].com[k], seq.darts[0].throw.v0])
     P0 = np.eye(6) * 1e-4
-    xy = np.array([kalman.normalize_pixels(seq.scene.rig.cameras[c], truth[c][None])[0]
+    xy = np.array([seq.scene.rig.cameras[c].normalize(truth[c][None])[0]
                    for c in range(2)])
     gate = kalman.gate_threshold(4, fo.gate_probability)
     board = seq.scene.board

@@ -143,10 +143,10 @@ def test_single_camera_updates_converge(method):
         c = k % 2  # only one camera per frame, alternating (as with unsynchronised cameras)
         uv = obs[k][c].uv
         if method == "planes":
-            res, H, R = kf.plane_rows([geom[c]], kf.normalize_pixels(rig.cameras[c], uv), x,
+            res, H, R = kf.plane_rows([geom[c]], rig.cameras[c].normalize(uv), x,
                                       fopt.pixel_sigma_px)
         else:
-            upx = kf.normalize_pixels(rig.cameras[c], uv) * geom[c].f + geom[c].c
+            upx = rig.cameras[c].normalize(uv) * geom[c].f + geom[c].c
             res, H, R = kf.pinhole_rows([geom[c]], upx, x, fopt.pixel_sigma_px)
         up = kf.update(x, P, res, H, R, kf.gate_threshold(2, 0.9999))
         x, P = up.x, up.P

@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -40,7 +39,6 @@ __all__ = [
     "control_matrix",
     "gate_threshold",
     "initial_state",
-    "normalize_pixels",
     "pinhole_rows",
     "plane_rows",
     "point_rows",
@@ -117,22 +115,6 @@ def gate_threshold(dof: int, probability: float) -> float:
     return float(2.0 * gammaincinv(dof / 2.0, probability))
 
 
-_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-12)
-
-
-def normalize_pixels(camera, uv: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Undistorted normalised coordinates (N, 2) of pixels ``uv`` (N, 2) of a
-    :class:`~sensorimotor.camera.CameraModel` (OpenCV's iterative undistortion, the same
-    result as ``camera.normalize`` to 1e-15 and about 40 times faster)."""
-    uv = np.ascontiguousarray(uv, dtype=np.float64).reshape(-1, 1, 2)
-    if uv.shape[0] == 0:
-        return np.zeros((0, 2))
-    out = cv2.undistortPoints(uv, camera.K, camera.dist if camera.dist.size else None,
-                              R=_EYE3, P=_EYE3, criteria=_UNDISTORT_CRITERIA)
-    return out.reshape(-1, 2).astype(np.float64)
-
-
-_EYE3 = np.eye(3)
 
 
 _I6 = np.eye(6)

@@ -181,7 +181,7 @@ class TrajectoryManager:
 
     # -- helpers ----------------------------------------------------------------------
     def _normalize(self, i: int, uv: NDArray[np.float64]) -> NDArray[np.float64]:
-        return kalman.normalize_pixels(self.rig.cameras[i], uv)
+        return self.rig.cameras[i].normalize(uv)
 
     def predicted_pixels(self, track: Track, i: int
                          ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
