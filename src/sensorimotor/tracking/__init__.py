@@ -7,51 +7,38 @@ board plane with its covariance. Extended with several darts per frame, an ROI m
 pinhole-model update, drag, RTS smoothing and the dart's orientation.
 """
 
-from sensorimotor.tracking.impact import Board, Impact, NoImpact, predict_impact
-from sensorimotor.tracking.io import FolderSource, load_board, load_timestamps
-from sensorimotor.tracking.kalman import FilterOptions, Update, predict, update
-from sensorimotor.tracking.manager import (
-    CameraObservation,
-    ManagerOptions,
-    StepResult,
-    TrackReport,
-    TrajectoryManager,
-)
-from sensorimotor.tracking.pipeline import (
-    FramePrediction,
-    FrameSet,
-    Tracker,
-    TrackerOptions,
-    track_sequence,
-)
-from sensorimotor.tracking.segment import Detections, SegmentOptions, detect_darts
-from sensorimotor.tracking.smoother import rts_smooth, smooth_history
+from sensorimotor._lazy import lazy_exports
 
-__all__ = [
-    "Board",
-    "CameraObservation",
-    "Detections",
-    "FilterOptions",
-    "FolderSource",
-    "FramePrediction",
-    "FrameSet",
-    "Impact",
-    "ManagerOptions",
-    "NoImpact",
-    "SegmentOptions",
-    "StepResult",
-    "TrackReport",
-    "Tracker",
-    "TrackerOptions",
-    "TrajectoryManager",
-    "Update",
-    "detect_darts",
-    "load_board",
-    "load_timestamps",
-    "predict",
-    "predict_impact",
-    "rts_smooth",
-    "smooth_history",
-    "track_sequence",
-    "update",
-]
+# Public names and the submodule defining each: imported on first use, so that
+# `import sensorimotor.tracking` (and the command line's start-up) stays light.
+_EXPORTS = {
+    "Board": "impact",
+    "CameraObservation": "manager",
+    "Detections": "segment",
+    "FilterOptions": "kalman",
+    "FolderSource": "io",
+    "FramePrediction": "pipeline",
+    "FrameSet": "pipeline",
+    "Impact": "impact",
+    "ManagerOptions": "manager",
+    "NoImpact": "impact",
+    "SegmentOptions": "segment",
+    "StepResult": "manager",
+    "TrackReport": "manager",
+    "Tracker": "pipeline",
+    "TrackerOptions": "pipeline",
+    "TrajectoryManager": "manager",
+    "Update": "kalman",
+    "detect_darts": "segment",
+    "load_board": "io",
+    "load_timestamps": "io",
+    "predict": "kalman",
+    "predict_impact": "impact",
+    "rts_smooth": "smoother",
+    "smooth_history": "smoother",
+    "track_sequence": "pipeline",
+    "update": "kalman",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
