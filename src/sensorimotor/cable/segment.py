@@ -484,7 +484,10 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         blob &= binary[v0 - pv:v1, u0 - pu:u1]
         if not np.any(mask[v0 - pv:v1, u0 - pu:u1][blob > 0] == 255):
             continue  # weak pixels only
-        if image is not None and hole_list:
+        # an outline is a closed ring: its outer contour runs along its largest hole's;
+        # a cable's loop is a small part of a contour that also runs along its tails
+        ring = bool(holes) and max(lengths[j] for j in holes) >= 0.6 * lengths[i]
+        if image is not None and hole_list and ring:
             shifted = [c + np.array(offset) for c in hole_list]
             if _is_outline(image[v0 - pv:v1, u0 - pu:u1], blob, shifted,
                            2.0 * area / perimeter):
