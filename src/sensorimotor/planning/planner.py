@@ -223,8 +223,9 @@ class Bug2Planner:
         self._groups: tuple[np.ndarray, np.ndarray] | None = None
         # whole turns (rad) to try around the nearest lift of the M-line
         steps = [(-TWO_PI, 0.0, TWO_PI) if p else (0.0,) for p in self.arm.periodic]
-        self._turns = [np.array([x, y]) for x in steps[0] for y in steps[1]]
-        self._turns.sort(key=lambda v: float(np.abs(v).sum()))
+        turns = sorted(((x, y) for x in steps[0] for y in steps[1]),
+                       key=lambda v: abs(v[0]) + abs(v[1]))
+        self._turns = np.array(turns)
 
     # --- helpers ------------------------------------------------------------------------
     def _torus_diff(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -376,17 +377,20 @@ class Bug2Planner:
         m = target - a0
         mid = 0.5 * (a0 + target)
         base = np.where(self._periodic, TWO_PI * np.round((self.theta - mid) / TWO_PI), 0.0)
-        for k in self._turns:
-            a = a0 + base + k
-            s_old = m[0] * (old[1] - a[1]) - m[1] * (old[0] - a[0])
-            s_new = m[0] * (self.theta[1] - a[1]) - m[1] * (self.theta[0] - a[0])
-            if s_old * s_new > 0 or s_old == s_new:
-                continue
-            q = old + (self.theta - old) * (s_old / (s_old - s_new))
-            u = float((q - a) @ m) / float(m @ m)
-            t_k = target + base + k
-            if 0 <= u <= 1 and float(np.linalg.norm(t_k - q)) < f.hit_dist - opt.leave_margin:
-                self.shift = self.shift + base + k
+        a = a0 + base + self._turns  # (L, 2) the lifts' anchors, nearest first
+        s_old = m[0] * (old[1] - a[:, 1]) - m[1] * (old[0] - a[:, 0])
+        s_new = m[0] * (self.theta[1] - a[:, 1]) - m[1] * (self.theta[0] - a[:, 0])
+        crossed = (s_old * s_new <= 0) & (s_old != s_new)
+        if crossed.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = s_old / (s_old - s_new)
+            q = old + (self.theta - old) * frac[:, None]
+            u = ((q - a) @ m) / float(m @ m)
+            t_k = target + base + self._turns
+            dist = np.sqrt(((t_k - q) ** 2).sum(axis=1))
+            ok = crossed & (u >= 0) & (u <= 1) & (dist < f.hit_dist - opt.leave_margin)
+            if ok.any():
+                self.shift = self.shift + base + self._turns[int(np.argmax(ok))]
                 self.follow = None
                 self._event("leave")
                 return self.status

@@ -22,7 +22,7 @@ import numpy as np
 
 from sensorimotor.errors import InputError
 from sensorimotor.planning.arm import Arm
-from sensorimotor.planning.world import World, point_edge_distances
+from sensorimotor.planning.world import World
 
 __all__ = ["ProximitySkin", "SensorLayout", "SimulatedSkin", "SkinOptions", "SkinReading",
            "cone_distances", "sensor_layout"]
@@ -255,12 +255,18 @@ class SimulatedSkin:
         toward = np.zeros((k, 2))
         p = pts[idx]
         if opt.ideal:
-            d, q = point_edge_distances(p, ea, eb)
+            # point-to-edge offsets with x and y apart (no (K, E, 2) arrays)
+            dx, dy = eb[:, 0] - ea[:, 0], eb[:, 1] - ea[:, 1]
+            apx, apy = p[:, :1] - ea[:, 0], p[:, 1:] - ea[:, 1]
+            t = (apx * dx + apy * dy) * (1.0 / np.maximum(dx * dx + dy * dy, 1e-24))
+            t = np.minimum(np.maximum(t, 0.0), 1.0)
+            ex, ey = t * dx - apx, t * dy - apy  # from the sensor to the closest point
+            d = np.hypot(ex, ey)
             j = np.argmin(d, axis=1)
             rows = np.arange(len(idx))
             dmin = d[rows, j]
-            vec = q[rows, j] - p
-            toward[idx] = vec / np.maximum(np.hypot(vec[:, 0], vec[:, 1]), 1e-12)[:, None]
+            vec = np.stack([ex[rows, j], ey[rows, j]], axis=1)
+            toward[idx] = vec / np.maximum(dmin, 1e-12)[:, None]
             dist[idx] = np.where(dmin <= opt.range, dmin, np.inf)
             return SkinReading(self._link, self._offset, dist, toward, opt.range)
         axis = theta[0] + self._on2 * theta[1] + self._axis
