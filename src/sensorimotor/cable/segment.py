@@ -57,7 +57,7 @@ class SegmentOptions:
 
     methods: tuple[str, ...] = ("background", "colour", "otsu")  # binarisations to try,
     # in order, until one yields a cable (see :func:`binarize`)
-    min_eta: float = 0.7  # least Otsu bimodality sigma_B^2/sigma_T^2 (0..1) to trust Otsu
+    min_eta: float = 0.55  # least Otsu bimodality sigma_B^2/sigma_T^2 (0..1) to trust Otsu
     hysteresis: float = 0.8  # weak threshold as a share of Otsu's (colour scores only)
     noise_sigmas: float = 5.0  # ... but at least this many std above the table's mean
     min_contrast: float = 6.0  # least grey-level gap between Otsu's class means (0..255)
