@@ -72,3 +72,14 @@ def test_looped_cable_with_its_loop_in_a_hard_shadow_is_no_object_outline():
     assert seg, str(seg)
     overlap = (seg.mask & truth).sum() / truth.sum()
     assert overlap > 0.9
+
+
+def test_thin_white_cable_is_not_outvoted_by_a_dark_distractor():
+    t = np.linspace(0.0, 1.0, 400)
+    line = np.stack([100 + 420 * t, 120 + 60 * np.sin(2 * np.pi * t)], axis=1)
+    image, truth = render_cable(line, 5, cable_colour=(245, 245, 245),
+                                table_colour=(200, 205, 205))
+    cv2.line(image, (380, 380), (560, 300), (30, 30, 30), 14)  # a thick dark bar
+    seg = segment_cable(image)
+    assert seg, str(seg)
+    assert (seg.mask & truth).sum() > 0.7 * truth.sum()
