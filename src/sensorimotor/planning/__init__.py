@@ -13,87 +13,54 @@ in configuration space, and Lumelsky's Bug2-type global planner on the torus.
 'reached'
 """
 
-from sensorimotor.planning.arm import Arm, body_jacobians, body_points, motion_bound, wrap_angle
-from sensorimotor.planning.contacts import FollowChoice, follow_direction
-from sensorimotor.planning.oracle import (
-    CSpaceGrid,
-    OracleVerdict,
-    PathCheck,
-    bug2_bound,
-    check_path,
-    clearance_grid,
-    oracle_verdict,
-    shortest_path,
-)
-from sensorimotor.planning.planner import (
-    Bug2Planner,
-    Event,
-    PlannerOptions,
-    PlanResult,
-    fuse_readings,
-    mline_targets,
-    plan,
-)
-from sensorimotor.planning.simulate import SimulatedRun, parse_angles, parse_limits, simulate
-from sensorimotor.planning.skin import (
-    ProximitySkin,
-    SimulatedSkin,
-    SkinOptions,
-    SkinReading,
-    sensor_layout,
-)
-from sensorimotor.planning.tangent import (
-    adjugate,
-    contact_types,
-    cspace_normals,
-    tangent_type1,
-    tangent_type2,
-    tangent_type3,
-    tangents,
-)
-from sensorimotor.planning.world import Obstacle, World, arm_clearance, validate_polygon
+from sensorimotor._lazy import lazy_exports
 
-__all__ = [
-    "Arm",
-    "Bug2Planner",
-    "CSpaceGrid",
-    "Event",
-    "FollowChoice",
-    "Obstacle",
-    "OracleVerdict",
-    "PathCheck",
-    "PlanResult",
-    "PlannerOptions",
-    "ProximitySkin",
-    "SimulatedRun",
-    "SimulatedSkin",
-    "SkinOptions",
-    "SkinReading",
-    "World",
-    "adjugate",
-    "arm_clearance",
-    "body_jacobians",
-    "body_points",
-    "bug2_bound",
-    "check_path",
-    "clearance_grid",
-    "contact_types",
-    "cspace_normals",
-    "follow_direction",
-    "fuse_readings",
-    "mline_targets",
-    "motion_bound",
-    "oracle_verdict",
-    "parse_angles",
-    "parse_limits",
-    "plan",
-    "sensor_layout",
-    "shortest_path",
-    "simulate",
-    "tangent_type1",
-    "tangent_type2",
-    "tangent_type3",
-    "tangents",
-    "validate_polygon",
-    "wrap_angle",
-]
+# Public names and the submodule defining each: imported on first use, so that
+# `import sensorimotor.planning` (and the command line's start-up) stays light.
+_EXPORTS = {
+    "Arm": "arm",
+    "Bug2Planner": "planner",
+    "CSpaceGrid": "oracle",
+    "Event": "planner",
+    "FollowChoice": "contacts",
+    "Obstacle": "world",
+    "OracleVerdict": "oracle",
+    "PathCheck": "oracle",
+    "PlanResult": "planner",
+    "PlannerOptions": "planner",
+    "ProximitySkin": "skin",
+    "SimulatedRun": "simulate",
+    "SimulatedSkin": "skin",
+    "SkinOptions": "skin",
+    "SkinReading": "skin",
+    "World": "world",
+    "adjugate": "tangent",
+    "arm_clearance": "world",
+    "body_jacobians": "arm",
+    "body_points": "arm",
+    "bug2_bound": "oracle",
+    "check_path": "oracle",
+    "clearance_grid": "oracle",
+    "contact_types": "tangent",
+    "cspace_normals": "tangent",
+    "follow_direction": "contacts",
+    "fuse_readings": "planner",
+    "mline_targets": "planner",
+    "motion_bound": "arm",
+    "oracle_verdict": "oracle",
+    "parse_angles": "simulate",
+    "parse_limits": "simulate",
+    "plan": "planner",
+    "sensor_layout": "skin",
+    "shortest_path": "oracle",
+    "simulate": "simulate",
+    "tangent_type1": "tangent",
+    "tangent_type2": "tangent",
+    "tangent_type3": "tangent",
+    "tangents": "tangent",
+    "validate_polygon": "world",
+    "wrap_angle": "arm",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
