@@ -23,3 +23,20 @@ def test_unknown_demo_section_is_one_line_exit_2(capsys):
     assert main(["demo", "--skill", "nonsense", "--out", "unused"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no demo section" in err[0]
+
+
+def test_demo_writes_a_report_with_the_section(tmp_path, capsys):
+    # the cable section is the quickest; every section runs in `make demo`
+    assert main(["demo", "--skill", "cable", "--out", str(tmp_path), "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["sections"] == ["cable"]
+    page = (tmp_path / "index.html").read_text()
+    assert "<img src='cable_" in page and "<table>" in page
+
+
+def test_bench_list_names_every_benchmark(capsys):
+    assert main(["bench", "list"]) == 0
+    names = capsys.readouterr().out.split()
+    assert {"cable", "calibration", "grasp", "planning", "tracking"} <= set(names)
