@@ -8,7 +8,11 @@ the direction; its new centre is the mean centre of the cable run nearest the pr
 point in each row. A run much wider than the cable means a self-crossing (or a
 connector): the window then goes straight on without re-centring, so the trace keeps the
 branch that bends least and comes out on the far side. Each step may turn by at most
-``max_turn_deg``.
+``max_turn_deg``. A trace that then runs along cable already traced (by either side, for
+four steps, within 20 degrees of its direction) took a wrong way through the crossing
+(a tight loop) or turned round at a plug or where the cable touches itself: it goes back
+to where it entered the crossing and tries the other bends through it, and where none
+helps it ends before the retraced stretch.
 
 The per-step loop is plain Python on a flat byte buffer of the mask (a window reads a
 few dozen pixels; NumPy's per-call overhead would dominate); the dense cross-sections
