@@ -206,7 +206,9 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     lines.append(f"Accuracy in %: top grasp within 30° and IoU above the threshold, on "
                  f"{len(cornell)} held-out Cornell images (pcd0140-0149) and {len(synth)} "
                  "held-out synthetic scenes; image-centre 320 px crop. Paper: 94.4 % / 80.9 % "
-                 "at IoU 0.25 / 0.50, 40.8 frame/s, 478,900 parameters. Trained models: "
-                 f"{budget if not quick else 0:g} min each on this CPU (quick: 2 steps).")
+                 "at IoU 0.25 / 0.50, 40.8 frame/s, 478,900 parameters. " +
+                 ("Trained here: " + ", ".join(names) +
+                  (" (2 steps each, quick)" if quick else f", {budget:g} min each on this CPU")
+                  if names else "No model trained in this run (shipped model only)") + ".")
     results["table"] = "\n".join(lines)
     return results
