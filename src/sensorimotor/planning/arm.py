@@ -13,6 +13,7 @@ two.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -150,15 +151,20 @@ def cspace_gradients(arm: Arm, theta: np.ndarray, link: np.ndarray, offset: np.n
     ``normal`` points from the obstacle towards the body point, so ``J^T n`` is the gradient
     of the point's distance to the obstacle with respect to the joint angles.
     """
-    c1, s1 = np.cos(theta[0]), np.sin(theta[0])
-    c12, s12 = np.cos(theta[0] + theta[1]), np.sin(theta[0] + theta[1])
+    t1, t2 = float(theta[0]), float(theta[1])
+    c1, s1 = math.cos(t1), math.sin(t1)  # scalar math: this runs once per planning step
+    c12, s12 = math.cos(t1 + t2), math.sin(t1 + t2)
     on2 = link == 1
     r1 = np.where(on2, arm.l1, offset)
     r2 = np.where(on2, offset, 0.0)
     # n . d p/d t1 and n . d p/d t2, with d p/d t = r * (-sin, cos)
-    a1 = normal[:, 1] * c1 - normal[:, 0] * s1
-    a12 = normal[:, 1] * c12 - normal[:, 0] * s12
-    return np.stack([r1 * a1 + r2 * a12, r2 * a12], axis=1)
+    nx, ny = normal[:, 0], normal[:, 1]
+    a1 = ny * c1 - nx * s1
+    a12 = ny * c12 - nx * s12
+    out = np.empty((len(r1), 2))
+    np.multiply(r2, a12, out=out[:, 1])
+    np.add(r1 * a1, out[:, 1], out=out[:, 0])
+    return out
 
 
 def motion_bound(arm: Arm, dtheta: np.ndarray) -> np.ndarray:
@@ -168,5 +174,8 @@ def motion_bound(arm: Arm, dtheta: np.ndarray) -> np.ndarray:
     shoulder rotation, and at most ``l2 |d t2|`` from the elbow rotation; this is the arm's
     Lipschitz constant used for step sizes and for certifying the oracle grid.
     """
-    d = np.abs(np.asarray(dtheta, dtype=float))
+    d = np.asarray(dtheta, dtype=float)
+    if d.shape == (2,):  # one step: scalar math (the planner calls this every step)
+        return (arm.l1 + arm.l2) * abs(float(d[0])) + arm.l2 * abs(float(d[1]))
+    d = np.abs(d)
     return (arm.l1 + arm.l2) * d[..., 0] + arm.l2 * d[..., 1]

@@ -16,6 +16,7 @@ removes whatever would still approach a contact closer than nominal.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,8 @@ class FollowChoice:
 
 def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, nominal: float,
                      gain: float, tolerance: float, max_turn: float = 0.7,
-                     previous: np.ndarray | None = None) -> FollowChoice:
+                     previous: np.ndarray | None = None,
+                     unit_normals: np.ndarray | None = None) -> FollowChoice:
     """Choose the direction of one boundary-following step.
 
     Parameters
@@ -60,12 +62,19 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
         within the nominal distance (the arm has drifted off the boundary, e.g. round a
         convex corner) the arm keeps to that surface rather than turn to another obstacle
         that merely happens to be nearer.
+    unit_normals : ndarray of shape (A, 2), optional
+        ``normals`` already divided by their lengths (the caller's, to save the work).
 
     A contact within the nominal distance is a constraint; among the free tangents of the
     constraints the nearest contact's is followed.
     """
-    g = normals / np.sqrt((normals * normals).sum(axis=1))[:, None]
-    t = g[:, ::-1] * np.array([-side, side])  # side * R90 g
+    if unit_normals is None:
+        g = normals / np.sqrt((normals * normals).sum(axis=1))[:, None]
+    else:
+        g = unit_normals
+    t = np.empty_like(g)  # side * R90 g
+    np.multiply(g[:, 1], -side, out=t[:, 0])
+    np.multiply(g[:, 0], side, out=t[:, 1])
     if len(g) == 1:
         worst = np.full(1, np.inf)
     else:
@@ -90,7 +99,7 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
         k = int(np.argmax(worst))
         turn = min(max(gain * (nominal - distances[k]) / nominal, 0.0), max_turn)
         is_free = False
-    v = np.cos(turn) * t[k] + np.sin(turn) * g[k]
+    v = math.cos(turn) * t[k] + math.sin(turn) * g[k]
     v = keep_clear(v, g, distances, nominal)
     return FollowChoice(v, k, bool(is_free), g[k])
 
@@ -100,15 +109,24 @@ def keep_clear(v: np.ndarray, g: np.ndarray, distances: np.ndarray, nominal: flo
     ``nominal`` (unit normals ``g`` (A, 2)); fall back to backing away along their mean
     normal where nothing is left."""
     close = distances < nominal
-    if not close.any():
+    n_close = int(np.count_nonzero(close))
+    if n_close == 0:
         return v
-    out = v.copy()
-    for j in np.flatnonzero(close)[np.argsort(distances[close])]:
-        rate = float(g[j] @ out)
+    out = v
+    if n_close == 1:
+        j = int(close.argmax())
+        rate = float(g[j].dot(out))
         if rate < 0:
             out = out - rate * g[j]
-    if np.any((g[close] @ out) < -1e-9) or np.linalg.norm(out) < 1e-6:
-        out = g[close].sum(axis=0)
-        if np.linalg.norm(out) < 1e-9:
+        g_close = g[j:j + 1]
+    else:
+        for j in np.flatnonzero(close)[np.argsort(distances[close])]:
+            rate = float(g[j].dot(out))
+            if rate < 0:
+                out = out - rate * g[j]
+        g_close = g[close]
+    if (g_close @ out).min() < -1e-9 or math.sqrt(out.dot(out)) < 1e-6:
+        out = g_close.sum(axis=0)
+        if math.sqrt(out.dot(out)) < 1e-9:
             out = g[np.argmin(distances)]
-    return out / np.linalg.norm(out)
+    return out / math.sqrt(out.dot(out))

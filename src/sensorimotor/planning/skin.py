@@ -14,6 +14,7 @@ quantised output and optionally dead sensors.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -215,6 +216,14 @@ class SimulatedSkin:
         self._on2 = (self._link == 1).astype(float)
         self._r1 = np.where(self._link == 1, arm.l1, self._offset)
         self._r2 = np.where(self._link == 1, self._offset, 0.0)
+        # per-world edge arrays, contiguous, computed once (the hot loop only selects)
+        self._box_cols = tuple(np.ascontiguousarray(world.edge_box[:, i]) for i in range(4))
+        dx = np.ascontiguousarray(world.edge_b[:, 0] - world.edge_a[:, 0])
+        dy = np.ascontiguousarray(world.edge_b[:, 1] - world.edge_a[:, 1])
+        self._edge_dx, self._edge_dy = dx, dy
+        self._edge_ax = np.ascontiguousarray(world.edge_a[:, 0])
+        self._edge_ay = np.ascontiguousarray(world.edge_a[:, 1])
+        self._edge_inv_len2 = 1.0 / np.maximum(dx * dx + dy * dy, 1e-24)
         self.n_reads = 0
 
     @property
@@ -225,60 +234,66 @@ class SimulatedSkin:
         """Read all live sensors at ``theta`` (2,)."""
         self.n_reads += 1
         opt = self.options
-        c1, s1 = np.cos(theta[0]), np.sin(theta[0])
-        c12, s12 = np.cos(theta[0] + theta[1]), np.sin(theta[0] + theta[1])
-        pts = np.empty((len(self._r1), 2))
-        pts[:, 0] = self.arm.base[0] + self._r1 * c1 + self._r2 * c12
-        pts[:, 1] = self.arm.base[1] + self._r1 * s1 + self._r2 * s12
-        k = len(pts)
+        t1, t2 = float(theta[0]), float(theta[1])
         w = self.world
         if w.n_edges == 0:
-            return SkinReading(self._link, self._offset, np.full(k, np.inf),
-                               np.zeros((k, 2)), opt.range)
+            return self._nothing()
+        c1, s1 = math.cos(t1), math.sin(t1)
+        c12, s12 = math.cos(t1 + t2), math.sin(t1 + t2)
+        px = self.arm.base[0] + self._r1 * c1 + self._r2 * c12
+        py = self.arm.base[1] + self._r1 * s1 + self._r2 * s12
         # only edges whose bounding boxes come within range of the arm's can be sensed
-        lo = pts.min(axis=0) - opt.range
-        hi = pts.max(axis=0) + opt.range
-        near = ((w.edge_box[:, 0] <= hi[0]) & (w.edge_box[:, 2] >= lo[0])
-                & (w.edge_box[:, 1] <= hi[1]) & (w.edge_box[:, 3] >= lo[1]))
-        if not near.any():
-            return SkinReading(self._link, self._offset, np.full(k, np.inf),
-                               np.zeros((k, 2)), opt.range)
-        ea, eb = w.edge_a[near], w.edge_b[near]
+        reach = opt.range
+        xmin, ymin, xmax, ymax = self._box_cols
+        near = ((xmin <= px.max() + reach) & (xmax >= px.min() - reach)
+                & (ymin <= py.max() + reach) & (ymax >= py.min() - reach))
+        near_idx = np.flatnonzero(near)
+        if len(near_idx) == 0:
+            return self._nothing()
         # and only sensors within range of those edges' bounding box can sense them
-        box = w.edge_box[near]
-        blo = box[:, :2].min(axis=0) - opt.range
-        bhi = box[:, 2:].max(axis=0) + opt.range
-        live = ((pts[:, 0] >= blo[0]) & (pts[:, 0] <= bhi[0])
-                & (pts[:, 1] >= blo[1]) & (pts[:, 1] <= bhi[1]))
-        idx = np.flatnonzero(live)
+        bx0, bx1 = xmin[near_idx].min() - reach, xmax[near_idx].max() + reach
+        by0, by1 = ymin[near_idx].min() - reach, ymax[near_idx].max() + reach
+        idx = np.flatnonzero((px >= bx0) & (px <= bx1) & (py >= by0) & (py <= by1))
+        k = len(px)
         dist = np.full(k, np.inf)
-        toward = np.zeros((k, 2))
-        p = pts[idx]
         if opt.ideal:
+            toward = np.zeros((k, 2))
             # point-to-edge offsets with x and y apart (no (K, E, 2) arrays)
-            dx, dy = eb[:, 0] - ea[:, 0], eb[:, 1] - ea[:, 1]
-            apx, apy = p[:, :1] - ea[:, 0], p[:, 1:] - ea[:, 1]
-            t = (apx * dx + apy * dy) * (1.0 / np.maximum(dx * dx + dy * dy, 1e-24))
+            dx, dy = self._edge_dx[near_idx], self._edge_dy[near_idx]
+            apx = px[idx, None] - self._edge_ax[near_idx]
+            apy = py[idx, None] - self._edge_ay[near_idx]
+            t = (apx * dx + apy * dy) * self._edge_inv_len2[near_idx]
             t = np.minimum(np.maximum(t, 0.0), 1.0)
             ex, ey = t * dx - apx, t * dy - apy  # from the sensor to the closest point
             d = np.hypot(ex, ey)
-            j = np.argmin(d, axis=1)
+            j = d.argmin(axis=1)
             rows = np.arange(len(idx))
             dmin = d[rows, j]
-            vec = np.stack([ex[rows, j], ey[rows, j]], axis=1)
-            toward[idx] = vec / np.maximum(dmin, 1e-12)[:, None]
-            dist[idx] = np.where(dmin <= opt.range, dmin, np.inf)
-            return SkinReading(self._link, self._offset, dist, toward, opt.range)
-        axis = theta[0] + self._on2 * theta[1] + self._axis
-        d = cone_distances(p, axis[idx], opt.cone_half_angle, ea, eb)
-        measured = (d * self._inv_sqrt_refl[near][None]).min(axis=1)
+            inv = np.maximum(dmin, 1e-12)
+            toward[idx, 0] = ex[rows, j] / inv
+            toward[idx, 1] = ey[rows, j] / inv
+            dist[idx] = np.where(dmin <= reach, dmin, np.inf)
+            return SkinReading(self._link, self._offset, dist, toward, reach)
+        axis = t1 + self._on2 * t2 + self._axis
+        p = np.stack([px[idx], py[idx]], axis=1)
+        d = cone_distances(p, axis[idx], opt.cone_half_angle, w.edge_a[near_idx],
+                           w.edge_b[near_idx])
+        measured = (d * self._inv_sqrt_refl[near_idx]).min(axis=1)
         if opt.noise_std > 0:
             measured = measured + self.rng.normal(0.0, opt.noise_std, size=len(idx))
         if opt.quantization > 0:
             measured = np.round(measured / opt.quantization) * opt.quantization
-        dist[idx] = np.where(measured <= opt.range, np.maximum(measured, 0.0), np.inf)
-        toward = np.stack([np.cos(axis), np.sin(axis)], axis=1)
-        return SkinReading(self._link, self._offset, dist, toward, opt.range)
+        dist[idx] = np.where(measured <= reach, np.maximum(measured, 0.0), np.inf)
+        toward = np.empty((k, 2))
+        np.cos(axis, out=toward[:, 0])
+        np.sin(axis, out=toward[:, 1])
+        return SkinReading(self._link, self._offset, dist, toward, reach)
+
+    def _nothing(self) -> SkinReading:
+        """A reading in which no sensor senses anything (fresh arrays)."""
+        k = len(self._link)
+        return SkinReading(self._link, self._offset, np.full(k, np.inf), np.zeros((k, 2)),
+                           self.options.range)
 
 
 def skin_summary(skin: Any) -> dict[str, Any]:
