@@ -31,6 +31,7 @@ The planner reads the obstacles only through the skin (:class:`ProximitySkin`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -220,6 +221,8 @@ class Bug2Planner:
         self.min_sensed = np.inf
         self.shift = np.zeros(2)  # multiple of 2 pi added to the M-line targets
         self._periodic = np.array(self.arm.periodic)
+        self._all_periodic = bool(self._periodic.all())
+        self._limited = tuple(j for j in range(2) if self.arm.limits[j] is not None)
         self._groups: tuple[np.ndarray, np.ndarray] | None = None
         # whole turns (rad) to try around the nearest lift of the M-line
         steps = [(-TWO_PI, 0.0, TWO_PI) if p else (0.0,) for p in self.arm.periodic]
@@ -230,7 +233,8 @@ class Bug2Planner:
     # --- helpers ------------------------------------------------------------------------
     def _torus_diff(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         d = a - b
-        return np.where(self._periodic, wrap_angle(d), d)
+        w = (d + np.pi) % TWO_PI - np.pi  # wrap_angle
+        return w if self._all_periodic else np.where(self._periodic, w, d)
 
     def _contacts(self) -> tuple[np.ndarray, np.ndarray, float]:
         """Normals (A, 2) and distances (A,) of sensed contacts plus joint-limit walls, and
@@ -239,7 +243,7 @@ class Bug2Planner:
         seen = np.isfinite(reading.distance)
         clearance = reading.range
         opt = self.options
-        if np.any(seen):
+        if seen.any():
             d = reading.distance[seen]
             clearance = float(min(d.min(), reading.range))
             self.min_sensed = min(self.min_sensed, clearance)
@@ -259,9 +263,8 @@ class Bug2Planner:
         else:
             g, d = np.zeros((0, 2)), np.zeros(0)
         walls_g, walls_d = [], []
-        for j, lim in enumerate(self.arm.limits):
-            if lim is None:
-                continue
+        for j in self._limited:
+            lim = self.arm.limits[j]
             e = np.zeros(2)
             e[j] = opt.limit_scale
             for dist, sign in ((self.theta[j] - lim[0], 1.0), (lim[1] - self.theta[j], -1.0)):
@@ -291,9 +294,9 @@ class Bug2Planner:
 
     def _move(self, dtheta: np.ndarray) -> None:
         new = self.theta + dtheta
-        for j, lim in enumerate(self.arm.limits):
-            if lim is not None:
-                new[j] = min(max(new[j], lim[0]), lim[1])
+        for j in self._limited:
+            lim = self.arm.limits[j]
+            new[j] = min(max(new[j], lim[0]), lim[1])
         self.theta = new
         self.path.append(new.copy())
 
@@ -318,12 +321,12 @@ class Bug2Planner:
         g, d, clearance = self._contacts()
         target = self.targets[self.mline] + self.shift
         to_goal = self._torus_diff(self.goal, self.theta)
-        gap = float(np.linalg.norm(to_goal))
+        gap = math.sqrt(to_goal.dot(to_goal))
         if gap <= opt.step and (gap < 1e-6 or self._safe_scale(to_goal, clearance) >= 1.0):
             self._move(to_goal)
             return self._finish("reached", "reached the goal")
         to_target = target - self.theta
-        dist_target = float(np.linalg.norm(to_target))
+        dist_target = math.sqrt(to_target.dot(to_target))
         direction = to_target / max(dist_target, 1e-12)
         gn = g / np.sqrt((g * g).sum(axis=1))[:, None] if len(g) else g
         if self.follow is None:
@@ -350,12 +353,12 @@ class Bug2Planner:
         assert f is not None
         if len(g) == 0:  # lost the obstacle (a convex corner): turn towards it
             last = self.path[-1] - self.path[-2] if len(self.path) > 1 else direction
-            heading = last / max(np.linalg.norm(last), 1e-12)
-            c, s = np.cos(f.side * 0.5), np.sin(f.side * 0.5)
+            heading = last / max(math.sqrt(last.dot(last)), 1e-12)
+            c, s = math.cos(f.side * 0.5), math.sin(f.side * 0.5)
             v = np.array([c * heading[0] - s * heading[1], s * heading[0] + c * heading[1]])
         else:
             choice = follow_direction(g, d, f.side, opt.nominal_distance, opt.gain,
-                                      opt.free_tolerance, previous=f.normal)
+                                      opt.free_tolerance, previous=f.normal, unit_normals=gn)
             v = choice.direction
             f.normal = choice.normal
         dtheta = v * opt.step
@@ -367,7 +370,8 @@ class Bug2Planner:
             # close contact: creep, rather than stop for good
             scale = self._creep_scale(dtheta, clearance)
         self._move(dtheta * scale)
-        f.travelled += float(np.linalg.norm(self.theta - old))
+        moved = self.theta - old
+        f.travelled += math.sqrt(moved.dot(moved))
         # leave point: the M-line crossed closer to the target than the hit point. Where
         # T's way is in fact blocked the next step hits again right there, a hit point
         # closer to T (as Bug2 would after leaving towards T).
@@ -376,10 +380,16 @@ class Bug2Planner:
         a0 = self.anchor + self.shift
         m = target - a0
         mid = 0.5 * (a0 + target)
-        base = np.where(self._periodic, TWO_PI * np.round((self.theta - mid) / TWO_PI), 0.0)
+        th0, th1 = float(self.theta[0]), float(self.theta[1])
+        base = np.array([TWO_PI * round((th0 - float(mid[0])) / TWO_PI) if self._periodic[0]
+                         else 0.0,
+                         TWO_PI * round((th1 - float(mid[1])) / TWO_PI) if self._periodic[1]
+                         else 0.0])
         a = a0 + base + self._turns  # (L, 2) the lifts' anchors, nearest first
-        s_old = m[0] * (old[1] - a[:, 1]) - m[1] * (old[0] - a[:, 0])
-        s_new = m[0] * (self.theta[1] - a[:, 1]) - m[1] * (self.theta[0] - a[:, 0])
+        m0, m1 = float(m[0]), float(m[1])
+        ax, ay = a[:, 0], a[:, 1]
+        s_old = m0 * (float(old[1]) - ay) - m1 * (float(old[0]) - ax)
+        s_new = m0 * (th1 - ay) - m1 * (th0 - ax)
         crossed = (s_old * s_new <= 0) & (s_old != s_new)
         if crossed.any():
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -396,12 +406,14 @@ class Bug2Planner:
                 return self.status
         # back at the hit point: near it, or crossing the M-line (through the hit point's
         # nearest lift) next to it
-        gap = float(np.linalg.norm(self._torus_diff(self.theta, f.hit)))
+        to_hit = self._torus_diff(self.theta, f.hit)
+        gap = math.sqrt(to_hit.dot(to_hit))
         radius = 2.0 * opt.step
         if not f.left and gap > 3 * radius:
             f.left = True
         back = f.left and gap < radius
-        if np.any(self._periodic & (np.abs(self.theta - f.hit) > 2.5 * TWO_PI)):
+        if ((self._periodic[0] and abs(th0 - float(f.hit[0])) > 2.5 * TWO_PI)
+                or (self._periodic[1] and abs(th1 - float(f.hit[1])) > 2.5 * TWO_PI)):
             back = True  # a loop winds at most a turn plus its detours: missed the hit point
         if f.left and not back and gap < 4 * radius:
             lift = f.hit + np.where(self._periodic,
@@ -410,7 +422,7 @@ class Bug2Planner:
             s_new = m[0] * (self.theta[1] - lift[1]) - m[1] * (self.theta[0] - lift[0])
             if s_old * s_new <= 0 and s_old != s_new:
                 q = old + (self.theta - old) * (s_old / (s_old - s_new))
-                back = float(np.linalg.norm(q - lift)) < 4 * radius
+                back = float(np.linalg.norm(q - lift)) < 4 * radius  # rare: keep it plain
         if back:
             winding = np.where(self._periodic, np.round((self.theta - f.hit) / TWO_PI), 0.0)
             if not np.any(winding):
