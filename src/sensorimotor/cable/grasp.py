@@ -369,13 +369,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         contrast = float(np.max(np.abs(np.asarray(cable_color, np.float64) - table_color)))
         step = min(step, max(0.5 * contrast, 12.0))
     coloured = np.max(np.abs(colour - local), axis=1) > step
+    if ok.any() and coloured[ok].mean() > 0.8:  # no reference colour here (the stretch's
+        coloured[:] = False  # inner half lies on a plug or a crossing): width alone
     flag = (wide | coloured) & ok
     # majority of three against single-sample noise
     padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
     smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
     first, last = 0, 0
-    # the run starts at the tip, give or take the blurred, rounded end face
-    if smooth[: max(3, int(opts.min_connector_px), round(0.75 * cable_width_px))].any():
+    # the run starts at the tip, give or take the blurred end face (a slanted plug face
+    # cuts the first cross-sections short for up to a width)
+    if smooth[: max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))].any():
         first = int(np.argmax(smooth))
         stop = np.flatnonzero(~smooth[first:])
         last = first + int(stop[0]) if stop.size else len(smooth)
