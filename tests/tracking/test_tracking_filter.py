@@ -342,3 +342,32 @@ def test_smooth_a_managed_track():
     assert np.abs(xsm[:, :3] - truth).mean() < np.abs(filt - truth).mean()
     with pytest.raises(ValueError, match="history"):
         smooth_history([], G, 1.0)
+
+
+def test_manager_keeps_two_darts_passing_close_by():
+    """One dart overtakes another 3 cm beside it: both stay tracked, neither swaps (the
+    old rule dropped the younger trajectory as a duplicate within 12 cm)."""
+    rng = np.random.default_rng(11)
+    rig = sd.dart_rig(2, rng)
+    times = np.arange(0.0, 0.2, 0.005)
+    pa, _ = _ballistic(np.array([0.0, 0.0, 2.4]), np.array([0.0, 1.2, -7.0]), times)
+    # B starts 0.25 m behind A, 1.3 m/s faster, passing 3 cm beside it at t = 0.1 s
+    pb, _ = _ballistic(np.array([0.03, 0.0, 2.65]), np.array([0.0, 1.2, -9.5]), times)
+    m = TrajectoryManager(rig, BOARD)
+    owner: dict[int, int] = {}
+    for k, t in enumerate(times):
+        row = []
+        for c in range(2):
+            uv = rig.project(c, np.stack([pa[k], pb[k]]))
+            uv = uv + rng.normal(0.0, 0.2, uv.shape)
+            row.append(CameraObservation(uv[rng.permutation(2)]))
+        res = m.step(float(t), row)
+        for tr in res.tracks:
+            if not tr.confirmed:
+                continue
+            d = [np.linalg.norm(tr.x[:3] - pa[k]), np.linalg.norm(tr.x[:3] - pb[k])]
+            j = int(np.argmin(d))
+            assert d[j] < (0.01 if k >= 10 else 0.08)
+            assert owner.setdefault(tr.id, j) == j  # no swap
+    assert sorted(owner.values()) == [0, 1]
+    assert len([tr for tr in res.tracks if tr.confirmed]) == 2

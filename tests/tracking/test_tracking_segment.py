@@ -123,3 +123,25 @@ def test_no_dart_and_bad_input():
         sg.SegmentOptions(min_neighbours=10)
     with pytest.raises(ValueError, match="box_px"):
         sg.SegmentOptions(box_px=4)
+
+
+def test_two_blobs_closer_than_the_separation_stay_two_darts():
+    """Two darts overlapping in the image (flights 10 px apart, a gap between them) are two
+    detections; one blob longer than the separation stays one."""
+    mask = np.zeros((40, 60), np.uint8)
+    mask[10:17, 10:17] = 1
+    mask[10:17, 21:28] = 1  # 11 px to the right, 4 background columns between
+    ii = sg.integral_image(mask)
+    opt = sg.SegmentOptions(min_box_count=8, separation_px=16.0)
+    uv, n = sg.select_darts(*sg.exhaustive_candidates(ii, opt), opt)
+    assert len(n) == 2
+    np.testing.assert_allclose(sorted(uv[:, 0]), [13.0, 24.0])
+    merged = sg.SegmentOptions(min_box_count=8, separation_px=16.0, valley_ratio=0.0)
+    n_merged = sg.select_darts(*sg.exhaustive_candidates(ii, merged), merged)[1]
+    assert n_merged.tolist().count(25) == 1  # the second dart's best box was suppressed
+    one = np.zeros((40, 60), np.uint8)
+    one[10:17, 10:26] = 1  # one 16 px long blob: no valley inside
+    ii = sg.integral_image(one)
+    assert len(sg.select_darts(*sg.exhaustive_candidates(ii, opt), opt)[1]) == 1
+    with pytest.raises(ValueError, match="valley_ratio"):
+        sg.SegmentOptions(valley_ratio=1.5)

@@ -176,6 +176,7 @@ class TrajectoryManager:
         self.t: float | None = None
         self._next_id = 0
         self._gate2 = kalman.gate_threshold(2, filter_options.gate_probability)
+        self._gate_v = kalman.gate_threshold(3, filter_options.gate_probability)
         self.deleted: list[Track] = []
         self._recent: dict[int, tuple[float, NDArray[np.float64]]] = {}
 
@@ -246,38 +247,8 @@ class TrajectoryManager:
                 axes.append(self._normalize(i, uv + 5.0 * ob.axis_uv[finite]))
             else:
                 axes.append(None)
-        # association, camera by camera
-        assigned: dict[int, dict[int, int]] = {tr.id: {} for tr in self.tracks}
-        free = [np.ones(0 if m is None else m.shape[0], dtype=bool) for m in xy]
-        m_out = opt.edge_margin_px
-        for i, m in enumerate(xy):
-            if m is None or not self.tracks:
-                continue
-            cam = self.geom[i]
-            upx = m * cam.f + cam.c
-            cost = np.full((len(self.tracks), m.shape[0]), np.inf)
-            w, h = self.rig.cameras[i].image_size
-            for r, tr in enumerate(self.tracks):
-                pc = cam.R @ tr.x[:3] + cam.t
-                if pc[2] <= 1e-3:
-                    continue
-                u = cam.f[0] * pc[0] / pc[2] + cam.c[0]
-                v = cam.f[1] * pc[1] / pc[2] + cam.c[1]
-                if tr.confirmed and not (-m_out <= u <= w + m_out and -m_out <= v <= h + m_out):
-                    continue  # predicted out of this view: nothing here can be the dart
-                pred, S = self.predicted_pixels(tr, i)
-                d = upx - pred
-                try:
-                    Si = np.linalg.inv(S)
-                except np.linalg.LinAlgError:
-                    continue
-                cost[r] = np.einsum("ki,ij,kj->k", d, Si, d)
-            gated = np.where(cost <= self._gate2, cost, 1e12)
-            rows, cols = linear_sum_assignment(gated)
-            for r, c in zip(rows, cols, strict=True):
-                if gated[r, c] < 1e12:
-                    assigned[self.tracks[r].id][i] = int(c)
-                    free[i][c] = False
+        # association: per camera gates, then the jointly best detections of all cameras
+        assigned, free = self._associate(xy)
         # updates
         rejected = used = 0
         updated: set[int] = set()
@@ -327,7 +298,7 @@ class TrajectoryManager:
             if opt.keep_history:
                 tr.history.append((t, tr.x.copy(), tr.P.copy()))
             keep.append(tr)
-        self.tracks = self._drop_duplicates(keep)
+        self.tracks = self._drop_duplicates(keep, updated)
         # unsynchronised cameras: pair with another camera's recent left-over detections
         xy_sp, free_sp = list(xy), list(free)
         for i in range(len(xy)):
@@ -344,6 +315,129 @@ class TrajectoryManager:
                 else:
                     self._recent.pop(i, None)
         return StepResult(float(t), self._reports(updated), rejected, used, spawned)
+
+    def _associate(self, xy: list[NDArray[np.float64] | None]
+                   ) -> tuple[dict[int, dict[int, int]], list[NDArray[np.bool_]]]:
+        """Detections to trajectories: ``{track id: {camera: detection}}`` and the free masks.
+
+        Each detection is first gated per camera on its 2-D NIS against the trajectory's
+        predicted pixel. Then the assignment is chosen jointly over the cameras: a
+        trajectory's cost is the NIS of its stacked measurement (all its cameras at once,
+        with the cross-camera correlation its covariance implies) plus ``gate`` for each
+        camera it takes nothing from, and the sum over trajectories is minimised with every
+        detection used at most once (global nearest neighbour over camera tuples; Blackman
+        and Popoli 1999, ch. 6). Two darts passing close by one another then keep their own
+        detections: giving one trajectory dart A in one view and dart B in the other places
+        it on neither, which the joint NIS sees and the per-camera costs do not. Where the
+        choices are too many the per-camera assignment
+        (:func:`scipy.optimize.linear_sum_assignment`) is used.
+        """
+        opt = self.options
+        assigned: dict[int, dict[int, int]] = {tr.id: {} for tr in self.tracks}
+        free = [np.ones(0 if m is None else m.shape[0], dtype=bool) for m in xy]
+        cams_seen = [i for i, m in enumerate(xy) if m is not None]
+        if not self.tracks or not cams_seen:
+            return assigned, free
+        m_out = opt.edge_margin_px
+        upx = {i: xy[i] * self.geom[i].f + self.geom[i].c for i in cams_seen}
+        G = [self.geom[i] for i in cams_seen]
+        gate = self._gate2
+        costs = {i: np.full((len(self.tracks), xy[i].shape[0]), np.inf) for i in cams_seen}
+        preds, covs = [], []
+        for r, tr in enumerate(self.tracks):
+            res, H, R = kalman.pinhole_rows(G, np.zeros((len(G), 2)), tr.x,
+                                            self.fopt.pixel_sigma_px,
+                                            kalman.body_covariance(tr.x, self.fopt),
+                                            self.fopt.body_cap_px)
+            S = H @ tr.P @ H.T + R
+            preds.append(-res.reshape(-1, 2))
+            covs.append(S)
+            for k, i in enumerate(cams_seen):
+                cam = self.geom[i]
+                pc = cam.R @ tr.x[:3] + cam.t
+                if pc[2] <= 1e-3:
+                    continue
+                u, v = -res[2 * k], -res[2 * k + 1]
+                w, h = self.rig.cameras[i].image_size
+                if tr.confirmed and not (-m_out <= u <= w + m_out and -m_out <= v <= h + m_out):
+                    continue  # predicted out of this view: nothing here can be the dart
+                Sk = S[2 * k:2 * k + 2, 2 * k:2 * k + 2]
+                try:
+                    Si = np.linalg.inv(Sk)
+                except np.linalg.LinAlgError:
+                    continue
+                d = upx[i] - preds[-1][k]
+                costs[i][r] = np.einsum("ki,ij,kj->k", d, Si, d)
+        # candidate camera tuples per trajectory
+        options_per_track = []
+        n_combos = 1
+        for r in range(len(self.tracks)):
+            per_cam = [[-1] + [int(c) for c in np.nonzero(costs[i][r] <= gate)[0]]
+                       for i in cams_seen]
+            tuples = [()]
+            for ks in per_cam:
+                tuples = [(*t, k) for t in tuples for k in ks]
+                if len(tuples) > 256:
+                    break
+            if len(tuples) > 256:
+                n_combos = np.inf
+                break
+            scored = []
+            for tup in tuples:
+                sel = [k for k, c in enumerate(tup) if c >= 0]
+                cost = gate * (len(tup) - len(sel))
+                if sel:
+                    idx = np.array([[2 * k, 2 * k + 1] for k in sel]).ravel()
+                    d = np.concatenate([upx[cams_seen[k]][tup[k]] - preds[r][k] for k in sel])
+                    try:
+                        cost += float(d @ np.linalg.solve(covs[r][np.ix_(idx, idx)], d))
+                    except np.linalg.LinAlgError:
+                        continue
+                scored.append((cost, tup))
+            scored.sort(key=lambda q: q[0])
+            options_per_track.append(scored)
+            n_combos *= len(scored)
+        if n_combos <= 20000:
+            best_cost = np.inf
+            best: list[tuple[int, ...]] = []
+            used = [set() for _ in cams_seen]
+            chosen: list[tuple[int, ...]] = []
+
+            def search(r: int, acc: float) -> None:
+                nonlocal best_cost, best
+                if acc >= best_cost:
+                    return
+                if r == len(options_per_track):
+                    best_cost, best = acc, list(chosen)
+                    return
+                for cost, tup in options_per_track[r]:
+                    if any(c >= 0 and c in used[k] for k, c in enumerate(tup)):
+                        continue
+                    for k, c in enumerate(tup):
+                        if c >= 0:
+                            used[k].add(c)
+                    chosen.append(tup)
+                    search(r + 1, acc + cost)
+                    chosen.pop()
+                    for k, c in enumerate(tup):
+                        if c >= 0:
+                            used[k].discard(c)
+
+            search(0, 0.0)
+            for r, tup in enumerate(best):
+                for k, c in enumerate(tup):
+                    if c >= 0:
+                        assigned[self.tracks[r].id][cams_seen[k]] = c
+                        free[cams_seen[k]][c] = False
+            return assigned, free
+        for i in cams_seen:  # too many choices: camera by camera
+            gated = np.where(costs[i] <= gate, costs[i], 1e12)
+            rows, cols = linear_sum_assignment(gated)
+            for r, c in zip(rows, cols, strict=True):
+                if gated[r, c] < 1e12:
+                    assigned[self.tracks[r].id][i] = int(c)
+                    free[i][c] = False
+        return assigned, free
 
     def _orientation_corrected(self, tr: Track, cams: list[int], meas: NDArray[np.float64],
                                second: list[NDArray[np.float64] | None]) -> NDArray[np.float64]:
@@ -459,18 +553,41 @@ class TrajectoryManager:
                     ok[:, c] = False
         return len(self.tracks) - n0
 
-    def _drop_duplicates(self, tracks: list[Track]) -> list[Track]:
-        """Of two trajectories closer than ``min_separation_m`` (one dart seen twice, e.g.
-        flights and barrel), keep the one with more measurements."""
+    def _drop_duplicates(self, tracks: list[Track], updated: set[int] = frozenset()
+                         ) -> list[Track]:
+        """Of two trajectories of one dart seen twice (e.g. flights and barrel), keep the one
+        with more measurements.
+
+        Two trajectories are one dart when they lie closer than ``min_separation_m`` and
+        their velocities agree within the chi-square gate of their joint velocity covariance
+        (the track-to-track test of Bar-Shalom, "Multitarget-Multisensor Tracking", 1990),
+        unless both are confirmed and were updated in this step by detections of their own
+        (association gives each detection to one trajectory): two darts in flight at once
+        may pass within a few centimetres of each other, one overtaking the other, while
+        each still has its own detections. ``updated``: ids updated in this step.
+        """
         lim = self.options.min_separation_m
         order = sorted(tracks, key=lambda tr: (-tr.updates, tr.id))
         kept: list[Track] = []
         for tr in order:
-            if any(float(np.linalg.norm(tr.x[:3] - k.x[:3])) < lim for k in kept):
+            if any(self._same_dart(tr, k, lim) and not (
+                    tr.confirmed and k.confirmed and tr.id in updated and k.id in updated)
+                    for k in kept):
                 self.deleted.append(tr)
                 continue
             kept.append(tr)
         return sorted(kept, key=lambda tr: tr.id)
+
+    def _same_dart(self, a: Track, b: Track, lim: float) -> bool:
+        if float(np.linalg.norm(a.x[:3] - b.x[:3])) >= lim:
+            return False
+        dv = a.x[3:] - b.x[3:]
+        S = a.P[3:, 3:] + b.P[3:, 3:]
+        try:
+            d2 = float(dv @ np.linalg.solve(S, dv))
+        except np.linalg.LinAlgError:
+            return True
+        return not d2 > self._gate_v
 
     def _visible(self, tr: Track) -> bool:
         """Whether a camera should see the trajectory now (its point inside an image)."""

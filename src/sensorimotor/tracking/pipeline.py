@@ -177,9 +177,9 @@ class Tracker:
             return dets[0]
         uv = np.concatenate([d.uv for d in dets]) if dets else np.zeros((0, 2))
         cnt = np.concatenate([d.count for d in dets]) if dets else np.zeros(0, np.int64)
-        keep = []  # overlapping windows can find a dart twice
+        keep = []  # overlapping windows can find a dart twice (at about the same pixel)
         for k in range(uv.shape[0]):
-            if all(np.linalg.norm(uv[k] - uv[j]) > sopt.separation_px for j in keep):
+            if all(np.linalg.norm(uv[k] - uv[j]) > sopt.box_px for j in keep):
                 keep.append(k)
         mask = dets[0].mask if dets else np.zeros((0, 0), np.uint8)
         off = dets[0].offset if dets else (0, 0)

@@ -69,6 +69,8 @@ class SegmentOptions:
     tile_px: int = 96  # the subdivision starts from tiles this large (0: the whole image) [px]
     max_darts: int = 24  # most darts reported per frame
     separation_px: float = 16.0  # darts closer than this are one dart [px]
+    valley_ratio: float = 0.5  # ... unless the box counts between them fall below this
+    # fraction of the smaller of their counts (two blobs, e.g. overlapping darts)
     bayer_pattern: str | None = None  # raw frames: colour order of the top-left 2x2 block
 
     def __post_init__(self) -> None:
@@ -96,6 +98,8 @@ class SegmentOptions:
             raise ValueError(f"max_darts: expected >= 1, got {self.max_darts}")
         if self.separation_px < 0:
             raise ValueError(f"separation_px: expected >= 0, got {self.separation_px}")
+        if not 0 <= self.valley_ratio <= 1:
+            raise ValueError(f"valley_ratio: expected in [0, 1], got {self.valley_ratio}")
         if self.bayer_pattern is not None and self.bayer_pattern not in BAYER_PATTERNS:
             raise ValueError(f"bayer_pattern: expected one of {sorted(BAYER_PATTERNS)}, "
                              f"got {self.bayer_pattern!r}")
@@ -335,7 +339,10 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
     The best box (most dart pixels; the first in raster order among equals) gives a dart
     at the centre of gravity of the centres of all boxes with the same count within
     ``separation_px`` of it; boxes within ``separation_px`` are then suppressed and the
-    next dart sought, up to ``max_darts``.
+    next dart sought, up to ``max_darts``. A box within ``separation_px`` stays a candidate
+    when the box counts on the straight line to the dart fall below ``valley_ratio`` of the
+    smaller of the two counts: it belongs to another blob (two darts overlapping in the
+    image, whose flights would otherwise merge into one detection).
 
     Returns
     -------
@@ -348,6 +355,15 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
     counts = counts.astype(np.int64).copy()
     r2 = options.separation_px ** 2
     out_uv, out_n = [], []
+    dense = None
+    if options.valley_ratio > 0 and counts.size > 1:  # box counts on a grid, 0 elsewhere
+        lo = top_left.min(axis=0)
+        ext = top_left.max(axis=0) - lo + 1
+        dense = np.zeros((int(ext[1]), int(ext[0])), dtype=np.int64)
+        dense[top_left[:, 1] - lo[1], top_left[:, 0] - lo[0]] = counts
+        n_s = max(2, int(np.ceil(options.separation_px)) + 1)
+        steps = np.linspace(0.0, 1.0, n_s)[1:-1]
+    orig = counts.copy()
     while len(out_uv) < options.max_darts and counts.size:
         k = int(np.argmax(counts))
         best = counts[k]
@@ -355,6 +371,17 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
             break
         d2 = np.sum((centres - centres[k]) ** 2, axis=1)
         near = d2 <= r2
+        if dense is not None:
+            cand = np.nonzero(near & (counts >= options.min_box_count))[0]
+            if cand.size:
+                a = top_left[k] - lo
+                b = top_left[cand] - lo
+                pts = np.rint(a[None, None, :] + steps[None, :, None]
+                              * (b - a)[:, None, :]).astype(np.int64)
+                low = dense[pts[..., 1], pts[..., 0]].min(axis=1) if steps.size else \
+                    np.full(cand.size, best)
+                apart = low < options.valley_ratio * np.minimum(orig[cand], best)
+                near[cand[apart]] = False
         tied = near & (counts == best)
         out_uv.append(centres[tied].mean(axis=0))
         out_n.append(best)
