@@ -138,7 +138,8 @@ def mline_targets(arm: Arm, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
 
 def fuse_readings(link: np.ndarray, offset: np.ndarray, toward: np.ndarray, distance: np.ndarray,
                   tolerance: float = 0.015,
-                  group: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+                  group: np.ndarray | None = None,
+                  n_groups: int | None = None) -> tuple[np.ndarray, ...]:
     """Merge the readings of sensors at one body point that see one surface.
 
     Sensors whose cones overlap (the elbow ring, the tip fan) all see a wall whose normal
@@ -149,15 +150,18 @@ def fuse_readings(link: np.ndarray, offset: np.ndarray, toward: np.ndarray, dist
     sensors looking elsewhere (the other side of the link) stay contacts of their own.
 
     ``group`` (K,) may give each reading's body-point id (computed from ``link, offset``
-    otherwise). Returns ``link, offset, toward, distance`` of the contacts, (C,) and (C, 2).
+    otherwise), and ``n_groups`` a number larger than every id.
+    Returns ``link, offset, toward, distance`` of the contacts, (C,) and (C, 2).
     """
     if group is None:
         group = np.unique(link * 1e3 + np.round(offset, 9), return_inverse=True)[1]
-    n_groups = int(group.max()) + 1
+    if n_groups is None:
+        n_groups = int(group.max()) + 1
     order = np.lexsort((distance, group))
     gs = group[order]
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = gs[1:] != gs[:-1]
+    first = np.empty(len(order), dtype=bool)
+    first[0] = True
+    np.not_equal(gs[1:], gs[:-1], out=first[1:])
     lead_of_group = np.zeros(n_groups, dtype=int)
     lead_of_group[gs[first]] = order[first]
     lead = lead_of_group[group]
@@ -223,7 +227,7 @@ class Bug2Planner:
         self._periodic = np.array(self.arm.periodic)
         self._all_periodic = bool(self._periodic.all())
         self._limited = tuple(j for j in range(2) if self.arm.limits[j] is not None)
-        self._groups: tuple[np.ndarray, np.ndarray] | None = None
+        self._groups: tuple[np.ndarray, np.ndarray, int] | None = None
         # whole turns (rad) to try around the nearest lift of the M-line
         steps = [(-TWO_PI, 0.0, TWO_PI) if p else (0.0,) for p in self.arm.periodic]
         turns = sorted(((x, y) for x in steps[0] for y in steps[1]),
@@ -250,10 +254,11 @@ class Bug2Planner:
             if self._groups is None or self._groups[0] is not reading.link:
                 ids = np.unique(reading.link * 1e3 + np.round(reading.offset, 9),
                                 return_inverse=True)[1]
-                self._groups = (reading.link, ids)
+                self._groups = (reading.link, ids, int(ids.max()) + 1)
             link, offset, toward, d = fuse_readings(reading.link[seen], reading.offset[seen],
                                                     reading.toward[seen], d,
-                                                    group=self._groups[1][seen])
+                                                    group=self._groups[1][seen],
+                                                    n_groups=self._groups[2])
             g = cspace_gradients(self.arm, self.theta, link, offset, -toward)
             near = d <= opt.nominal_distance + opt.band
             g, d = g[near], d[near]

@@ -163,9 +163,16 @@ def cone_distances(points: np.ndarray, axis: np.ndarray, half_angle: float, a: n
     ``x = a + t (b - a), 0 <= t <= 1``, and the closest point of what is left is the
     clamped foot of the perpendicular.
     """
-    px, py = points[:, :1], points[:, 1:]
-    dx, dy = (b - a)[:, 0], (b - a)[:, 1]
-    apx, apy = a[:, 0] - px, a[:, 1] - py  # (K, E)
+    d = b - a
+    return _cone_distances(points[:, :1], points[:, 1:], axis, half_angle, a[:, 0], a[:, 1],
+                           d[:, 0], d[:, 1],
+                           -1.0 / np.maximum(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1], 1e-24))
+
+
+def _cone_distances(px, py, axis, half_angle, ax, ay, dx, dy, neg_inv_len2) -> np.ndarray:
+    """:func:`cone_distances` with the sensors' coordinates ``px, py`` (K, 1) and the edges'
+    start points ``ax, ay``, directions ``dx, dy`` and ``-1 / |b - a|^2`` (E,) given."""
+    apx, apy = ax - px, ay - py  # (K, E)
     lo, hi = axis - half_angle, axis + half_angle
     cl, sl = np.cos(lo)[:, None], np.sin(lo)[:, None]
     ch, sh = np.cos(hi)[:, None], np.sin(hi)[:, None]
@@ -177,7 +184,7 @@ def cone_distances(points: np.ndarray, axis: np.ndarray, half_angle: float, a: n
     pl, ph = c1l > 0, c1h > 0
     t_lo = np.maximum(np.maximum(np.where(pl, rl, 0.0), np.where(ph, rh, 0.0)), 0.0)
     t_hi = np.minimum(np.minimum(np.where(pl, 1.0, rl), np.where(ph, 1.0, rh)), 1.0)
-    t = (apx * dx + apy * dy) * (-1.0 / np.maximum(dx * dx + dy * dy, 1e-24))
+    t = (apx * dx + apy * dy) * neg_inv_len2
     t = np.minimum(np.maximum(t, t_lo), t_hi)
     d = np.hypot(apx + t * dx, apy + t * dy)
     return np.where(t_lo <= t_hi, d, np.inf)
@@ -224,6 +231,7 @@ class SimulatedSkin:
         self._edge_ax = np.ascontiguousarray(world.edge_a[:, 0])
         self._edge_ay = np.ascontiguousarray(world.edge_a[:, 1])
         self._edge_inv_len2 = 1.0 / np.maximum(dx * dx + dy * dy, 1e-24)
+        self._edge_neg_inv_len2 = -1.0 / np.maximum(dx * dx + dy * dy, 1e-24)
         self.n_reads = 0
 
     @property
@@ -275,9 +283,10 @@ class SimulatedSkin:
             dist[idx] = np.where(dmin <= reach, dmin, np.inf)
             return SkinReading(self._link, self._offset, dist, toward, reach)
         axis = t1 + self._on2 * t2 + self._axis
-        p = np.stack([px[idx], py[idx]], axis=1)
-        d = cone_distances(p, axis[idx], opt.cone_half_angle, w.edge_a[near_idx],
-                           w.edge_b[near_idx])
+        d = _cone_distances(px[idx, None], py[idx, None], axis[idx], opt.cone_half_angle,
+                            self._edge_ax[near_idx], self._edge_ay[near_idx],
+                            self._edge_dx[near_idx], self._edge_dy[near_idx],
+                            self._edge_neg_inv_len2[near_idx])
         measured = (d * self._inv_sqrt_refl[near_idx]).min(axis=1)
         if opt.noise_std > 0:
             measured = measured + self.rng.normal(0.0, opt.noise_std, size=len(idx))
