@@ -371,3 +371,24 @@ def test_manager_keeps_two_darts_passing_close_by():
             assert owner.setdefault(tr.id, j) == j  # no swap
     assert sorted(owner.values()) == [0, 1]
     assert len([tr for tr in res.tracks if tr.confirmed]) == 2
+
+
+def test_manager_keeps_a_dart_missed_for_a_frame_beside_another():
+    """Two darts 10 cm apart at nearly the same velocity: one missed for two frames (merged
+    in the image, or out of view near the board) is still its own dart, not a duplicate."""
+    rng = np.random.default_rng(12)
+    rig = sd.dart_rig(2, rng)
+    times = np.arange(0.0, 0.15, 0.005)
+    pa, _ = _ballistic(np.array([0.0, 0.0, 2.4]), np.array([0.0, 1.2, -7.0]), times)
+    pb, _ = _ballistic(np.array([0.16, 0.0, 2.4]), np.array([-0.4, 1.2, -7.0]), times)
+    m = TrajectoryManager(rig, BOARD)
+    for k, t in enumerate(times):
+        pts = [pa[k]] if k in (24, 25) else [pa[k], pb[k]]  # B unseen in two frames
+        row = [CameraObservation(rig.project(c, np.stack(pts))
+                                 + rng.normal(0.0, 0.2, (len(pts), 2))) for c in range(2)]
+        res = m.step(float(t), row)
+    assert np.linalg.norm(pa[-1] - pb[-1]) < 0.12
+    conf = [tr for tr in res.tracks if tr.confirmed]
+    assert len(conf) == 2
+    for p in (pa[-1], pb[-1]):
+        assert min(np.linalg.norm(tr.x[:3] - p) for tr in conf) < 0.01

@@ -115,6 +115,7 @@ class Track:
     confirmed: bool = False
     history: list[tuple[float, NDArray[np.float64], NDArray[np.float64]]] = field(
         default_factory=list)
+    together: dict[int, int] = field(default_factory=dict)  # other id: steps both updated
 
 
 @dataclass(frozen=True)
@@ -298,7 +299,12 @@ class TrajectoryManager:
             if opt.keep_history:
                 tr.history.append((t, tr.x.copy(), tr.P.copy()))
             keep.append(tr)
-        self.tracks = self._drop_duplicates(keep, updated)
+        both = [tr for tr in keep if tr.confirmed and tr.id in updated]
+        for tr in both:  # updated in one step by detections of their own: two darts
+            for other in both:
+                if other is not tr:
+                    tr.together[other.id] = tr.together.get(other.id, 0) + 1
+        self.tracks = self._drop_duplicates(keep)
         # unsynchronised cameras: pair with another camera's recent left-over detections
         xy_sp, free_sp = list(xy), list(free)
         for i in range(len(xy)):
@@ -553,26 +559,26 @@ class TrajectoryManager:
                     ok[:, c] = False
         return len(self.tracks) - n0
 
-    def _drop_duplicates(self, tracks: list[Track], updated: set[int] = frozenset()
-                         ) -> list[Track]:
+    def _drop_duplicates(self, tracks: list[Track]) -> list[Track]:
         """Of two trajectories of one dart seen twice (e.g. flights and barrel), keep the one
         with more measurements.
 
         Two trajectories are one dart when they lie closer than ``min_separation_m`` and
         their velocities agree within the chi-square gate of their joint velocity covariance
         (the track-to-track test of Bar-Shalom, "Multitarget-Multisensor Tracking", 1990),
-        unless both are confirmed and were updated in this step by detections of their own
-        (association gives each detection to one trajectory): two darts in flight at once
-        may pass within a few centimetres of each other, one overtaking the other, while
-        each still has its own detections. ``updated``: ids updated in this step.
+        unless both, confirmed, were updated in the same steps by detections of their own
+        (association gives each detection to one trajectory) at least ``confirm_hits``
+        times: two darts in flight at once may pass within a few centimetres of each other,
+        one overtaking the other, and one may coast out of view near the board while the
+        other is still seen.
         """
         lim = self.options.min_separation_m
         order = sorted(tracks, key=lambda tr: (-tr.updates, tr.id))
         kept: list[Track] = []
         for tr in order:
-            if any(self._same_dart(tr, k, lim) and not (
-                    tr.confirmed and k.confirmed and tr.id in updated and k.id in updated)
-                    for k in kept):
+            need = self.options.confirm_hits
+            if any(self._same_dart(tr, k, lim) and tr.together.get(k.id, 0) < need
+                   for k in kept):
                 self.deleted.append(tr)
                 continue
             kept.append(tr)
