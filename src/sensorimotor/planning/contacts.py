@@ -84,8 +84,9 @@ def follow_direction(normals: np.ndarray, distances: np.ndarray, side: float, no
         worst = np.where(other, approach, np.inf).min(axis=0)  # (A,)
     free = worst >= -tolerance
     close = distances <= nominal
-    if (free & close).any():
-        k = int(np.argmin(np.where(free & close, distances, np.inf)))
+    free_close = free & close
+    if free_close.any():
+        k = int(np.argmin(np.where(free_close, distances, np.inf)))
         turn = min(max(gain * (nominal - distances[k]) / nominal, -max_turn), max_turn)
         is_free = True
     elif free.any():

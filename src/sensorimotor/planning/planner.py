@@ -228,6 +228,7 @@ class Bug2Planner:
         self._all_periodic = bool(self._periodic.all())
         self._limited = tuple(j for j in range(2) if self.arm.limits[j] is not None)
         self._groups: tuple[np.ndarray, np.ndarray, int] | None = None
+        self._lifts: tuple | None = None  # the M-line lifts and their sides, last step
         # whole turns (rad) to try around the nearest lift of the M-line
         steps = [(-TWO_PI, 0.0, TWO_PI) if p else (0.0,) for p in self.arm.periodic]
         turns = sorted(((x, y) for x in steps[0] for y in steps[1]),
@@ -383,20 +384,30 @@ class Bug2Planner:
         # On the torus the M-line is met wherever the path crosses any of its lifts: test
         # the copies of the segment shifted by whole turns around the one nearest the arm.
         a0 = self.anchor + self.shift
-        m = target - a0
-        mid = 0.5 * (a0 + target)
+        a00, a01 = float(a0[0]), float(a0[1])
+        m0, m1 = float(target[0]) - a00, float(target[1]) - a01
         th0, th1 = float(self.theta[0]), float(self.theta[1])
-        base = np.array([TWO_PI * round((th0 - float(mid[0])) / TWO_PI) if self._periodic[0]
-                         else 0.0,
-                         TWO_PI * round((th1 - float(mid[1])) / TWO_PI) if self._periodic[1]
-                         else 0.0])
-        a = a0 + base + self._turns  # (L, 2) the lifts' anchors, nearest first
-        m0, m1 = float(m[0]), float(m[1])
-        ax, ay = a[:, 0], a[:, 1]
-        s_old = m0 * (float(old[1]) - ay) - m1 * (float(old[0]) - ax)
+        b0 = (TWO_PI * round((th0 - 0.5 * (a00 + float(target[0]))) / TWO_PI)
+              if self._periodic[0] else 0.0)
+        b1 = (TWO_PI * round((th1 - 0.5 * (a01 + float(target[1]))) / TWO_PI)
+              if self._periodic[1] else 0.0)
+        key = (a00, a01, m0, m1, b0, b1)
+        old0, old1 = float(old[0]), float(old[1])
+        cache = self._lifts
+        if cache is not None and cache[0] == key:
+            a, ax, ay = cache[1], cache[2], cache[3]
+            # the previous step's side of every lift is this step's starting side
+            s_old = cache[5] if cache[4] == (old0, old1) else m0 * (old1 - ay) - m1 * (old0 - ax)
+        else:
+            a = a0 + np.array([b0, b1]) + self._turns  # (L, 2) the lifts' anchors, nearest first
+            ax, ay = a[:, 0].copy(), a[:, 1].copy()
+            s_old = m0 * (old1 - ay) - m1 * (old0 - ax)
         s_new = m0 * (th1 - ay) - m1 * (th0 - ax)
+        self._lifts = (key, a, ax, ay, (th0, th1), s_new)
         crossed = (s_old * s_new <= 0) & (s_old != s_new)
         if crossed.any():
+            m = np.array([m0, m1])
+            base = np.array([b0, b1])
             with np.errstate(divide="ignore", invalid="ignore"):
                 frac = s_old / (s_old - s_new)
             q = old + (self.theta - old) * frac[:, None]
@@ -423,8 +434,8 @@ class Bug2Planner:
         if f.left and not back and gap < 4 * radius:
             lift = f.hit + np.where(self._periodic,
                                     TWO_PI * np.round((self.theta - f.hit) / TWO_PI), 0.0)
-            s_old = m[0] * (old[1] - lift[1]) - m[1] * (old[0] - lift[0])
-            s_new = m[0] * (self.theta[1] - lift[1]) - m[1] * (self.theta[0] - lift[0])
+            s_old = m0 * (old[1] - lift[1]) - m1 * (old[0] - lift[0])
+            s_new = m0 * (self.theta[1] - lift[1]) - m1 * (self.theta[0] - lift[0])
             if s_old * s_new <= 0 and s_old != s_new:
                 q = old + (self.theta - old) * (s_old / (s_old - s_new))
                 back = float(np.linalg.norm(q - lift)) < 4 * radius  # rare: keep it plain
