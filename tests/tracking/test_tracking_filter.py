@@ -392,3 +392,29 @@ def test_manager_keeps_a_dart_missed_for_a_frame_beside_another():
     assert len(conf) == 2
     for p in (pa[-1], pb[-1]):
         assert min(np.linalg.norm(tr.x[:3] - p) for tr in conf) < 0.01
+
+
+def test_manager_two_darts_overlapping_in_one_view():
+    """Dart B 20 cm behind dart A on camera 0's line of sight: camera 0 sees one blob
+    between them, which neither trajectory takes (it lies on neither); camera 1 still
+    gives each its own detection."""
+    rng = np.random.default_rng(13)
+    rig = sd.dart_rig(2, rng)
+    a = np.array([0.0, 0.0, 2.4])
+    ray = a - rig.cam2world[0][:3, 3]
+    b = a + 0.2 * ray / np.linalg.norm(ray)
+    m = TrajectoryManager(rig, BOARD)
+    for p in (a, b):
+        m._spawn(0.0, p, np.eye(3) * 1e-6)
+    blob = rig.project(0, np.stack([a, b])).mean(axis=0, keepdims=True)
+    xy = [rig.cameras[0].normalize(blob),
+          rig.cameras[1].normalize(rig.project(1, np.stack([b, a])))]
+    assigned, free = m._associate(xy)
+    ida, idb = (tr.id for tr in m.tracks)
+    assert assigned[ida] == {1: 1} and assigned[idb] == {1: 0}
+    assert free[0].tolist() == [True]
+    far = TrajectoryManager(rig, BOARD, options=ManagerOptions(unresolved_px=0.0))
+    for p in (a, b):
+        far._spawn(0.0, p, np.eye(3) * 1e-6)
+    assigned, _ = far._associate(xy)
+    assert sum(0 in v for v in assigned.values()) == 1  # without the rule one takes the blob

@@ -58,6 +58,8 @@ class ManagerOptions:
     coast_min_updates: int = 15  # trajectories with this many updates coast out of view ...
     coast_s: float = 0.25  # ... for at most this long after their last update [s]
     pair_window_s: float = 0.006  # unsynchronised cameras: pair detections this far apart [s]
+    unresolved_px: float = 12.0  # two trajectories predicted this close in a view with one
+    # detection between them take nothing from it (the darts overlap there: one blob) [px]
     keep_history: bool = False  # store every posterior (for smoothing and plots)
 
     def __post_init__(self) -> None:
@@ -334,7 +336,10 @@ class TrajectoryManager:
         detection used at most once (global nearest neighbour over camera tuples; Blackman
         and Popoli 1999, ch. 6). Two darts passing close by one another then keep their own
         detections: giving one trajectory dart A in one view and dart B in the other places
-        it on neither, which the joint NIS sees and the per-camera costs do not. Where the
+        it on neither, which the joint NIS sees and the per-camera costs do not. Two
+        trajectories predicted within ``unresolved_px`` of each other in a view where their
+        gates hold only one detection take nothing from it (one blob covers both darts
+        there; the other views still update them). Where the
         choices are too many the per-camera assignment
         (:func:`scipy.optimize.linear_sum_assignment`) is used.
         """
@@ -374,6 +379,15 @@ class TrajectoryManager:
                     continue
                 d = upx[i] - preds[-1][k]
                 costs[i][r] = np.einsum("ki,ij,kj->k", d, Si, d)
+        # darts overlapping in one view give one blob between them: that view is left out
+        for k, i in enumerate(cams_seen):
+            for r1 in range(len(self.tracks)):
+                for r2 in range(r1 + 1, len(self.tracks)):
+                    gap = np.linalg.norm(preds[r1][k] - preds[r2][k])
+                    near = (costs[i][r1] <= gate) | (costs[i][r2] <= gate)
+                    if gap < opt.unresolved_px and np.count_nonzero(near) < 2:
+                        costs[i][r1] = np.inf
+                        costs[i][r2] = np.inf
         # candidate camera tuples per trajectory
         options_per_track = []
         n_combos = 1
