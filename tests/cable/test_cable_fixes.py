@@ -3,6 +3,8 @@ the mask misses behind a blurred seam, a looped cable whose loop lies in a hard 
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 import pytest
@@ -83,3 +85,22 @@ def test_thin_white_cable_is_not_outvoted_by_a_dark_distractor():
     seg = segment_cable(image)
     assert seg, str(seg)
     assert (seg.mask & truth).sum() > 0.7 * truth.sum()
+
+
+@pytest.mark.parametrize("tilt_deg", [-8.0, 8.0])
+def test_plug_beyond_the_mask_ends_on_its_own_midline_not_the_tilted_cable_axis(tilt_deg):
+    from sensorimotor.cable.grasp import GraspOptions, _plug_beyond
+
+    # a bare end's axis a few degrees off (bent cable, noise) used to tilt the plug's far
+    # face sideways by span * sin(tilt); a lighter ridge along the plug's middle, close
+    # to the table's colour, used to split its runs across
+    image = np.full((480, 640, 3), (120, 130, 140), np.uint8)
+    cv2.rectangle(image, (421, 231), (444, 248), (25, 25, 25), thickness=cv2.FILLED)
+    cv2.rectangle(image, (421, 239), (444, 240), (105, 115, 125), thickness=cv2.FILLED)
+    image = cv2.GaussianBlur(image, (0, 0), 0.8)
+    a = math.radians(tilt_deg)
+    plug = _plug_beyond(image, np.array([420.5, 239.5]), np.array([math.cos(a), math.sin(a)]),
+                        8.0, GraspOptions(), np.array([235.0, 235.0, 235.0]))
+    assert plug is not None
+    assert abs(plug.end_uv[1] - 239.5) <= 1.0  # across: on the plug's midline
+    assert abs(plug.connector_uv[1] - 239.5) <= 1.0

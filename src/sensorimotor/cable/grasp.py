@@ -245,6 +245,11 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         contrast = float(np.max(np.abs(np.asarray(cable_color, dtype=np.float32) - table)))
         level = min(level, 0.4 * contrast)
     on = dist > max(level, 3.0 * noise)
+    # a plug's lighter ridge may come close to the table's colour: close gaps across
+    # the axis up to about half a cable width, so the runs span the whole plug
+    gap = max(3, math.ceil(0.6 * width) | 1)
+    on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE,
+                          np.ones((gap, 1), np.uint8)).astype(bool)
     centre = half
     # per column, the run through the axis: (lo, hi), or None where it is not plug-like
     # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
@@ -288,8 +293,19 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         j -= 1
     if j + 1 < len(profile) and profile[j] > profile[j + 1]:
         span = j + float((profile[j] - 0.5 * plateau) / (profile[j] - profile[j + 1]))
-    lateral = float(np.median([0.5 * (lo + hi) - centre for lo, hi in runs]))
-    end = tip + span * axis
+    mids = np.array([0.5 * (lo + hi) - centre for lo, hi in runs])
+    lateral = float(np.median(mids))
+    # the plug's own midline (the cable's axis, taken from a bare end just in front, may
+    # be a few degrees off, and that tilts the far face sideways by a few pixels):
+    # a line through the mid-points of the runs, which a slanted cut still finds
+    cols_at = np.arange(best - len(runs), best, dtype=np.float64)
+    far = lateral
+    if len(runs) >= 6:  # its middle: near the faces a tilted cut runs off the end
+        cut = len(runs) // 5
+        slope = np.polyfit(cols_at[cut:len(runs) - cut], mids[cut:len(runs) - cut], 1)[0]
+        mid_at = 0.5 * (cols_at[0] + cols_at[-1])
+        far = lateral + float(slope) * (span - mid_at)
+    end = tip + span * axis + far * nrm
     centre_uv = tip + 0.5 * span * axis + lateral * nrm
     return ConnectorEstimate(end, centre_uv, span, "colour")
 
@@ -426,6 +442,19 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         outward = -tan[0]
     if np.dot(axis, outward) < 0:
         axis = -axis
+    if found and sel.size >= 3:
+        # the axis across: chords square to the axis through the plug's middle (the
+        # trace may run slanted through a plug wider than its windows, and slanted
+        # chords near the end face lean towards a corner)
+        t_sel = (centres[sel] - c) @ axis
+        ts = np.arange(float(t_sel.min()) + 2.0, float(t_sel.max()) - 2.0 + 1e-9, 1.0)
+        if ts.size >= 3:
+            chords = c + ts[:, None] * axis
+            off_ax, wid_ax = cross_sections(mask, chords, np.tile(axis, (ts.size, 1)), half)
+            plug_wide = np.isfinite(off_ax) & (
+                wid_ax > opts.connector_width_factor * cable_width_px)
+            if plug_wide.sum() >= 3:
+                c = c + float(np.median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
     if not found and sel.size >= 5:
         # a bare end may bend right up to its tip: a parabola across the axis through
