@@ -178,30 +178,26 @@ def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
              r: int) -> tuple[float, int] | None:
     """The cable run nearest ``(x, y)`` along the normal: (centre offset, width) or None."""
     buf, pw = m.pbuf, m.pw
-    # int() truncates like floor() on the padded, positive coordinates
+    # int() truncates like floor() on the padded, positive coordinates; the reads are
+    # written out (no helper function): this is the trace's innermost loop
     bx, by = x + m.pad + 0.5, y + m.pad + 0.5
-
-    def on(k: int) -> int:
-        return buf[int(by + k * ny) * pw + int(bx + k * nx)]
-
-    t0 = None
-    if on(0):
+    if buf[int(by) * pw + int(bx)]:
         t0 = 0
     else:
         for k in range(1, r + 1):
-            if on(k):
+            if buf[int(by + k * ny) * pw + int(bx + k * nx)]:
                 t0 = k
                 break
-            if on(-k):
+            if buf[int(by - k * ny) * pw + int(bx - k * nx)]:
                 t0 = -k
                 break
-    if t0 is None:
-        return None
+        else:
+            return None
     lo = t0
-    while lo > -r and on(lo - 1):
+    while lo > -r and buf[int(by + (lo - 1) * ny) * pw + int(bx + (lo - 1) * nx)]:
         lo -= 1
     hi = t0
-    while hi < r and on(hi + 1):
+    while hi < r and buf[int(by + (hi + 1) * ny) * pw + int(bx + (hi + 1) * nx)]:
         hi += 1
     return 0.5 * (lo + hi), hi - lo + 1
 
