@@ -418,3 +418,23 @@ def test_manager_two_darts_overlapping_in_one_view():
         far._spawn(0.0, p, np.eye(3) * 1e-6)
     assigned, _ = far._associate(xy)
     assert sum(0 in v for v in assigned.values()) == 1  # without the rule one takes the blob
+
+
+def test_manager_starts_a_dart_appearing_beside_another():
+    """A second dart appearing 8 cm beside a tracked one (within ``min_separation_m``, but
+    off its flight line) gets its own trajectory; one on the flight line does not."""
+    rng = np.random.default_rng(14)
+    rig = sd.dart_rig(2, rng)
+    times = np.arange(0.0, 0.15, 0.005)
+    v = np.array([0.0, 1.2, -7.0])
+    pa, _ = _ballistic(np.array([0.0, 0.0, 2.4]), v, times)
+    side = np.cross(v, [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    for offset, expected in ((0.08 * side, 2), (0.08 * v / np.linalg.norm(v), 1)):
+        m = TrajectoryManager(rig, BOARD)
+        for k, t in enumerate(times):
+            pts = [pa[k]] if k < 10 else [pa[k], pa[k] + offset]
+            row = [CameraObservation(rig.project(c, np.stack(pts))
+                                     + rng.normal(0.0, 0.2, (len(pts), 2))) for c in range(2)]
+            res = m.step(float(t), row)
+        assert len([tr for tr in res.tracks if tr.confirmed]) == expected

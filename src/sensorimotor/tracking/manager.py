@@ -53,6 +53,8 @@ class ManagerOptions:
     init_depth_sigma_m: float = 1.0  # one camera: its standard deviation [m]
     horizon_s: float = 2.0  # hits later than this are not predicted [s]
     min_separation_m: float = 0.12  # no new trajectory this close to an existing one [m]
+    lateral_separation_m: float = 0.05  # ... unless this far beside its flight line: a
+    # second view of one dart lies along it (flights, barrel), another dart may lie beside [m]
     edge_margin_px: float = 8.0  # a dart this near an image edge may be missed unseen [px]
     past_board_m: float = 0.05  # a trajectory this far behind the board plane is deleted [m]
     coast_min_updates: int = 15  # trajectories with this many updates coast out of view ...
@@ -577,7 +579,8 @@ class TrajectoryManager:
         """Of two trajectories of one dart seen twice (e.g. flights and barrel), keep the one
         with more measurements.
 
-        Two trajectories are one dart when they lie closer than ``min_separation_m`` and
+        Two trajectories are one dart when they lie closer than ``min_separation_m`` (and
+        within ``lateral_separation_m`` of the kept one's flight line) and
         their velocities agree within the chi-square gate of their joint velocity covariance
         (the track-to-track test of Bar-Shalom, "Multitarget-Multisensor Tracking", 1990),
         unless both, confirmed, were updated in the same steps by detections of their own
@@ -598,8 +601,22 @@ class TrajectoryManager:
             kept.append(tr)
         return sorted(kept, key=lambda tr: tr.id)
 
+    def _close(self, tr: Track, point: NDArray[np.float64], lim: float) -> bool:
+        """Whether ``point`` may be another view of the dart of ``tr``: within ``lim`` and,
+        once its flight direction is known, within ``lateral_separation_m`` of that line."""
+        d = point - tr.x[:3]
+        if float(np.linalg.norm(d)) >= lim:
+            return False
+        v = tr.x[3:]
+        speed = float(np.linalg.norm(v))
+        if not tr.confirmed or speed <= self.options.min_speed:
+            return True
+        along = float(d @ v) / speed
+        lateral = float(np.sqrt(max(float(d @ d) - along * along, 0.0)))
+        return lateral < self.options.lateral_separation_m
+
     def _same_dart(self, a: Track, b: Track, lim: float) -> bool:
-        if float(np.linalg.norm(a.x[:3] - b.x[:3])) >= lim:
+        if not self._close(b, a.x[:3], lim):
             return False
         dv = a.x[3:] - b.x[3:]
         S = a.P[3:, 3:] + b.P[3:, 3:]
@@ -624,9 +641,10 @@ class TrajectoryManager:
         return False
 
     def _near_track(self, point: NDArray[np.float64]) -> bool:
-        """Whether a trajectory lies within ``min_separation_m`` (the same dart seen twice)."""
+        """Whether a trajectory lies within ``min_separation_m`` and, once confirmed, within
+        ``lateral_separation_m`` of its flight line (the same dart seen twice)."""
         lim = self.options.min_separation_m
-        return any(float(np.linalg.norm(tr.x[:3] - point)) < lim for tr in self.tracks)
+        return any(self._close(tr, point, lim) for tr in self.tracks)
 
     def _reports(self, updated: set[int]) -> tuple[TrackReport, ...]:
         out = []
