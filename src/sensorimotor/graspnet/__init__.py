@@ -1,55 +1,34 @@
 """The grasp detection network: model, grasp rectangles, data, training, evaluation, export.
 
 Wang et al., "Robot grasp detection based on a stable lightweight network", Chinese
-Journal of Lasers 2023, and its GR-ConvNet baseline (Kumra et al., IROS 2020). The names
-below import without PyTorch; the network itself (:class:`GraspNet`, training, export)
-needs the ``train`` extra, and detection (:func:`detect`) needs only ONNX Runtime.
+Journal of Lasers 2023, and its GR-ConvNet baseline (Kumra et al., IROS 2020). Only the
+network itself (:class:`GraspNet`, training, export) needs PyTorch (the ``train`` extra);
+detection (:func:`detect`, :class:`~sensorimotor.graspnet.infer.GraspDetector`) needs only
+ONNX Runtime.
 """
 
-from __future__ import annotations
+from sensorimotor._lazy import lazy_exports
 
-from typing import Any
+# Public names and the submodule defining each: imported on first use, so that
+# `import sensorimotor.graspnet` (and the command line's start-up) stays light.
+_EXPORTS = {
+    "DecodeOptions": "targets",
+    "GRCONVNET16": "config",
+    "GraspDetector": "infer",
+    "GraspNet": "model",
+    "GraspNetConfig": "config",
+    "GraspPose": "rectangles",
+    "GraspRectangle": "rectangles",
+    "PAPER": "config",
+    "PRESETS": "config",
+    "WIDTH_SCALE_PX": "config",
+    "decode_grasps": "targets",
+    "detect": "infer",
+    "draw_targets": "targets",
+    "grasp_pose_from_rectangle": "rectangles",
+    "rectangle_iou": "rectangles",
+    "rectangle_matches": "rectangles",
+}
 
-from sensorimotor.graspnet.config import (
-    GRCONVNET16,
-    PAPER,
-    PRESETS,
-    WIDTH_SCALE_PX,
-    GraspNetConfig,
-)
-from sensorimotor.graspnet.rectangles import (
-    GraspPose,
-    GraspRectangle,
-    grasp_pose_from_rectangle,
-    rectangle_iou,
-    rectangle_matches,
-)
-from sensorimotor.graspnet.targets import DecodeOptions, decode_grasps, draw_targets
-
-__all__ = [
-    "GRCONVNET16",
-    "PAPER",
-    "PRESETS",
-    "WIDTH_SCALE_PX",
-    "DecodeOptions",
-    "GraspNet",
-    "GraspNetConfig",
-    "GraspPose",
-    "GraspRectangle",
-    "decode_grasps",
-    "detect",
-    "draw_targets",
-    "grasp_pose_from_rectangle",
-    "rectangle_iou",
-    "rectangle_matches",
-]
-
-_LAZY = {"GraspNet": "sensorimotor.graspnet.model", "detect": "sensorimotor.graspnet.infer"}
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'sensorimotor.graspnet' has no attribute {name!r}")
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

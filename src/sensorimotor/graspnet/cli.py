@@ -57,7 +57,8 @@ def _train(args: argparse.Namespace) -> int:
                            threads=args.threads, window_px=args.window,
                            full_size_steps=args.full_size_steps)
     result = train(_sources(args), Path(args.out), config=_config(args.config),
-                   options=options, resume=args.resume, log=tqdm.write)
+                   options=options, resume=args.resume, init_weights=args.init,
+                   log=tqdm.write)
     summary = {"run_dir": str(result.run_dir), "step": result.step,
                "finished": result.finished, "train_loss": result.train_loss,
                "validation": result.validation}
@@ -169,6 +170,8 @@ def register(commands) -> None:
     t.add_argument("--full-size-steps", type=int, default=None,
                    help="the last N steps train on the whole 224 px input")
     t.add_argument("--resume", action="store_true", help="continue the run in --out")
+    t.add_argument("--init", type=Path, default=None,
+                   help="start from these weights (fine-tuning) instead of random ones")
     t.set_defaults(func=_train)
 
     e = sub.add_parser("evaluate", help="rectangle-metric accuracy on a data set",

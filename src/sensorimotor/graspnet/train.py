@@ -256,6 +256,7 @@ def _validate(model: GraspNet, val_sets, device) -> dict:
 def train(sources: Sequence[DataSource], run_dir: Path, *,
           config: GraspNetConfig = PAPER, options: TrainOptions = TrainOptions(),
           resume: bool = False, progress: bool = True,
+          init_weights: Path | None = None,
           log: Callable[[str], None] | None = None) -> TrainResult:
     """Train a :class:`GraspNet` on ``sources`` into ``run_dir``.
 
@@ -271,6 +272,10 @@ def train(sources: Sequence[DataSource], run_dir: Path, *,
         Network architecture.
     options : TrainOptions
         Training options.
+    init_weights : Path, optional
+        Start from these weights (safetensors or a plain state dict of the same
+        configuration) instead of a random initialisation: fine-tuning. The optimizer
+        and the learning-rate schedule start afresh.
     """
     from tqdm import tqdm
 
@@ -335,9 +340,18 @@ def train(sources: Sequence[DataSource], run_dir: Path, *,
         history = [json.loads(line) for line in
                    (run_dir / "log.jsonl").read_text().splitlines() if line.strip()]
         say(f"resuming {run_dir} at step {step}")
-    elif rank == 0:
+    elif init_weights is not None:
+        state, _ = load_state_dict(Path(init_weights))
+        try:
+            model.load_state_dict(state)
+        except RuntimeError as exc:
+            raise InputError(f"{init_weights}: these weights do not fit the configuration "
+                             f"{config.to_dict()}: {str(exc).splitlines()[0]}") from exc
+        say(f"starting from the weights in {init_weights}")
+    if not resume and rank == 0:
         run_dir.mkdir(parents=True, exist_ok=True)
         resolved = {"model": config.to_dict(), "train": asdict(options),
+                    "init_weights": None if init_weights is None else str(init_weights),
                     "sources": [asdict(s) for s in sources],
                     "split": {name: [s.name for s in samples]
                               for name, samples, _ in val_sets}}
