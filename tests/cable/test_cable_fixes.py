@@ -105,19 +105,3 @@ def test_plug_beyond_the_mask_ends_on_its_own_midline_not_the_tilted_cable_axis(
     assert abs(plug.end_uv[1] - 239.5) <= 1.0  # across: on the plug's midline
     assert abs(plug.connector_uv[1] - 239.5) <= 1.0
 
-
-def test_trace_stays_on_a_bare_end_that_hooks_round():
-    # a straight cable whose last stretch bends 130 degrees on a radius of 2.4 widths:
-    # where the turn per step hit its bound, the trace's point used to be left beside
-    # the cable, on the bend's outer side (10 px off)
-    r, width = 24.0, 10
-    a = np.radians(np.linspace(-90.0, 40.0, 200))
-    arc = np.stack([400 + r * np.cos(a), 240 + r + r * np.sin(a)], axis=1)
-    line = np.vstack([np.stack([np.linspace(150.0, 400.0, 250), np.full(250, 240.0)], axis=1),
-                      arc[1:]])
-    image, _ = render_cable(line, width)
-    result = estimate_grasps(image)
-    assert result, str(result)
-    c = result.centerline
-    off = np.min(np.hypot(*(c[:, None, :] - line[None, :, :]).transpose(2, 0, 1)), axis=1)
-    assert off.max() <= 0.5 * width

@@ -369,11 +369,6 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             c, s = math.cos(sgn * max_turn), math.sin(sgn * max_turn)
             nx_, ny_ = c * dx - s * dy, s * dx + c * dy
             cx, cy = x + norm * nx_, y + norm * ny_
-            # the point itself back on the cable (a tight bend would otherwise carry the
-            # trace off its outer side); the bounded direction stays
-            sec = _section(m, cx, cy, -ny_, nx_, r)
-            if sec is not None and abs(sec[0]) <= width and sec[1] <= wide_thr:
-                cx, cy = cx - sec[0] * ny_, cy + sec[0] * nx_
         if visited is not None and visited.retraces(
                 cx, cy, nx_, ny_, side, len(points) - recent_gap, cos_parallel):
             retraced += 1
