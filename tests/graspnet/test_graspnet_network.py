@@ -120,6 +120,29 @@ def test_train_run_is_resumable_and_refuses_to_overwrite(tmp_path):
     assert all(torch.allclose(a[k], b[k], atol=1e-5) for k in a)
 
 
+def test_fine_tuning_starts_from_the_given_weights_and_refuses_a_mismatch(tmp_path):
+    from sensorimotor.graspnet.config import GRCONVNET16
+    from sensorimotor.graspnet.train import DataSource, TrainOptions, train
+
+    sources = [DataSource("synthetic", count=6, seed=1)]
+    options = TrainOptions(steps=2, batch_size=2, eval_every=2, val_fraction=0.2,
+                           window_px=64, threads=1, lr=1e-9, warmup_steps=0)
+    first = train(sources, tmp_path / "first", config=TINY, options=options, progress=False)
+    weights = first.run_dir / "model.safetensors"
+    # another seed: a run that ignored init_weights would start from other weights
+    tuned = train(sources, tmp_path / "tuned", config=TINY, options=replace(options, seed=5),
+                  init_weights=weights, progress=False)
+    a = load_model(weights).state_dict()
+    b = load_model(tuned.run_dir / "model.safetensors").state_dict()
+    # a vanishing learning rate leaves the given weights (a fresh start would not match)
+    assert all(torch.allclose(a[k], b[k], atol=1e-4) for k in a if a[k].is_floating_point())
+    assert json.loads((tuned.run_dir / "config.json").read_text())["init_weights"] == \
+        str(weights)
+    with pytest.raises(InputError, match="do not fit the configuration"):
+        train(sources, tmp_path / "bad", config=GRCONVNET16, options=options,
+              init_weights=weights, progress=False)
+
+
 class _Evil:
     def __reduce__(self):
         return (print, ("this must never run",))
