@@ -332,6 +332,17 @@ def exhaustive_candidates(ii: NDArray[np.int32], options: SegmentOptions
     return np.stack([xs, ys], axis=1).astype(np.int64), counts[ys, xs].astype(np.int64)
 
 
+_KERNEL3 = np.ones((3, 3), np.uint8)
+
+
+@lru_cache(maxsize=8)
+def _valley_steps(n: int) -> NDArray[np.float64]:
+    """The interior sample fractions of a line cut into ``n - 1`` pieces (read-only)."""
+    steps = np.linspace(0.0, 1.0, n)[1:-1]
+    steps.setflags(write=False)
+    return steps
+
+
 def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
                  options: SegmentOptions) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The darts among candidate boxes (raster order), best first.
@@ -359,10 +370,14 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
     if options.valley_ratio > 0 and counts.size > 1:  # box counts on a grid, 0 elsewhere
         lo = top_left.min(axis=0)
         ext = top_left.max(axis=0) - lo + 1
-        dense = np.zeros((int(ext[1]), int(ext[0])), dtype=np.int64)
-        dense[top_left[:, 1] - lo[1], top_left[:, 0] - lo[0]] = counts
-        n_s = max(2, int(np.ceil(options.separation_px)) + 1)
-        steps = np.linspace(0.0, 1.0, n_s)[1:-1]
+        dense = np.zeros((int(ext[1]), int(ext[0])), dtype=np.float32)
+        grid_rc = (top_left[:, 1] - lo[1], top_left[:, 0] - lo[0])
+        dense[grid_rc] = counts
+        # Only a local maximum of the box counts can be the best box of another blob, so
+        # only those are tested for a valley (a plateau's boxes are all local maxima):
+        # this keeps the test to a handful of boxes instead of every box near the dart.
+        peak = (dense >= cv2.dilate(dense, _KERNEL3))[grid_rc]
+        steps = _valley_steps(max(2, int(np.ceil(options.separation_px)) + 1))
     orig = counts.copy()
     while len(out_uv) < options.max_darts and counts.size:
         k = int(np.argmax(counts))
@@ -372,7 +387,7 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
         d2 = np.sum((centres - centres[k]) ** 2, axis=1)
         near = d2 <= r2
         if dense is not None:
-            cand = np.nonzero(near & (counts >= options.min_box_count))[0]
+            cand = np.nonzero(near & peak & (counts >= options.min_box_count))[0]
             if cand.size:
                 a = top_left[k] - lo
                 b = top_left[cand] - lo
