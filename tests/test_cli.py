@@ -40,3 +40,10 @@ def test_bench_list_names_every_benchmark(capsys):
     assert main(["bench", "list"]) == 0
     names = capsys.readouterr().out.split()
     assert {"cable", "calibration", "grasp", "planning", "tracking"} <= set(names)
+
+
+def test_a_missing_file_is_named_without_errno_noise(capsys, tmp_path):
+    missing = tmp_path / "nowhere.json"
+    assert main(["plan", str(missing)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(missing) in err and "Errno" not in err and len(err.splitlines()) == 1

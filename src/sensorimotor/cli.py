@@ -148,8 +148,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as exc:  # InputError is a ValueError
         if args.debug:
             raise
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in message:
-            message = f"{exc.filename}: {message}"
+        if isinstance(exc, OSError) and exc.filename and exc.strerror:
+            message = f"{exc.filename}: {exc.strerror}"  # not "[Errno 2] ... 'path'"
+        else:
+            text = str(exc).strip()
+            message = text.splitlines()[0] if text else type(exc).__name__
         print(f"sensorimotor: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT

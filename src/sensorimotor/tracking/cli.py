@@ -69,6 +69,8 @@ def _track(args: argparse.Namespace) -> int:
 
     try:
         rig = CameraRig.load(args.rig)
+    except InputError:
+        raise  # already names the file
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(f"{args.rig}: {str(exc).splitlines()[0] if str(exc) else exc}") \
             from exc
