@@ -20,7 +20,13 @@ from typing import Any
 import cv2
 import numpy as np
 
-from sensorimotor.cable.ellipse import Tangent, TangentOptions, fit_line, tangent_at
+from sensorimotor.cable.ellipse import (
+    Tangent,
+    TangentOptions,
+    _half_turn,
+    fit_line,
+    tangent_at,
+)
 from sensorimotor.cable.trace import arc_length, cross_sections, resample_polyline
 
 __all__ = [
@@ -136,15 +142,6 @@ def angle_difference_deg(a_deg: float | np.ndarray, b_deg: float | np.ndarray) -
     """The difference of two undirected angles, in [0, 90] degrees."""
     d = np.mod(np.asarray(a_deg, dtype=np.float64) - b_deg, 180.0)
     return np.minimum(d, 180.0 - d)
-
-
-def _wrap_half(a: float) -> float:
-    a = math.fmod(a, math.pi)
-    if a <= -math.pi / 2:
-        a += math.pi
-    elif a > math.pi / 2:
-        a -= math.pi
-    return a
 
 
 def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
@@ -580,6 +577,6 @@ def world_pose(camera: Any, grasp_uv: np.ndarray, direction: np.ndarray, table_z
         return None
     points = origin + t[:, None] * ray
     d = points[1] - points[0]
-    cable_yaw = _wrap_half(math.atan2(d[1], d[0]))
-    return GraspPose(position=points[0], yaw=_wrap_half(cable_yaw + math.pi / 2),
+    cable_yaw = _half_turn(math.atan2(d[1], d[0]))
+    return GraspPose(position=points[0], yaw=_half_turn(cable_yaw + math.pi / 2),
                      cable_yaw=cable_yaw)
