@@ -216,15 +216,17 @@ def predict_impact(x: NDArray[np.float64], P: NDArray[np.float64], board: Board,
     (e1x, e1y, e1z), (e2x, e2y, e2z) = board._e  # type: ignore[attr-defined]
     k1 = (e1x * vel[0] + e1y * vel[1] + e1z * vel[2]) / rate
     k2 = (e2x * vel[0] + e2y * vel[1] + e2z * vel[2]) / rate
-    EM = [e1x - k1 * nx, e1y - k1 * ny, e1z - k1 * nz, e2x - k2 * nx, e2y - k2 * ny,
-          e2z - k2 * nz]
-    JE = np.array([EM[:3] + [tau * e for e in EM[:3]], EM[3:] + [tau * e for e in EM[3:]]])
-    cov = JE @ P @ JE.T
-    jt = np.array([nx, ny, nz, tau * nx, tau * ny, tau * nz])
-    t_var = float(jt @ P @ jt) / (rate * rate)
+    m1 = (e1x - k1 * nx, e1y - k1 * ny, e1z - k1 * nz)
+    m2 = (e2x - k2 * nx, e2y - k2 * ny, e2z - k2 * nz)
+    # rows: the two board coordinates of the hit and the crossing time (times the rate)
+    J = np.array([[*m1, tau * m1[0], tau * m1[1], tau * m1[2]],
+                  [*m2, tau * m2[0], tau * m2[1], tau * m2[2]],
+                  [nx, ny, nz, tau * nx, tau * ny, tau * nz]])
+    (c11, c12, _), (c21, c22, _), (_, _, t_var) = (J @ P @ J.T).tolist()
+    c12 = 0.5 * (c12 + c21)
     dx, dy, dz = hit[0] - ox, hit[1] - oy, hit[2] - oz
     hb = (e1x * dx + e1y * dy + e1z * dz, e2x * dx + e2y * dy + e2z * dz)
-    return Impact(hit_board=np.array(hb), cov_board=0.5 * (cov + cov.T),
+    return Impact(hit_board=np.array(hb), cov_board=np.array([[c11, c12], [c12, c22]]),
                   hit_world=np.array(hit), time_to_impact=t0 + tau,
-                  time_sigma=float(np.sqrt(max(t_var, 0.0))),
+                  time_sigma=math.sqrt(max(t_var, 0.0)) / abs(rate),
                   on_board=bool(hb[0] * hb[0] + hb[1] * hb[1] <= board.radius_m ** 2))

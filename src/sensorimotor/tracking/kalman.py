@@ -210,9 +210,13 @@ def update(x: NDArray[np.float64], P: NDArray[np.float64], residual: NDArray[np.
     return Update(xn, Pn, nis, True, residual.shape[0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CameraGeometry:
-    """One camera's pose and intrinsics as plain arrays (for the per-frame maths)."""
+    """One camera's pose and intrinsics as plain arrays (for the per-frame maths).
+
+    Compared and hashed by identity (its arrays are not hashable), so that the stacked rows
+    of a set of cameras are computed once (:func:`_stack`).
+    """
 
     R: NDArray[np.float64]  # (3, 3) world-to-camera rotation
     t: NDArray[np.float64]  # (3,) world-to-camera translation
@@ -225,28 +229,26 @@ class CameraGeometry:
 class _Stacked:
     r12: NDArray[np.float64]  # (2C, 3) rows r1, r2 of each camera
     r3: NDArray[np.float64]  # (2C, 3) row r3, repeated
+    r12c: NDArray[np.float64]  # (2C,) r1 . c, r2 . c of each camera centre c
+    r3c: NDArray[np.float64]  # (2C,) r3 . c, repeated
     centers: NDArray[np.float64]  # (2C, 3) centres, repeated
     f: NDArray[np.float64]  # (2C,) fx, fy
     blocks: NDArray[np.float64]  # (2C, 2C) ones on each camera's 2x2 diagonal block
 
 
-_STACKS: dict[tuple[int, ...], tuple[tuple[CameraGeometry, ...], _Stacked]] = {}
+@lru_cache(maxsize=64)
+def _stacked(cams: tuple[CameraGeometry, ...]) -> _Stacked:
+    r12 = np.concatenate([c.R[:2] for c in cams])
+    r3 = np.repeat(np.array([c.R[2] for c in cams]), 2, axis=0)
+    centers = np.repeat(np.array([c.center for c in cams]), 2, axis=0)
+    return _Stacked(r12=r12, r3=r3, r12c=(r12 * centers).sum(axis=1),
+                    r3c=(r3 * centers).sum(axis=1), centers=centers,
+                    f=np.concatenate([c.f for c in cams]),
+                    blocks=np.kron(np.eye(len(cams)), np.ones((2, 2))))
 
 
-def _stack(cams: list[CameraGeometry]) -> _Stacked:
-    key = tuple(id(c) for c in cams)
-    hit = _STACKS.get(key)
-    if hit is not None and all(a is b for a, b in zip(hit[0], cams, strict=True)):
-        return hit[1]
-    st = _Stacked(r12=np.concatenate([c.R[:2] for c in cams]),
-                  r3=np.repeat(np.array([c.R[2] for c in cams]), 2, axis=0),
-                  centers=np.repeat(np.array([c.center for c in cams]), 2, axis=0),
-                  f=np.concatenate([c.f for c in cams]),
-                  blocks=np.kron(np.eye(len(cams)), np.ones((2, 2))))
-    if len(_STACKS) > 64:
-        _STACKS.clear()
-    _STACKS[key] = (tuple(cams), st)
-    return st
+def _stack(cams) -> _Stacked:
+    return _stacked(tuple(cams))
 
 
 def camera_geometry(rig) -> tuple[CameraGeometry, ...]:
@@ -277,11 +279,13 @@ def body_covariance(x: NDArray[np.float64], options: FilterOptions) -> NDArray[n
     the velocity is unknown.
     """
     sp, sa = options.point_sigma_m, options.along_sigma_m
-    cov = np.eye(3) * sp * sp
     v = x[3:]
     speed2 = float(v @ v)
     if speed2 > 1.0 and sa > sp:
-        cov += (sa * sa - sp * sp) / speed2 * np.outer(v, v)
+        cov = v[:, None] * ((sa * sa - sp * sp) / speed2 * v)
+    else:
+        cov = np.zeros((3, 3))
+    cov.flat[::4] += sp * sp
     return cov
 
 
@@ -306,19 +310,21 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     st = _stack(cams)
     m = np.asarray(xy, dtype=np.float64).reshape(2 * C)
     N = st.r12 - m[:, None] * st.r3  # (2C, 3): rows n
-    D = x[:3] - st.centers  # (2C, 3)
+    p = x[:3]
     H = np.zeros((2 * C, 6))
     H[:, :3] = N
-    res = -(N * D).sum(axis=1)
-    z = np.maximum((st.r3 * D).sum(axis=1), 1e-3)
-    R = np.diag((z * (sigma_px / st.f)) ** 2)
-    if body_cov is not None:
-        B = (N @ body_cov @ N.T) * st.blocks
-        if cap_px is not None:  # rows are in metres at depth z: cap = cap_px z / f
-            lim = (cap_px * z / st.f) ** 2
-            scale = np.minimum(1.0, lim / np.maximum(np.diag(B), 1e-30))
-            B = B * np.sqrt(np.outer(scale, scale))
-        R += B
+    # n . (p - c) and the depth r3 . (p - c) from the cached products with the centres
+    res = st.r12c - m * st.r3c - N @ p
+    z = np.maximum(st.r3 @ p - st.r3c, 1e-3)
+    zf = z / st.f
+    if body_cov is None:
+        return res, H, np.diag((sigma_px * zf) ** 2)
+    R = (N @ body_cov @ N.T) * st.blocks
+    if cap_px is not None:  # rows are in metres at depth z: cap = cap_px z / f
+        s = np.sqrt(np.minimum(1.0, (cap_px * zf) ** 2 / np.maximum(R.diagonal(), 1e-30)))
+        R *= s
+        R *= s[:, None]
+    R.flat[::2 * C + 1] += (sigma_px * zf) ** 2
     return res, H, R
 
 
