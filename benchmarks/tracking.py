@@ -190,6 +190,8 @@ def _speed(rng, reps: int) -> dict:
 
     floor = med(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs])
     full = med(lambda: [detect_darts(b, opt) for b in bgrs])
+    rec = SegmentOptions(search="recursive")
+    full_rec = med(lambda: [detect_darts(b, rec) for b in bgrs])
     full_raw = med(lambda: [detect_darts(r, opt_raw) for r in raws])
     roi = med(lambda: [detect_darts(b, opt, roi=w) for b, w in zip(bgrs, rois, strict=True)])
     roi_raw = med(lambda: [detect_darts(r, opt_raw, roi=w)
@@ -214,6 +216,7 @@ def _speed(rng, reps: int) -> dict:
 
     filt = med(step)
     return {"floor_hsv_pair_ms": floor * 1e3, "full_frame_pair_ms": full * 1e3,
+            "full_frame_recursive_pair_ms": full_rec * 1e3, "recursive_ratio": full_rec / floor,
             "full_frame_bayer_pair_ms": full_raw * 1e3, "roi_pair_ms": roi * 1e3,
             "roi_bayer_pair_ms": roi_raw * 1e3, "filter_step_prediction_us": filt * 1e6,
             "full_ratio": full / floor, "roi_ratio": roi / floor, "filter_ratio": filt / floor,
@@ -280,6 +283,8 @@ def _table(rows: list[dict], speed: dict) -> str:
               f"| floor: BGR to HSV of the 640x480 pair | {s['floor_hsv_pair_ms']:.3f} ms | 1 |",
               f"| image analysis, full frame, colour pair | {s['full_frame_pair_ms']:.3f} ms | "
               f"{s['full_ratio']:.2f} |",
+              f"| ... with the paper's recursive search instead of the box-filter scan | "
+              f"{s['full_frame_recursive_pair_ms']:.3f} ms | {s['recursive_ratio']:.2f} |",
               f"| image analysis, full frame, raw Bayer pair (with demosaicing) | "
               f"{s['full_frame_bayer_pair_ms']:.3f} ms | - |",
               f"| image analysis, ROI {s['roi_px']}x{s['roi_px']}, colour pair | "

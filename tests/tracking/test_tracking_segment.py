@@ -88,6 +88,28 @@ def test_recursive_search_equals_exhaustive(seed, blobs, leaf):
     np.testing.assert_array_equal(a_n, b_n)
     np.testing.assert_array_equal(sg.select_darts(a_tl, a_n, opt)[0],
                                   sg.select_darts(b_tl, b_n, opt)[0])
+    # the box-filter scan: the same boxes, and the same darts through its count grid
+    c_tl, c_n, grid = sg.scan_candidates(mask, opt)
+    np.testing.assert_array_equal(a_tl, c_tl)
+    np.testing.assert_array_equal(a_n, c_n)
+    full = sg.box_counts(ii, opt.box_px)
+    np.testing.assert_array_equal(grid, np.where(full >= opt.min_box_count, full, 0))
+    np.testing.assert_array_equal(sg.select_darts(a_tl, a_n, opt)[0],
+                                  sg.select_darts(c_tl, c_n, opt, grid)[0])
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_detect_darts_same_with_either_search(seed):
+    rng = np.random.default_rng(seed)
+    img = _frame(300, 400)
+    for _ in range(int(rng.integers(0, 5))):
+        cv2.circle(img, (int(rng.integers(0, 400)), int(rng.integers(0, 300))),
+                   int(rng.integers(2, 7)), ORANGE, -1)
+    a = sg.detect_darts(img, sg.SegmentOptions(search="recursive", leaf_px=24, tile_px=96))
+    b = sg.detect_darts(img, sg.SegmentOptions(search="scan"))
+    np.testing.assert_array_equal(a.uv, b.uv)
+    np.testing.assert_array_equal(a.count, b.count)
 
 
 def test_detect_several_darts_colour_and_bayer_and_roi():

@@ -21,7 +21,7 @@ inside a region of interest (ROI mode, the paper's proposal for speed).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import cv2
 import numpy as np
@@ -41,6 +41,7 @@ __all__ = [
     "rect_sums",
     "recursive_candidates",
     "recursive_search",
+    "scan_candidates",
     "segment_mask",
     "select_darts",
 ]
@@ -65,8 +66,11 @@ class SegmentOptions:
     min_neighbours: int = 7  # Bayer filter: dart pixels needed in the 3x3 box (of 9)
     box_px: int = 5  # side of the box whose dart-pixel count locates a dart [px]
     min_box_count: int = 8  # fewest dart pixels in the best box for a dart [pixels]
-    leaf_px: int = 24  # the subdivision stops at rectangles this small [px]
-    tile_px: int = 96  # the subdivision starts from tiles this large (0: the whole image) [px]
+    search: str = "scan"  # "scan": every box counted by one SIMD box filter pass;
+    # "recursive": the paper's subdivision of the integral image (same darts; measured
+    # slower here, where the HSV conversion already touches every pixel: bench tracking)
+    leaf_px: int = 64  # the subdivision stops at rectangles this small [px]
+    tile_px: int = 128  # the subdivision starts from tiles this large (0: the whole image) [px]
     max_darts: int = 24  # most darts reported per frame
     separation_px: float = 16.0  # darts closer than this are one dart [px]
     valley_ratio: float = 0.5  # ... unless the box counts between them fall below this
@@ -89,6 +93,8 @@ class SegmentOptions:
         if not 1 <= self.min_box_count <= self.box_px ** 2:
             raise ValueError(f"min_box_count: expected 1..{self.box_px ** 2}, "
                              f"got {self.min_box_count}")
+        if self.search not in ("recursive", "scan"):
+            raise ValueError(f"search: expected 'recursive' or 'scan', got {self.search!r}")
         if self.leaf_px < 2 * self.box_px:
             raise ValueError(f"leaf_px: expected >= 2 * box_px = {2 * self.box_px}, "
                              f"got {self.leaf_px}")
@@ -103,6 +109,15 @@ class SegmentOptions:
         if self.bayer_pattern is not None and self.bayer_pattern not in BAYER_PATTERNS:
             raise ValueError(f"bayer_pattern: expected one of {sorted(BAYER_PATTERNS)}, "
                              f"got {self.bayer_pattern!r}")
+
+    @cached_property
+    def hsv_bounds(self) -> tuple[tuple[int, int, int], tuple[int, int, int], bool]:
+        """OpenCV HSV bounds (hue in 0..179): ``(low, high, wraps)`` (computed once)."""
+        lo, hi = self.hue_deg
+        s = int(np.ceil(self.saturation_min * 255))
+        v0 = int(np.ceil(self.value_range[0] * 255))
+        v1 = int(np.floor(self.value_range[1] * 255))
+        return (int(np.ceil(lo / 2)), s, v0), (int(np.floor(hi / 2)), 255, v1), lo > hi
 
 
 @dataclass(frozen=True)
@@ -154,22 +169,29 @@ def classify_hsv(image_bgr: NDArray[np.uint8], options: SegmentOptions = Segment
     image = np.asarray(image_bgr)
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ValueError(f"image_bgr: expected uint8 (H, W, 3), got {image.dtype} {image.shape}")
-    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
-    return hsv_mask(hsv, options)
+    h, w = image.shape[:2]
+    # OpenCV converts the end of every row outside its SIMD loop, at ~0.3 us a row: on
+    # ROI windows that is most of the time (17 against 5 us at 49x49), so the pixels go
+    # through as one row. Both steps are per pixel: the result is the same.
+    flat = np.ascontiguousarray(image).reshape(1, h * w, 3)
+    return hsv_mask(cv2.cvtColor(flat, cv2.COLOR_BGR2HSV), options).reshape(h, w)
 
 
 def hsv_mask(hsv: NDArray[np.uint8], options: SegmentOptions) -> NDArray[np.uint8]:
     """The 0/1 dart mask of an OpenCV HSV image (hue in 0..179)."""
-    lo, hi = options.hue_deg
-    s = int(np.ceil(options.saturation_min * 255))
-    v0 = int(np.ceil(options.value_range[0] * 255))
-    v1 = int(np.floor(options.value_range[1] * 255))
-    h0, h1 = int(np.ceil(lo / 2)), int(np.floor(hi / 2))
-    if lo <= hi:
-        mask = cv2.inRange(hsv, (h0, s, v0), (h1, 255, v1))
-    else:  # the band wraps through red
+    (h0, s, v0), (h1, _, v1), wraps = options.hsv_bounds
+    if wraps:  # the band wraps through red
         mask = cv2.inRange(hsv, (h0, s, v0), (180, 255, v1))
         mask |= cv2.inRange(hsv, (0, s, v0), (h1, 255, v1))
+    elif hsv.shape[0] * hsv.shape[1] >= 16384:
+        # On large frames three single-channel tests beat OpenCV's 3-channel inRange
+        # (about 0.16 against 0.19 ms at 640x480); on small ones the extra calls cost more.
+        hue, sat, val = cv2.split(hsv)
+        mask = cv2.inRange(hue, h0, h1)
+        mask &= cv2.inRange(sat, s, 255)
+        mask &= cv2.inRange(val, v0, v1)
+    else:
+        mask = cv2.inRange(hsv, (h0, s, v0), (h1, 255, v1))
     return cv2.threshold(mask, 0, 1, cv2.THRESH_BINARY)[1]
 
 
@@ -187,9 +209,8 @@ def filter_bayer_artefacts(mask: NDArray[np.uint8], min_neighbours: int = 7
     mask = np.ascontiguousarray(mask, dtype=np.uint8)
     counts = cv2.boxFilter(mask, cv2.CV_8U, (3, 3), normalize=False,
                            borderType=cv2.BORDER_CONSTANT)
-    keep = np.greater_equal(counts, min_neighbours).view(np.uint8)
-    keep &= mask
-    return keep
+    keep = cv2.threshold(counts, min_neighbours - 1, 1, cv2.THRESH_BINARY)[1]
+    return cv2.bitwise_and(keep, mask)
 
 
 def segment_mask(image: NDArray[np.uint8], options: SegmentOptions = SegmentOptions()
@@ -332,6 +353,44 @@ def exhaustive_candidates(ii: NDArray[np.int32], options: SegmentOptions
     return np.stack([xs, ys], axis=1).astype(np.int64), counts[ys, xs].astype(np.int64)
 
 
+def scan_candidates(mask: NDArray[np.uint8], options: SegmentOptions
+                    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]]:
+    """Every box counted by one box filter over the mask (the ``"scan"`` search).
+
+    The same boxes and counts as :func:`exhaustive_candidates`, from one SIMD pass of
+    OpenCV's box filter instead of four slices of the integral image (about 12 times
+    faster at 640x480; with NumPy it also beats the recursive search, whose bookkeeping
+    costs more than the pixels it skips).
+
+    Returns
+    -------
+    top_left : ndarray of shape (K, 2)
+        (column, row) of each box with at least ``options.min_box_count`` dart pixels,
+        raster order.
+    counts : ndarray of shape (K,)
+    grid : ndarray of shape (H - b + 1, W - b + 1)
+        The count of every box by its top-left pixel, 0 below ``options.min_box_count``
+        (what :func:`select_darts` takes as ``grid``).
+    """
+    b = options.box_px
+    h, w = mask.shape[:2]
+    if h < b or w < b:
+        return (np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64),
+                np.zeros((max(0, h - b + 1), max(0, w - b + 1)), dtype=np.uint8))
+    r = b // 2
+    depth = cv2.CV_8U if b * b <= 255 else cv2.CV_16U
+    full = cv2.boxFilter(np.ascontiguousarray(mask, dtype=np.uint8), depth, (b, b),
+                         normalize=False, borderType=cv2.BORDER_CONSTANT)
+    # the box with top-left (row, col) is centred on (row + r, col + r)
+    grid = cv2.threshold(full[r:h - r, r:w - r], options.min_box_count - 1, 0,
+                         cv2.THRESH_TOZERO)[1]
+    points = cv2.findNonZero(grid)
+    if points is None or not len(points):
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64), grid
+    tl = points.reshape(-1, 2).astype(np.int64)
+    return tl, grid[tl[:, 1], tl[:, 0]].astype(np.int64), grid
+
+
 _KERNEL3 = np.ones((3, 3), np.uint8)
 
 
@@ -344,7 +403,8 @@ def _valley_steps(n: int) -> NDArray[np.float64]:
 
 
 def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
-                 options: SegmentOptions) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+                 options: SegmentOptions, grid: NDArray | None = None
+                 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The darts among candidate boxes (raster order), best first.
 
     The best box (most dart pixels; the first in raster order among equals) gives a dart
@@ -355,60 +415,77 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
     smaller of the two counts: it belongs to another blob (two darts overlapping in the
     image, whose flights would otherwise merge into one detection).
 
+    Parameters
+    ----------
+    top_left, counts : ndarray of shape (K, 2) and (K,)
+        Candidate boxes, as returned by :func:`recursive_candidates`.
+    options : SegmentOptions
+    grid : ndarray of shape (H', W'), optional
+        Every box's count by its top-left pixel (0 below ``options.min_box_count``), as
+        :func:`scan_candidates` returns it; built from the candidates when not given.
+
     Returns
     -------
     uv : ndarray of shape (K, 2)
         Box centres (column, row).
     count : ndarray of shape (K,)
     """
+    if not counts.size:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
     half = (options.box_px - 1) / 2.0
-    centres = top_left.astype(np.float64) + half
-    counts = counts.astype(np.int64).copy()
+    # The loop below runs once per dart on small arrays, so its cost is the number of NumPy
+    # calls: coordinates live in separate 1-D arrays and sums replace means.
+    tx = np.ascontiguousarray(top_left[:, 0], dtype=np.int64)
+    ty = np.ascontiguousarray(top_left[:, 1], dtype=np.int64)
+    orig = counts.astype(np.int64)
+    counts = orig.copy()
     r2 = options.separation_px ** 2
     out_uv, out_n = [], []
     dense = None
     if options.valley_ratio > 0 and counts.size > 1:  # box counts on a grid, 0 elsewhere
-        lo = top_left.min(axis=0)
-        ext = top_left.max(axis=0) - lo + 1
-        dense = np.zeros((int(ext[1]), int(ext[0])), dtype=np.float32)
-        grid_rc = (top_left[:, 1] - lo[1], top_left[:, 0] - lo[0])
-        dense[grid_rc] = counts
+        if grid is None:
+            x_lo, y_lo = int(tx.min()), int(ty.min())
+            gx, gy = tx - x_lo, ty - y_lo
+            dense = np.zeros((int(gy.max()) + 1, int(gx.max()) + 1), dtype=np.float32)
+            dense[gy, gx] = counts
+        else:
+            dense, gx, gy = grid, tx, ty
         # Only a local maximum of the box counts can be the best box of another blob, so
         # only those are tested for a valley (a plateau's boxes are all local maxima):
         # this keeps the test to a handful of boxes instead of every box near the dart.
-        peak = (dense >= cv2.dilate(dense, _KERNEL3))[grid_rc]
-        steps = _valley_steps(max(2, int(np.ceil(options.separation_px)) + 1))
-    orig = counts.copy()
-    while len(out_uv) < options.max_darts and counts.size:
-        k = int(np.argmax(counts))
+        peak = (dense >= cv2.dilate(dense, _KERNEL3))[gy, gx]
+        peak &= orig >= options.min_box_count
+        steps = _valley_steps(max(2, int(np.ceil(options.separation_px)) + 1))[:, None]
+    while len(out_uv) < options.max_darts:
+        k = int(counts.argmax())
         best = counts[k]
         if best < options.min_box_count:
             break
-        d2 = np.sum((centres - centres[k]) ** 2, axis=1)
-        near = d2 <= r2
-        if dense is not None:
-            cand = np.nonzero(near & peak & (counts >= options.min_box_count))[0]
+        dx = tx - tx[k]
+        dy = ty - ty[k]
+        near = dx * dx + dy * dy <= r2
+        if dense is not None and steps.size:
+            cand = np.flatnonzero(near & peak & (counts >= 0))
+            cand = cand[cand != k]  # the best box is no valley to itself
             if cand.size:
-                a = top_left[k] - lo
-                b = top_left[cand] - lo
-                pts = np.rint(a[None, None, :] + steps[None, :, None]
-                              * (b - a)[:, None, :]).astype(np.int64)
-                low = dense[pts[..., 1], pts[..., 0]].min(axis=1) if steps.size else \
-                    np.full(cand.size, best)
-                apart = low < options.valley_ratio * np.minimum(orig[cand], best)
-                near[cand[apart]] = False
-        tied = near & (counts == best)
-        out_uv.append(centres[tied].mean(axis=0))
+                # the line from the best box to each candidate, sampled at ``steps``
+                # (offsets rounded alone, so that the samples do not depend on the origin)
+                px = np.rint(steps * dx[cand]).astype(np.intp) + gx[k]
+                py = np.rint(steps * dy[cand]).astype(np.intp) + gy[k]
+                low = dense[py, px].min(axis=0)
+                near[cand[low < options.valley_ratio * np.minimum(orig[cand], best)]] = False
+        tied = np.flatnonzero(near & (counts == best))
+        out_uv.append((tx[tied].sum() / tied.size + half, ty[tied].sum() / tied.size + half))
         out_n.append(best)
         counts[near] = -1
     if not out_uv:
         return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
-    return np.array(out_uv), np.array(out_n, dtype=np.int64)
+    return np.array(out_uv, dtype=np.float64), np.array(out_n, dtype=np.int64)
 
 
 def _roi_slices(roi: tuple[int, int, int, int], shape: tuple[int, ...], even: bool
                 ) -> tuple[int, int, int, int]:
-    x0, y0, x1, y1 = (int(np.round(v)) for v in roi)
+    x0, y0, x1, y1 = (round(float(v)) for v in roi)
     h, w = shape[0], shape[1]
     x0, y0 = max(0, x0), max(0, y0)
     if even:  # keep the Bayer phase
@@ -432,9 +509,9 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
         ``(x0, y0, x1, y1)`` (end exclusive, full-frame pixels): analyse only this window
         (clipped to the image; a Bayer window starts on an even pixel).
     exhaustive : bool
-        Scan every box instead of the recursive search (the reference; same result). Regions
-        no larger than ``2 * leaf_px`` on either side are always scanned: there the
-        subdivision's bookkeeping costs more than it saves.
+        Scan every box whatever ``options.search`` says. With ``search="recursive"``,
+        regions no larger than ``2 * leaf_px`` on either side are scanned all the same:
+        there the subdivision's bookkeeping costs more than it saves.
 
     Returns
     -------
@@ -452,12 +529,13 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
                               np.zeros((0, 0), dtype=np.uint8), (x0, y0))
         image = image[y0:y1, x0:x1]
     mask = segment_mask(image, options)
-    ii = integral_image(mask)
-    if exhaustive or max(mask.shape) <= 2 * options.leaf_px + options.box_px:
-        tl, counts = exhaustive_candidates(ii, options)
+    grid = None
+    if (exhaustive or options.search == "scan"
+            or max(mask.shape) <= 2 * options.leaf_px + options.box_px):
+        tl, counts, grid = scan_candidates(mask, options)
     else:
-        tl, counts = recursive_candidates(ii, options)
-    uv, n = select_darts(tl, counts, options)
+        tl, counts = recursive_candidates(integral_image(mask), options)
+    uv, n = select_darts(tl, counts, options, grid)
     if uv.shape[0]:
         uv = uv + np.array([x0, y0], dtype=np.float64)
     return Detections(uv, n, mask, (x0, y0))
