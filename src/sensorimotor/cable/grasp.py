@@ -27,7 +27,7 @@ from sensorimotor.cable.ellipse import (
     fit_line,
     tangent_at,
 )
-from sensorimotor.cable.trace import arc_length, cross_sections, resample_polyline
+from sensorimotor.cable.trace import arc_length, cross_sections, median, resample_polyline
 
 __all__ = [
     "ConnectorEstimate",
@@ -169,9 +169,11 @@ def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
     out = np.zeros(len(pts))
     ok = (u0 >= 0) & (v0 >= 0) & (u0 + 1 < w) & (v0 + 1 < h)
     a, b, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
-    img = image.astype(np.float64, copy=False)
-    out[ok] = ((1 - fu) * (1 - fv) * img[b, a] + fu * (1 - fv) * img[b, a + 1]
-               + (1 - fu) * fv * img[b + 1, a] + fu * fv * img[b + 1, a + 1])
+    # the four neighbours as floats (only these pixels: never the whole image)
+    p00, p01 = image[b, a].astype(np.float64), image[b, a + 1].astype(np.float64)
+    p10, p11 = image[b + 1, a].astype(np.float64), image[b + 1, a + 1].astype(np.float64)
+    out[ok] = ((1 - fu) * (1 - fv) * p00 + fu * (1 - fv) * p01
+               + (1 - fu) * fv * p10 + fu * fv * p11)
     return out
 
 
@@ -188,7 +190,7 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     inner = vals[t <= max(reach - 2.0, 0.5)]
     if inner.size == 0:
         return reach
-    half = 0.5 * float(np.median(inner))
+    half = 0.5 * float(median(inner))
     above = np.flatnonzero(vals >= half)
     if half <= 0 or above.size == 0:
         return reach
@@ -233,10 +235,11 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR).astype(np.float32)
-    table = np.median(np.concatenate([patch[:3].reshape(-1, 3), patch[-3:].reshape(-1, 3),
+    table = median(np.concatenate([patch[:3].reshape(-1, 3), patch[-3:].reshape(-1, 3),
                                       patch[:, -3:].reshape(-1, 3)]), axis=0)
-    dist = np.max(np.abs(patch - table), axis=2)  # (across, along)
-    noise = float(np.median(np.abs(dist[:3]))) + 1.0
+    diff = np.abs(patch - table)
+    dist = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2])  # (across, along)
+    noise = float(median(np.abs(dist[:3]))) + 1.0
     level = 0.25 * opts.connector_color_distance
     if cable_color is not None:  # in dim light every contrast shrinks alike
         contrast = float(np.max(np.abs(np.asarray(cable_color, dtype=np.float32) - table)))
@@ -282,7 +285,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # the plug's far face where its contrast on the axis falls to half its plateau (the
     # low threshold above widens a blurred plug by a pixel or two)
     profile = dist[centre]
-    plateau = float(np.median(profile[best - len(runs):best]))
+    plateau = float(median(profile[best - len(runs):best]))
     j = best - 1
     while j + 1 < len(profile) and profile[j + 1] >= 0.5 * plateau:
         j += 1
@@ -291,7 +294,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     if j + 1 < len(profile) and profile[j] > profile[j + 1]:
         span = j + float((profile[j] - 0.5 * plateau) / (profile[j] - profile[j + 1]))
     mids = np.array([0.5 * (lo + hi) - centre for lo, hi in runs])
-    lateral = float(np.median(mids))
+    lateral = float(median(mids))
     # the plug's own midline (the cable's axis, taken from a bare end just in front, may
     # be a few degrees off, and that tilts the far face sideways by a few pixels):
     # a line through the mid-points of the runs, which a slanted cut still finds
@@ -376,12 +379,13 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # the cable's colour here: the inner half of the searched stretch (light varies over
     # the picture), or the whole cable's where the stretch is short
     inner_half = (s > 0.5 * s[-1]) & ok
-    local = np.median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
+    local = median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
     step = opts.connector_color_distance
     if table_color is not None:
         contrast = float(np.max(np.abs(np.asarray(cable_color, np.float64) - table_color)))
         step = min(step, max(0.5 * contrast, 12.0))
-    coloured = np.max(np.abs(colour - local), axis=1) > step
+    diff = np.abs(colour - local)
+    coloured = np.maximum(np.maximum(diff[:, 0], diff[:, 1]), diff[:, 2]) > step
     if ok.any() and coloured[ok].mean() > 0.8:  # no reference colour here (the stretch's
         coloured[:] = False  # inner half lies on a plug or a crossing): width alone
     flag = (wide | coloured) & ok
@@ -423,7 +427,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         c = centres[sel].mean(axis=0) if sel.size else cb
         if sel.size:  # the connector's samples fix the axis's position across
             nrm = np.array([-axis[1], axis[0]])
-            c = cb + np.median((centres[sel] - cb) @ nrm) * nrm
+            c = cb + median((centres[sel] - cb) @ nrm) * nrm
     elif sel.size >= 3:
         c = centres[sel].mean(axis=0)
         _, _, vt = np.linalg.svd(centres[sel] - c, full_matrices=False)
@@ -451,7 +455,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
             plug_wide = np.isfinite(off_ax) & (
                 wid_ax > opts.connector_width_factor * cable_width_px)
             if plug_wide.sum() >= 3:
-                c = c + float(np.median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
+                c = c + float(median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
     if not found and sel.size >= 5:
         # a bare end may bend right up to its tip: a parabola across the axis through

@@ -9,6 +9,7 @@ points and tangents (:mod:`sensorimotor.cable.grasp`, :mod:`sensorimotor.cable.e
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -37,6 +38,7 @@ from sensorimotor.cable.trace import (
     TraceOptions,
     arc_length,
     find_start,
+    median,
     point_at_arc_length,
     project_to_polyline,
     trace_cable,
@@ -210,13 +212,19 @@ class CableGrasps:
         return out
 
 
+@functools.cache
+def _default_options() -> CableOptions:
+    """One shared default (the options are frozen; building them takes tens of us)."""
+    return CableOptions()
+
+
 def _cable_colour(image: np.ndarray, centerline: np.ndarray) -> np.ndarray:
     cum = arc_length(centerline)
     s = np.linspace(0.25 * cum[-1], 0.75 * cum[-1], 25)
     pts = point_at_arc_length(centerline, s)
     u = np.clip(np.rint(pts[:, 0]).astype(np.intp), 0, image.shape[1] - 1)
     v = np.clip(np.rint(pts[:, 1]).astype(np.intp), 0, image.shape[0] - 1)
-    return np.median(image[v, u].astype(np.float64), axis=0)
+    return median(image[v, u].astype(np.float64), axis=0)
 
 
 def _border_crossing(mask: np.ndarray, end_uv: np.ndarray, width: float) -> np.ndarray:
@@ -285,7 +293,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     >>> result = estimate_grasps(scene.image)
     >>> [round(e.cable_angle_deg) for e in result.ends]  # doctest: +SKIP
     """
-    opts = options if options is not None else CableOptions()
+    opts = options if options is not None else _default_options()
     if not isinstance(opts, CableOptions):
         raise ValueError(f"options: must be a CableOptions, got {type(opts).__name__}")
     if (camera is None) != (table_z is None):
@@ -325,10 +333,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     if length < 2.0 * seg.width_px:
         return NoCable(f"the trace is only {length:.0f} px long", "trace", timings)
     plain = trace.widths[~trace.wide]
-    width = float(np.median(plain)) if plain.size else seg.width_px
+    width = float(median(plain)) if plain.size else seg.width_px
     colour = _cable_colour(bgr, trace.centerline)
     step = max(1, int(math.sqrt(bgr.shape[0] * bgr.shape[1] / 4096)))
-    table = np.median(bgr[::step, ::step].reshape(-1, 3), axis=0)  # most of the picture
+    table = median(bgr[::step, ::step].reshape(-1, 3), axis=0)  # most of the picture
     ends = []
     line, widths, wide = trace.centerline, trace.widths, trace.wide
     for side in (0, 1):

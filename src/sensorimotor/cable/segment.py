@@ -13,6 +13,7 @@ light, high light and gradients.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import cv2
@@ -202,7 +203,7 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     """
     step = 2 if values.size > 40000 else 1  # a quarter of the pixels is plenty
     sample = values[::step, ::step] if values.ndim == 2 else values[::step]
-    hist = np.bincount(sample.ravel(), minlength=256).astype(np.float64)
+    hist = _histogram(sample)
     total = hist.sum()
     p = hist / total
     levels = np.arange(256, dtype=np.float64)
@@ -220,6 +221,14 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     mean0 = mu[k] / w0 if w0 > 0 else 0.0
     mean1 = (mu_t - mu[k]) / (1.0 - w0) if w0 < 1 else 0.0
     return float(k), float(sigma_b[k] / sigma_t), float(mean1 - mean0)
+
+
+def _histogram(values: np.ndarray) -> np.ndarray:
+    """The 256-bin histogram of 8-bit values, float64 (OpenCV's: bincount casts to int64)."""
+    if values.ndim == 2 and values.dtype == np.uint8 and values.size:
+        return cv2.calcHist([np.ascontiguousarray(values)], [0], None, [256],
+                            [0, 256]).ravel().astype(np.float64)
+    return np.bincount(values.ravel(), minlength=256).astype(np.float64)
 
 
 def colour_score(image: np.ndarray) -> np.ndarray:
@@ -283,13 +292,20 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     k = max(0, int(0.995 * len(bright)) - 1)  # the 99.5th percentile, by partition
     is_bright = (np.partition(bright, k, axis=0)[k].astype(np.int16)
                  >= np.partition(dark, k, axis=0)[k]) != flip
-    model = np.where(is_bright[None, None, :], opened, closed)
+    model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
-    # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all
+    # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all;
+    # in place where possible (fresh full-size buffers cost page faults)
     flip = (*tuple(0.0 if b else 255.0 for b in is_bright), 0.0)
-    residue = cv2.subtract(cv2.bitwise_xor(image, flip), cv2.bitwise_xor(model, flip))
-    b, g, r = cv2.split(residue)
-    return cv2.max(cv2.max(b, g), r)
+    residue = cv2.bitwise_xor(image, flip)
+    cv2.bitwise_xor(model, flip, dst=model)
+    cv2.subtract(residue, model, dst=residue)
+    # the largest residue over the channels, the channels split into the model's buffer
+    planes = list(model.reshape(3, h, w))
+    cv2.split(residue, planes)
+    cv2.max(planes[0], planes[1], dst=planes[0])
+    cv2.max(planes[0], planes[2], dst=planes[0])
+    return planes[0]
 
 
 def score_image(image: np.ndarray, method: str,
@@ -308,7 +324,8 @@ def score_image(image: np.ndarray, method: str,
         values = background_score(image, opts.background_scale, opts.background_kernel_per_px)
     else:
         raise ValueError(f"method: must be one of {BINARIZE_METHODS}, got {method!r}")
-    return cv2.GaussianBlur(values, (3, 3), 0)  # against sensor noise in low light
+    # against sensor noise in low light (in place: the scores are fresh arrays)
+    return cv2.GaussianBlur(values, (3, 3), 0, dst=values)
 
 
 def binarize(image: np.ndarray, method: str = "otsu",
@@ -340,15 +357,18 @@ def binarize(image: np.ndarray, method: str = "otsu",
     if values is None:
         values = score_image(image, method, opts)
     threshold, eta, gap = otsu_bimodality(values)
-    empty = np.zeros(values.shape, np.uint8)
     if method != "otsu":  # hysteresis: a weaker threshold, above the table's noise
-        below = values[::4, ::4]
-        below = below[below <= threshold]
-        mean0 = float(below.mean()) if below.size else 0.0
+        # the table's class (values up to Otsu's threshold) in every fourth pixel, by
+        # its histogram
+        hist = _histogram(values[::4, ::4])[: int(threshold) + 1]
+        count = float(hist.sum())
+        levels = np.arange(hist.size, dtype=np.float64)
+        mean0 = float(hist @ levels) / count if count else 0.0
+        std0 = math.sqrt(float(hist @ (levels - mean0) ** 2) / count) if count else 0.0
         # the cable's edge lies half way between the two classes' means; Otsu's split
         # of a small bright class from a large dark one sits lower, widening the mask
         threshold = max(threshold, mean0 + 0.5 * gap)
-        floor = float(below.mean() + opts.noise_sigmas * below.std()) if below.size else 0.0
+        floor = mean0 + opts.noise_sigmas * std0 if count else 0.0
         low = max(opts.hysteresis * threshold, floor)
         if low < threshold:
             _, strong = cv2.threshold(values, threshold, 255, cv2.THRESH_BINARY)
@@ -357,6 +377,7 @@ def binarize(image: np.ndarray, method: str = "otsu",
             strong = None
     else:
         strong = None
+    empty = np.zeros(values.shape, np.uint8)
     if gap < opts.min_contrast:
         return empty, f"{method}: no contrast (class means {gap:.1f} grey levels apart)"
     if eta < opts.min_eta:
@@ -369,7 +390,8 @@ def binarize(image: np.ndarray, method: str = "otsu",
     if upper > opts.max_foreground:
         return empty, f"{method}: foreground covers {upper:.0%} of the image"
     if strong is not None:  # weak pixels 128, strong ones 255 (see select_cable)
-        mask = cv2.max(cv2.min(mask, 128), strong)
+        cv2.min(mask, 128, dst=mask)
+        cv2.max(mask, strong, dst=mask)
     return mask, None
 
 
@@ -545,8 +567,8 @@ def segment_cable(image: np.ndarray,
         if refusal is not None:
             reasons.append(refusal)
             continue
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+        cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel, dst=mask)
+        cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel, dst=mask)
         result = select_cable(mask, opts, method, bgr)
         if result and method == "background" and \
                 result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):

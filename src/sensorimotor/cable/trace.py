@@ -33,6 +33,7 @@ __all__ = [
     "arc_length",
     "cross_sections",
     "find_start",
+    "median",
     "point_at_arc_length",
     "project_to_polyline",
     "resample_polyline",
@@ -544,8 +545,40 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     ndarray of shape (N,)
         0 at the first point.
     """
-    seg = np.hypot(*np.diff(points, axis=0).T)
-    return np.concatenate([[0.0], np.cumsum(seg)])
+    d = points[1:] - points[:-1]
+    out = np.empty(len(points))
+    out[0] = 0.0
+    np.cumsum(np.hypot(d[:, 0], d[:, 1]), out=out[1:])
+    return out
+
+
+def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """``np.median`` for the small arrays of the pipeline, without its overhead.
+
+    Sorts and takes the middle element (the mean of the middle two for an even count),
+    exactly as ``np.median`` does; NaN-free input is assumed.
+
+    Parameters
+    ----------
+    values : ndarray of shape (N,) or (N, C)
+    axis : None or 0
+        None: over all values; 0: per column.
+    """
+    n = values.size if axis is None else values.shape[0]
+    if n == 0:
+        return np.median(values, axis=axis)
+    k = n // 2
+    if n <= 64:
+        a = np.sort(values, axis=None if axis is None else 0)
+    else:  # only the middle two in place: O(n)
+        a = np.partition(values, (k - 1, k) if n > 1 else k, axis=None if axis is None else 0)
+    if n % 2:
+        return a[k] if axis is not None else float(a[k])
+    lo, hi = a[k - 1], a[k]
+    if not np.issubdtype(a.dtype, np.floating):  # like np.mean: integers in float64
+        lo, hi = np.float64(lo) if axis is None else lo.astype(np.float64), hi
+    mid = (lo + hi) / 2
+    return mid if axis is not None else float(mid)
 
 
 def point_at_arc_length(points: np.ndarray, s: np.ndarray | float) -> np.ndarray:
@@ -560,11 +593,16 @@ def point_at_arc_length(points: np.ndarray, s: np.ndarray | float) -> np.ndarray
     -------
     ndarray of shape (2,) or (K, 2)
     """
-    cum = arc_length(points)
+    return _at_arc_length(points, arc_length(points), s)
+
+
+def _at_arc_length(points: np.ndarray, cum: np.ndarray, s: np.ndarray | float) -> np.ndarray:
+    """:func:`point_at_arc_length` with the cumulative arc length ``cum`` given."""
     s_arr = np.clip(np.asarray(s, dtype=np.float64), 0.0, cum[-1])
-    u = np.interp(s_arr, cum, points[:, 0])
-    v = np.interp(s_arr, cum, points[:, 1])
-    return np.stack([u, v], axis=-1)
+    out = np.empty((*np.shape(s_arr), 2))
+    out[..., 0] = np.interp(s_arr, cum, points[:, 0])
+    out[..., 1] = np.interp(s_arr, cum, points[:, 1])
+    return out
 
 
 def project_to_polyline(points: np.ndarray, query: np.ndarray) -> tuple[float, float]:
@@ -617,10 +655,10 @@ def resample_polyline(points: np.ndarray, spacing: float,
     lo, hi = max(0.0, lo), min(cum[-1], hi)
     count = max(2, math.floor((hi - lo) / spacing) + 1)
     s = np.linspace(lo, hi, count)
-    samples = point_at_arc_length(points, s)
-    ahead = point_at_arc_length(points, s + spacing)
-    behind = point_at_arc_length(points, s - spacing)
-    t = ahead - behind
+    # the samples, and one spacing ahead and behind (the tangents), in one pass
+    at = _at_arc_length(points, cum, np.concatenate([s, s + spacing, s - spacing]))
+    samples = at[:count]
+    t = at[count:2 * count] - at[2 * count:]
     norm = np.hypot(t[:, 0], t[:, 1])[:, None]
     t = np.divide(t, norm, out=np.zeros_like(t), where=norm > 1e-12)
     return samples, s, t
@@ -649,23 +687,27 @@ def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
         The run's width, pixels (0 where none).
     """
     h, w = mask.shape
+    n = len(points)
     t = np.arange(-half_width, half_width + 1, dtype=np.float64)
-    normals = np.stack([-tangents[:, 1], tangents[:, 0]], axis=1)
-    uv = points[:, None, :] + t[None, :, None] * normals[:, None, :]
-    u = np.floor(uv[..., 0] + 0.5).astype(np.intp)
-    v = np.floor(uv[..., 1] + 0.5).astype(np.intp)
+    # the pixel nearest each sample (floor(x + 0.5)), read from the flat mask; outside
+    # the picture reads as off
+    u = np.floor(points[:, :1] + t[None, :] * -tangents[:, 1:2] + 0.5).astype(np.intp)
+    v = np.floor(points[:, 1:2] + t[None, :] * tangents[:, :1] + 0.5).astype(np.intp)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    vals = np.zeros(u.shape, dtype=bool)
-    vals[inside] = mask[v[inside], u[inside]]
-    dist = np.where(vals, np.abs(t)[None, :], np.inf)
-    nearest = np.argmin(dist, axis=1)
-    has = np.isfinite(dist[np.arange(len(points)), nearest])
-    change = np.diff(vals.astype(np.int8), axis=1, prepend=0) != 0
-    label = np.cumsum(change, axis=1)
-    in_run = vals & (label == label[np.arange(len(points)), nearest][:, None])
-    width = in_run.sum(axis=1).astype(np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        offset = (in_run * t[None, :]).sum(axis=1) / width
-    offset[~has] = np.nan
-    width[~has] = 0.0
+    flat = mask.reshape(-1)
+    vals = flat.take(np.where(inside, v * w + u, 0)) & inside
+    # the run through the on-pixel nearest the point (ties: the negative side, as
+    # argmin takes the first), bounded by the last off-pixel before it and the first
+    # after it
+    size = t.size
+    nearest = np.argmin(np.where(vals, np.abs(t)[None, :], np.inf), axis=1)
+    rows = np.arange(n)
+    has = vals[rows, nearest]
+    idx = np.arange(size)
+    before = np.maximum.accumulate(np.where(vals, -1, idx[None, :]), axis=1)[rows, nearest]
+    after = np.minimum.accumulate(np.where(vals, size, idx[None, :])[:, ::-1],
+                                  axis=1)[:, ::-1][rows, nearest]
+    # the run is [before + 1, after - 1]; t at index i is i - half_width
+    width = np.where(has, after - before - 1, 0).astype(np.float64)
+    offset = np.where(has, 0.5 * (before + after) - half_width, np.nan)
     return offset, width
