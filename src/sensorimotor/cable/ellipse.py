@@ -34,6 +34,7 @@ __all__ = [
     "fit_ellipse",
     "fit_ellipse_direct",
     "fit_line",
+    "principal_direction",
     "spline_tangent",
     "tangent_at",
 ]
@@ -148,23 +149,31 @@ def ellipse_from_conic(coef: np.ndarray) -> Ellipse | None:
     a, b, c, d, e, f = (float(x) for x in coef)
     if b * b - 4.0 * a * c >= 0.0:
         return None
-    q = np.array([[a, b / 2.0], [b / 2.0, c]])
-    try:
-        center = np.linalg.solve(2.0 * q, [-d, -e])
-    except np.linalg.LinAlgError:
+    # the centre solves 2 Q x = -(D, E) with Q = [[A, B/2], [B/2, C]] (closed form: the
+    # discriminant above is -4 det Q < 0, so Q is definite)
+    h = b / 2.0
+    det = a * c - h * h
+    x0, y0 = (-d * c + e * h) / (2.0 * det), (-e * a + d * h) / (2.0 * det)
+    if not (math.isfinite(x0) and math.isfinite(y0)):
         return None
-    f0 = a * center[0] ** 2 + b * center[0] * center[1] + c * center[1] ** 2 \
-        + d * center[0] + e * center[1] + f
-    lam, vec = np.linalg.eigh(q)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sq = -f0 / lam
-    if not np.all(np.isfinite(sq)) or np.any(sq <= 0):
+    f0 = a * x0 * x0 + b * x0 * y0 + c * y0 * y0 + d * x0 + e * y0 + f
+    # Q's eigenvalues and the eigenvector of the one that gives the longer axis
+    mean, half_gap = 0.5 * (a + c), math.hypot(0.5 * (a - c), h)
+    lams = (mean - half_gap, mean + half_gap)
+    if any(lam == 0.0 for lam in lams):
         return None
-    axes = np.sqrt(sq)
-    i = int(np.argmax(axes))
-    major = vec[:, i]
-    return Ellipse(center=center, axes=np.array([axes[i], axes[1 - i]]),
-                   angle=_half_turn(math.atan2(major[1], major[0])))
+    sq = [-f0 / lam for lam in lams]
+    if not all(math.isfinite(x) and x > 0 for x in sq):
+        return None
+    i = 0 if sq[0] >= sq[1] else 1
+    lam = lams[i]
+    # (Q - lam I) v = 0: v = (h, lam - a) or (lam - c, h), the better conditioned
+    v1, v2 = (h, lam - a), (lam - c, h)
+    major = v1 if math.hypot(*v1) >= math.hypot(*v2) else v2
+    angle = 0.0 if major == (0.0, 0.0) else math.atan2(major[1], major[0])
+    return Ellipse(center=np.array([x0, y0]),
+                   axes=np.array([math.sqrt(sq[i]), math.sqrt(sq[1 - i])]),
+                   angle=_half_turn(angle))
 
 
 def _half_turn(angle: float) -> float:
@@ -384,10 +393,21 @@ def fit_line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Total least-squares line: (centroid (2,), unit direction (2,), residuals (N,))."""
     p = np.asarray(points, dtype=np.float64)
     c = p.mean(axis=0)
-    _, _, vt = np.linalg.svd(p - c, full_matrices=False)
-    d = vt[0]
-    n = np.array([-d[1], d[0]])
-    return c, d, (p - c) @ n
+    q = p - c
+    d = principal_direction(q)
+    return c, d, q @ np.array([-d[1], d[0]])
+
+
+def principal_direction(centred: np.ndarray) -> np.ndarray:
+    """The unit direction of largest spread of centred points (N, 2), shape (2,).
+
+    The major eigenvector of the 2x2 scatter matrix in closed form, at angle
+    ``atan2(2 Sxy, Sxx - Syy) / 2`` (the first right singular vector, up to sign).
+    """
+    x, y = centred[:, 0], centred[:, 1]
+    sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
+    th = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    return np.array([math.cos(th), math.sin(th)])
 
 
 def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,

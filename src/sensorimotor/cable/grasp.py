@@ -25,6 +25,7 @@ from sensorimotor.cable.ellipse import (
     TangentOptions,
     _half_turn,
     fit_line,
+    principal_direction,
     tangent_at,
 )
 from sensorimotor.cable.trace import arc_length, cross_sections, median, resample_polyline
@@ -159,6 +160,33 @@ def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
         0.0 if off.size else float(t[-1]))
 
 
+def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares ``n = q2 t^2 + q1 t + q0`` (``np.polyfit(t, n, 2)`` by its normal
+    equations on ``t`` scaled to [-1, 1])."""
+    scale = float(np.max(np.abs(t))) or 1.0
+    x = t / scale
+    x2 = x * x
+    # the normal equations' sums, solved by Cramer's rule
+    s0, s1, s2 = float(x.size), float(x.sum()), float(x2.sum())
+    s3, s4 = float(x2 @ x), float(x2 @ x2)
+    b0, b1, b2 = float(n.sum()), float(x @ n), float(x2 @ n)
+    m = ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0))
+
+    def det3(r0: tuple, r1: tuple, r2: tuple) -> float:
+        return (r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
+                + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]))
+
+    det = det3(*m)
+    if abs(det) < 1e-12 * max(1.0, s4) ** 3:  # fewer than three distinct t
+        a = np.stack([x2, x, np.ones_like(x)], axis=1)
+        q = np.linalg.lstsq(a, n, rcond=None)[0]
+        return float(q[0]) / scale ** 2, float(q[1]) / scale, float(q[2])
+    rhs = (b2, b1, b0)
+    q = [det3(*(tuple(rhs[r] if k == col else m[r][k] for k in range(3)) for r in range(3)))
+         / det for col in range(3)]
+    return q[0] / scale ** 2, q[1] / scale, q[2]
+
+
 def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 outside."""
     h, w = image.shape
@@ -253,20 +281,18 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     centre = half
     # per column, the run through the axis: (lo, hi), or None where it is not plug-like
     # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
-    cols: list[tuple[int, int] | None] = []
-    for j in range(on.shape[1]):
-        col = on[:, j]
-        if not col[centre]:
-            cols.append(None)
-            continue
-        lo = centre
-        while lo > 0 and col[lo - 1]:
-            lo -= 1
-        hi = centre
-        while hi < len(col) - 1 and col[hi + 1]:
-            hi += 1
-        ok = hi - lo + 1 >= 0.6 * width and lo > 0 and hi < len(col) - 1
-        cols.append((lo, hi) if ok else None)
+    # (all columns at once: the last off-pixel before the axis and the first after it)
+    n_across = on.shape[0]
+    idx = np.arange(n_across)[:, None]
+    before = np.maximum.accumulate(np.where(on, -1, idx), axis=0)[centre]
+    after = np.minimum.accumulate(np.where(on, n_across, idx)[::-1], axis=0)[::-1][centre]
+    lo_all, hi_all = before + 1, after - 1
+    plug_like = on[centre] & (hi_all - lo_all + 1 >= 0.6 * width) & (lo_all > 0) \
+        & (hi_all < n_across - 1)
+    cols: list[tuple[int, int] | None] = [
+        (lo, hi) if good else None
+        for lo, hi, good in zip(lo_all.tolist(), hi_all.tolist(), plug_like.tolist(),
+                                strict=True)]
     # the plug: the longest run of plug-like columns that starts within the blurred seam
     # between cable and plug (where their colours mix into the table's), seam included
     seam = max(3, math.ceil(0.75 * width))
@@ -302,7 +328,10 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     far = lateral
     if len(runs) >= 6:  # its middle: near the faces a tilted cut runs off the end
         cut = len(runs) // 5
-        slope = np.polyfit(cols_at[cut:len(runs) - cut], mids[cut:len(runs) - cut], 1)[0]
+        x = cols_at[cut:len(runs) - cut]
+        y = mids[cut:len(runs) - cut]
+        x = x - x.mean()  # least-squares slope
+        slope = float(x @ (y - y.mean())) / float(x @ x)
         mid_at = 0.5 * (cols_at[0] + cols_at[-1])
         far = lateral + float(slope) * (span - mid_at)
     end = tip + span * axis + far * nrm
@@ -422,16 +451,14 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     sel = sel[ok[sel]]
     if behind.size >= 3:
         cb = centres[behind].mean(axis=0)
-        _, _, vt = np.linalg.svd(centres[behind] - cb, full_matrices=False)
-        axis = vt[0]
+        axis = principal_direction(centres[behind] - cb)
         c = centres[sel].mean(axis=0) if sel.size else cb
         if sel.size:  # the connector's samples fix the axis's position across
             nrm = np.array([-axis[1], axis[0]])
             c = cb + median((centres[sel] - cb) @ nrm) * nrm
     elif sel.size >= 3:
         c = centres[sel].mean(axis=0)
-        _, _, vt = np.linalg.svd(centres[sel] - c, full_matrices=False)
-        axis = vt[0]
+        axis = principal_direction(centres[sel] - c)
     else:
         c = centres[int(np.argmax(ok))]
         axis = tan[0].copy()
@@ -464,11 +491,11 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         t = (centres[sel] - c) @ axis
         n = (centres[sel] - c) @ nrm
         if float(np.ptp(t)) > cable_width_px:
-            q = np.polyfit(t, n, 2)
+            q2, q1, q0 = _fit_parabola(t, n)
             t0 = float(t.max())
-            base = c + t0 * axis + float(np.polyval(q, t0)) * nrm
-            d = axis + float(np.polyval(np.polyder(q), t0)) * nrm
-            axis = d / np.linalg.norm(d)
+            base = c + t0 * axis + (q2 * t0 * t0 + q1 * t0 + q0) * nrm
+            d = axis + (2.0 * q2 * t0 + q1) * nrm
+            axis = d / math.hypot(d[0], d[1])
     reach = _march_mask(mask, base, axis, s[-1] + 2.0 * cable_width_px)
     if score is not None:
         reach = _edge_along(score, base, axis, reach)
