@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import cv2
 import numpy as np
 
 from sensorimotor.cable.ellipse import Ellipse, TangentOptions
@@ -36,10 +37,10 @@ from sensorimotor.cable.segment import (
 from sensorimotor.cable.trace import (
     Trace,
     TraceOptions,
+    _at_arc_length,
     arc_length,
     find_start,
     median,
-    point_at_arc_length,
     project_to_polyline,
     trace_cable,
 )
@@ -220,11 +221,22 @@ def _default_options() -> CableOptions:
 
 def _cable_colour(image: np.ndarray, centerline: np.ndarray) -> np.ndarray:
     cum = arc_length(centerline)
-    s = np.linspace(0.25 * cum[-1], 0.75 * cum[-1], 25)
-    pts = point_at_arc_length(centerline, s)
-    u = np.clip(np.rint(pts[:, 0]).astype(np.intp), 0, image.shape[1] - 1)
-    v = np.clip(np.rint(pts[:, 1]).astype(np.intp), 0, image.shape[0] - 1)
+    s = cum[-1] * (0.25 + 0.5 / 24 * np.arange(25))  # 25 samples over the middle half
+    pts = np.rint(_at_arc_length(centerline, cum, s)).astype(np.intp)
+    u = np.minimum(np.maximum(pts[:, 0], 0), image.shape[1] - 1)
+    v = np.minimum(np.maximum(pts[:, 1], 0), image.shape[0] - 1)
     return median(image[v, u].astype(np.float64), axis=0)
+
+
+def _median_colour(image: np.ndarray) -> np.ndarray:
+    """The median BGR colour of an 8-bit image, shape (3,) (by per-channel histograms)."""
+    n = image.shape[0] * image.shape[1]
+    out = np.empty(3)
+    for c in range(3):
+        cum = np.cumsum(cv2.calcHist([image], [c], None, [256], [0, 256]).ravel())
+        lo, hi = np.searchsorted(cum, [(n - 1) // 2 + 1, n // 2 + 1])  # the middle ranks
+        out[c] = 0.5 * (float(lo) + float(hi))
+    return out
 
 
 def _border_crossing(mask: np.ndarray, end_uv: np.ndarray, width: float) -> np.ndarray:
@@ -336,7 +348,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     width = float(median(plain)) if plain.size else seg.width_px
     colour = _cable_colour(bgr, trace.centerline)
     step = max(1, int(math.sqrt(bgr.shape[0] * bgr.shape[1] / 4096)))
-    table = median(bgr[::step, ::step].reshape(-1, 3), axis=0)  # most of the picture
+    table = _median_colour(np.ascontiguousarray(bgr[::step, ::step]))  # most of the picture
     ends = []
     line, widths, wide = trace.centerline, trace.widths, trace.wide
     for side in (0, 1):
