@@ -55,6 +55,10 @@ class ManagerOptions:
     min_separation_m: float = 0.12  # no new trajectory this close to an existing one [m]
     lateral_separation_m: float = 0.05  # ... unless this far beside its flight line: a
     # second view of one dart lies along it (flights, barrel), another dart may lie beside [m]
+    body_ahead_m: float = 0.15  # a left-over detection on the image of a confirmed
+    body_behind_m: float = 0.04  # trajectory's dart - the segment from this far behind to
+    body_halfwidth_m: float = 0.03  # this far ahead of its point along the flight, this
+    # wide - is another part of that dart (flights, barrel) and starts no trajectory [m]
     edge_margin_px: float = 8.0  # a dart this near an image edge may be missed unseen [px]
     past_board_m: float = 0.05  # a trajectory this far behind the board plane is deleted [m]
     coast_min_updates: int = 15  # trajectories with this many updates coast out of view ...
@@ -309,6 +313,7 @@ class TrajectoryManager:
                 if other is not tr:
                     tr.together[other.id] = tr.together.get(other.id, 0) + 1
         self.tracks = self._drop_duplicates(keep)
+        self._claim_bodies(xy, free)
         # unsynchronised cameras: pair with another camera's recent left-over detections
         xy_sp, free_sp = list(xy), list(free)
         for i in range(len(xy)):
@@ -574,6 +579,35 @@ class TrajectoryManager:
                     ok[r, :] = False
                     ok[:, c] = False
         return len(self.tracks) - n0
+
+    def _claim_bodies(self, xy: list[NDArray[np.float64] | None],
+                      free: list[NDArray[np.bool_]]) -> None:
+        """Left-over detections on the image of a confirmed trajectory's dart are no longer
+        free: close up the segmentation finds the flights and the barrel as separate darts,
+        and pairing such parts across the cameras (or with the other dart's) gives ghost
+        points that the 3D test of :meth:`_near_track` cannot tell from a new dart."""
+        opt = self.options
+        for tr in self.tracks:
+            speed = float(np.linalg.norm(tr.x[3:]))
+            if not tr.confirmed or speed <= opt.min_speed:
+                continue
+            ahead = tr.x[3:] / speed
+            ends = np.stack([tr.x[:3] - opt.body_behind_m * ahead,
+                             tr.x[:3] + opt.body_ahead_m * ahead])
+            for i, g in enumerate(self.geom):
+                if xy[i] is None or not free[i].any():
+                    continue
+                pc = ends @ g.R.T + g.t
+                if np.any(pc[:, 2] <= 0.05):
+                    continue
+                a, b = pc[0, :2] / pc[0, 2], pc[1, :2] / pc[1, 2]  # segment, normalised
+                ab = b - a
+                w = xy[i] - a
+                s = np.clip((w @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
+                dist = np.linalg.norm(w - s[:, None] * ab, axis=1)
+                z = float(pc[:, 2].min())
+                lim = opt.body_halfwidth_m / z + self.fopt.pixel_sigma_px * 3 / float(g.f.mean())
+                free[i] &= dist > lim
 
     def _drop_duplicates(self, tracks: list[Track]) -> list[Track]:
         """Of two trajectories of one dart seen twice (e.g. flights and barrel), keep the one
