@@ -222,7 +222,7 @@ def predict_impact(x: NDArray[np.float64], P: NDArray[np.float64], board: Board,
     J = np.array([[*m1, tau * m1[0], tau * m1[1], tau * m1[2]],
                   [*m2, tau * m2[0], tau * m2[1], tau * m2[2]],
                   [nx, ny, nz, tau * nx, tau * ny, tau * nz]])
-    (c11, c12, _), (c21, c22, _), (_, _, t_var) = (J @ P @ J.T).tolist()
+    (c11, c12, _), (c21, c22, _), (_, _, t_var) = J.dot(P).dot(J.T).tolist()
     c12 = 0.5 * (c12 + c21)
     dx, dy, dz = hit[0] - ox, hit[1] - oy, hit[2] - oz
     hb = (e1x * dx + e1y * dy + e1z * dz, e2x * dx + e2y * dy + e2z * dz)

@@ -28,6 +28,7 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dposv as _posv
 
 __all__ = [
     "STANDARD_GRAVITY",
@@ -122,6 +123,7 @@ _U = np.eye(6, k=3)  # ones at (0, 3), (1, 4), (2, 5)
 _QA = np.diag([1.0, 1, 1, 0, 0, 0])
 _QB = _U + _U.T
 _QC = np.diag([0.0, 0, 0, 1, 1, 1])
+_Q_BASIS = np.stack([_QA.ravel(), _QB.ravel(), _QC.ravel()])  # (3, 36)
 
 
 def transition_matrix(dt: float) -> NDArray[np.float64]:
@@ -163,25 +165,31 @@ def predict(x: NDArray[np.float64], P: NDArray[np.float64], dt: float,
     -------
     x, P, F : the predicted mean (6,), covariance (6, 6) and the transition Jacobian (6, 6).
     """
-    p, v = x[:3], x[3:]
     if drag_per_m == 0.0:
-        xn = x + dt * (_U @ x)
+        # ndarray.dot rather than @ in this per-frame code: half the call overhead on
+        # arrays this small (0.45 against 0.98 us for a 6x6 product)
+        F = _I6 + dt * _U
+        xn = F.dot(x)
         xn[:3] += (0.5 * dt * dt) * gravity
         xn[3:] += dt * gravity
-        F = _I6 + dt * _U
-    else:
-        k = drag_per_m
+        Pn = F.dot(P).dot(F.T)
+        if q > 0:  # Q as one product with its three basis matrices (fewer NumPy calls)
+            Pn += np.array((q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt)).dot(
+                _Q_BASIS).reshape(6, 6)
+        return xn, Pn, F
+    p, v = x[:3], x[3:]
+    k = drag_per_m
 
-        def acc(vel):
-            return gravity - k * np.linalg.norm(vel) * vel
+    def acc(vel):
+        return gravity - k * np.linalg.norm(vel) * vel
 
-        vm = v + 0.5 * dt * acc(v)
-        xn = np.concatenate([p + dt * vm, v + dt * acc(vm)])
-        speed = float(np.linalg.norm(vm))
-        A = -k * (speed * np.eye(3) + (np.outer(vm, vm) / speed if speed > 0 else 0.0))
-        F = np.eye(6)
-        F[:3, 3:] = dt * np.eye(3) + 0.5 * dt * dt * A
-        F[3:, 3:] = np.eye(3) + dt * A + 0.5 * dt * dt * (A @ A)
+    vm = v + 0.5 * dt * acc(v)
+    xn = np.concatenate([p + dt * vm, v + dt * acc(vm)])
+    speed = float(np.linalg.norm(vm))
+    A = -k * (speed * np.eye(3) + (np.outer(vm, vm) / speed if speed > 0 else 0.0))
+    F = np.eye(6)
+    F[:3, 3:] = dt * np.eye(3) + 0.5 * dt * dt * A
+    F[3:, 3:] = np.eye(3) + dt * A + 0.5 * dt * dt * (A @ A)
     Pn = F @ P @ F.T
     if q > 0:
         Pn += process_noise(dt, q)
@@ -193,21 +201,34 @@ def update(x: NDArray[np.float64], P: NDArray[np.float64], residual: NDArray[np.
            ) -> Update:
     """The Kalman update with innovation ``residual = z - h(x)`` (m,), rows ``H`` (m, 6) and
     noise ``R`` (m, m), accepted only when the NIS ``y^T S^-1 y`` is at most ``gate``."""
-    PHt = P @ H.T
-    S = H @ PHt + R
-    try:
-        Si = np.linalg.inv(S)
-    except np.linalg.LinAlgError:
-        return Update(x, P, float("inf"), False, residual.shape[0])
-    Siy = Si @ residual
-    nis = float(residual @ Siy)
+    m = residual.shape[0]
+    PHt = P.dot(H.T)
+    S = H.dot(PHt)
+    S += R
+    # LAPACK's Cholesky solve called directly gives S^-1 in 1.9 us where np.linalg.inv
+    # takes 4 (its wrapping dominates at this size); inv remains for a non-SPD S
+    _, Si, info = _posv(S, _identity(m))
+    if info != 0:
+        try:
+            Si = np.linalg.inv(S)
+        except np.linalg.LinAlgError:
+            return Update(x, P, float("inf"), False, m)
+    Siy = Si.dot(residual)
+    nis = float(residual.dot(Siy))
     if not nis <= gate:  # NaN fails too
-        return Update(x, P, nis, False, residual.shape[0])
-    K = PHt @ Si
-    xn = x + PHt @ Siy
-    Pn = P - K @ PHt.T
-    Pn = 0.5 * (Pn + Pn.T)
-    return Update(xn, Pn, nis, True, residual.shape[0])
+        return Update(x, P, nis, False, m)
+    xn = x + PHt.dot(Siy)
+    Pn = P - PHt.dot(Si).dot(PHt.T)
+    Pn += Pn.T  # symmetrise (NumPy buffers the overlapping transpose)
+    Pn *= 0.5
+    return Update(xn, Pn, nis, True, m)
+
+
+@lru_cache(maxsize=16)
+def _identity(m: int) -> NDArray[np.float64]:
+    eye = np.eye(m)
+    eye.setflags(write=False)
+    return eye
 
 
 @dataclass(frozen=True, eq=False)
@@ -314,12 +335,12 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     H = np.zeros((2 * C, 6))
     H[:, :3] = N
     # n . (p - c) and the depth r3 . (p - c) from the cached products with the centres
-    res = st.r12c - m * st.r3c - N @ p
-    z = np.maximum(st.r3 @ p - st.r3c, 1e-3)
+    res = st.r12c - m * st.r3c - N.dot(p)
+    z = np.maximum(st.r3.dot(p) - st.r3c, 1e-3)
     zf = z / st.f
     if body_cov is None:
         return res, H, np.diag((sigma_px * zf) ** 2)
-    R = (N @ body_cov @ N.T) * st.blocks
+    R = N.dot(body_cov).dot(N.T) * st.blocks
     if cap_px is not None:  # rows are in metres at depth z: cap = cap_px z / f
         s = np.sqrt(np.minimum(1.0, (cap_px * zf) ** 2 / np.maximum(R.diagonal(), 1e-30)))
         R *= s
