@@ -465,7 +465,7 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
         dy = ty - ty[k]
         near = dx * dx + dy * dy <= r2
         if dense is not None and steps.size:
-            cand = np.flatnonzero(near & peak & (counts >= 0))
+            cand = (near & peak & (counts >= 0)).nonzero()[0]
             cand = cand[cand != k]  # the best box is no valley to itself
             if cand.size:
                 # the line from the best box to each candidate, sampled at ``steps``
@@ -474,7 +474,7 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
                 py = np.rint(steps * dy[cand]).astype(np.intp) + gy[k]
                 low = dense[py, px].min(axis=0)
                 near[cand[low < options.valley_ratio * np.minimum(orig[cand], best)]] = False
-        tied = np.flatnonzero(near & (counts == best))
+        tied = (near & (counts == best)).nonzero()[0]
         out_uv.append((tx[tied].sum() / tied.size + half, ty[tied].sum() / tied.size + half))
         out_n.append(best)
         counts[near] = -1
