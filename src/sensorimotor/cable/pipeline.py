@@ -386,6 +386,8 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         grasp_uv, tangent, clean = got
         angle = undirected_angle_deg(tangent.direction)
         closing = angle + 90.0 if angle <= 0.0 else angle - 90.0
+        if closing <= -90.0:  # a tiny positive angle: -90 after rounding, which is +90
+            closing += 180.0
         truncated = cut
         confidence = clean * math.exp(-tangent.residual_px) * (0.5 if truncated else 1.0)
         pose = None

@@ -285,6 +285,24 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             if sec is not None and sec[1] >= 0.6 * width:
                 found = (qx, qy, ex, ey, sec[0], sec[1])
                 break
+        if found is not None and found[5] > wide_thr and not in_crossing \
+                and override is None and len(turns) >= 2:
+            # a wide run in a tight bend may be the cable cut at a slant, not a crossing:
+            # where a window turned further the way the trace has been bending reads a
+            # run as wide as the cable, that is the way on
+            bend = sum(turns[-3:]) / len(turns[-3:])
+            if abs(bend) > 0.25 * max_turn:
+                sgn = 1.0 if bend > 0 else -1.0
+                for ang, frac in ((0.5, 1.0), (1.0, 1.0), (1.0, 0.5), (1.5, 0.5)):
+                    c, s = math.cos(sgn * ang * max_turn), math.sin(sgn * ang * max_turn)
+                    ex, ey = c * dx - s * dy, s * dx + c * dy
+                    qx, qy = x + step * frac * ex, y + step * frac * ey
+                    if not m.inside(qx, qy):
+                        continue
+                    sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
+                    if sec is not None and 0.6 * width <= sec[1] <= 1.4 * width + 1.0:
+                        found = (qx, qy, ex, ey, sec[0], sec[1])
+                        break
         if leaves:
             t_exit = _border_exit(m, x, y, dx, dy)
             run = _march(m, x, y, dx, dy, t_exit + 1.0)

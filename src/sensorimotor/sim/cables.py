@@ -249,6 +249,13 @@ def _table(rng: np.random.Generator, w: int, h: int) -> tuple[np.ndarray, np.nda
     return img, base
 
 
+#: How far OpenCV's anti-aliased polygon fill covers beyond the outline, pixels: the area
+#: of filled rectangles exceeds the true area by 0.63 to 0.77 px per unit of perimeter
+#: (0 to 90 degrees; 0.69 on average). The flat end faces are drawn this far inwards so
+#: that the visible tips, like the truth, lie on the centerline's ends.
+AA_GROWTH_PX = 0.7
+
+
 def _draw_tube(img: np.ndarray, mask: np.ndarray, pts: np.ndarray, width: float,
                colour: np.ndarray) -> None:
     """A shaded tube with flat ends along ``pts`` (N, 2), 1 px apart."""
@@ -262,11 +269,15 @@ def _draw_tube(img: np.ndarray, mask: np.ndarray, pts: np.ndarray, width: float,
             cv2.polylines(img, [inner], False, col.tolist(), round(wd), cv2.LINE_AA, 4)
             if frac == 1.0:
                 cv2.polylines(mask, [inner], False, 255, round(wd), cv2.LINE_8, 4)
-        for seg in (pts[: cut + 2], pts[n - cut - 2:]):
+        for k, seg in enumerate((pts[: cut + 2], pts[n - cut - 2:])):
             t = seg[-1] - seg[0]
             t = t / max(np.linalg.norm(t), 1e-9)
             nrm = np.array([-t[1], t[0]]) * wd / 2
-            quad = np.array([seg[0] + nrm, seg[-1] + nrm, seg[-1] - nrm, seg[0] - nrm])
+            # the flat end face (seg[0] of the first piece, seg[-1] of the last) drawn
+            # AA_GROWTH_PX inwards, so that the drawn tip lies on the true end
+            a = seg[0] + (AA_GROWTH_PX * t if k == 0 else 0.0)
+            b = seg[-1] - (AA_GROWTH_PX * t if k == 1 else 0.0)
+            quad = np.array([a + nrm, b + nrm, b - nrm, a - nrm])
             q16 = np.round(quad * 16).astype(np.int32)
             cv2.fillConvexPoly(img, q16, col.tolist(), cv2.LINE_AA, 4)
             if frac == 1.0:
@@ -277,12 +288,13 @@ def _plug(img: np.ndarray, mask: np.ndarray, tip: np.ndarray, inward: np.ndarray
           length: float, width: float, colour: np.ndarray) -> np.ndarray:
     nrm = np.array([-inward[1], inward[0]]) * width / 2
     back = tip + inward * length
-    quad = np.array([tip + nrm, back + nrm, back - nrm, tip - nrm])
+    face = tip + AA_GROWTH_PX * inward  # the drawn tip on the true one (AA_GROWTH_PX)
+    quad = np.array([face + nrm, back + nrm, back - nrm, face - nrm])
     q16 = np.round(quad * 16).astype(np.int32)
     cv2.fillConvexPoly(img, q16, colour.tolist(), cv2.LINE_AA, 4)
     cv2.fillConvexPoly(mask, q16, 255, cv2.LINE_8, 4)
-    ridge = np.round(np.array([tip + 0.3 * nrm, back + 0.3 * nrm, back - 0.1 * nrm,
-                               tip - 0.1 * nrm]) * 16).astype(np.int32)
+    ridge = np.round(np.array([face + 0.3 * nrm, back + 0.3 * nrm, back - 0.1 * nrm,
+                               face - 0.1 * nrm]) * 16).astype(np.int32)
     cv2.fillConvexPoly(img, ridge, np.minimum(colour + 35, 255).tolist(), cv2.LINE_AA, 4)
     return tip + inward * length / 2
 
