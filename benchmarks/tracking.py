@@ -97,8 +97,10 @@ class _Recorder:
 
 def _run_analytic(seq, obs, k_cams: int, method: str, orientation: bool, primary_only: bool):
     rig = _subset(seq.scene.rig, k_cams)
+    iv = method == "planes, instrumental"  # rows through the predicted bearing
     m = TrajectoryManager(rig, seq.scene.board, kalman.FilterOptions(),
-                          ManagerOptions(method=method, orientation=orientation))
+                          ManagerOptions(method="planes" if iv else method,
+                                         orientation=orientation, instrumental_planes=iv))
     rec = _Recorder(seq, primary_only)
     for f, row in enumerate(obs):
         times = seq.times[f, :k_cams]
@@ -236,7 +238,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
         variants = [("planes", 2, False)]
         if name == "friendly":
             variants = [(m, 2, False) for m in ("triangulate", "planes", "pinhole")] + \
-                [(m, k, False) for m in ("planes", "pinhole") for k in (1, 3)]
+                [(m, k, False) for m in ("planes", "pinhole") for k in (1, 3)] + \
+                [("planes, instrumental", 1, False)]
         if name == "wobbling":
             variants = [("planes", 2, False), ("planes", 2, True), ("pinhole", 2, True)]
         for method, k, orient in variants:

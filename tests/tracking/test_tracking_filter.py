@@ -470,3 +470,44 @@ def test_manager_starts_no_ghost_from_a_second_view_of_a_dart_body():
         assert (spawned == 0) if claim else (spawned >= 1)  # without the rule: a ghost
         conf = [tr for tr in res.tracks if tr.confirmed]
         assert min(np.linalg.norm(tr.x[:3] - pa[-1]) for tr in conf) < 0.01
+
+
+def test_instrumental_plane_rows_equal_the_pinhole_update_scaled_by_depth():
+    rng = np.random.default_rng(16)
+    rig = sd.dart_rig(2, rng)
+    geom = list(kf.camera_geometry(rig))
+    x = np.array([0.05, 0.1, 1.8, 0.2, 1.0, -6.0])
+    truth = x[:3] + np.array([0.01, -0.02, 0.2])  # the measured point: off the prediction
+    xy = np.array([rig.cameras[c].normalize(rig.project(c, truth[None]))[0] for c in range(2)])
+    res_m, H_m, _ = kf.plane_rows(geom, xy, x, 0.5)
+    res_i, H_i, _ = kf.plane_rows(geom, xy, x, 0.5, instrumental=True)
+    np.testing.assert_allclose(res_i, res_m)  # the same measured constraint ...
+    upx = xy * np.array([g.f for g in geom]) + np.array([g.c for g in geom])
+    res_p, H_p, _ = kf.pinhole_rows(geom, upx, x, 0.5)
+    z = np.repeat([(g.R @ x[:3] + g.t)[2] for g in geom], 2)
+    f = np.concatenate([g.f for g in geom])
+    np.testing.assert_allclose(H_i, H_p * (z / f)[:, None], atol=1e-12)  # ... EKF rows
+    np.testing.assert_allclose(res_i, res_p * z / f, atol=1e-12)
+    assert np.abs(H_m - H_i).max() > 1e-3  # the measured rows differ: the biased estimator
+
+
+def test_one_camera_manager_tracks_with_instrumental_plane_rows():
+    """One camera alone: plane rows from the measured bearing drift in depth (the
+    pseudo-linear estimator's bias); from the predicted bearing the hit converges."""
+    rng = np.random.default_rng(17)
+    seq = sd.simulate_throws(rng, n_cameras=1, n_darts=1, render=False)
+    obs = sd.analytic_observations(rng, seq, outlier_probability=0.0, point_sigma_m=0.004)
+    errs = {}
+    for inst in (False, True):
+        m = TrajectoryManager(seq.scene.rig, seq.scene.board, kf.FilterOptions(),
+                              ManagerOptions(instrumental_planes=inst))
+        last = None
+        for f, row in enumerate(obs):
+            if not np.isfinite(seq.times[f, 0]):
+                continue
+            res = m.step(float(seq.times[f, 0]), row[:1])
+            if res.primary is not None and seq.times[f, 0] < seq.darts[0].t_impact:
+                last = res.primary.impact.hit_board
+        errs[inst] = np.linalg.norm(last - seq.darts[0].hit_board)
+    assert errs[True] < 0.03
+    assert errs[False] > 2 * errs[True]

@@ -312,7 +312,8 @@ def body_covariance(x: NDArray[np.float64], options: FilterOptions) -> NDArray[n
 
 def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[np.float64],
                sigma_px: float, body_cov: NDArray[np.float64] | None = None,
-               cap_px: float | None = None) -> tuple[Array, Array, Array]:
+               cap_px: float | None = None, *, instrumental: bool = False
+               ) -> tuple[Array, Array, Array]:
     """Two plane rows per camera from undistorted normalised measurements ``xy`` (C, 2).
 
     Camera ``i`` with world-to-camera rotation rows ``r1, r2, r3`` and centre ``c`` measures
@@ -323,6 +324,14 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     limited to ``cap_px`` pixels in the image (near a camera a few centimetres would
     otherwise open the gates to anything in view).
 
+    Rows built from the measured bearing make this the pseudo-linear estimator of
+    bearings-only tracking, which is biased because the rows and the noise are correlated
+    (Aidala and Nardone, IEEE TAES 1982). With two or more cameras triangulation dominates
+    and the bias does not show; one camera alone must infer the depth over many frames
+    and its estimate drifts (bench tracking: 11 % of throws tracked). ``instrumental=True``
+    builds the rows from the predicted bearing instead (the instrumental-variable fix, the
+    same residual): then the update equals the pinhole EKF's, scaled by the depth.
+
     Returns
     -------
     residual (2C,), H (2C, 6), R (2C, 2C)
@@ -330,13 +339,16 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     C = len(cams)
     st = _stack(cams)
     m = np.asarray(xy, dtype=np.float64).reshape(2 * C)
-    N = st.r12 - m[:, None] * st.r3  # (2C, 3): rows n
     p = x[:3]
+    # the bearing numerators r1 . (p - c), r2 . (p - c) and the depth r3 . (p - c), from the
+    # cached products with the centres; the residual is n . (c - p) = z (x_n - X / Z)
+    num = st.r12.dot(p) - st.r12c
+    depth = st.r3.dot(p) - st.r3c
+    res = m * depth - num
+    z = np.maximum(depth, 1e-3)
+    N = st.r12 - (num / z if instrumental else m)[:, None] * st.r3  # (2C, 3): rows n
     H = np.zeros((2 * C, 6))
     H[:, :3] = N
-    # n . (p - c) and the depth r3 . (p - c) from the cached products with the centres
-    res = st.r12c - m * st.r3c - N.dot(p)
-    z = np.maximum(st.r3.dot(p) - st.r3c, 1e-3)
     zf = z / st.f
     if body_cov is None:
         return res, H, np.diag((sigma_px * zf) ** 2)

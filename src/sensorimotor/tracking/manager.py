@@ -40,6 +40,8 @@ class ManagerOptions:
     """Options of the trajectory layer."""
 
     method: str = "planes"  # measurement model: "triangulate", "planes" or "pinhole"
+    instrumental_planes: bool = False  # plane rows through the predicted bearing, not the
+    # measured one: unbiased with a single camera (see kalman.plane_rows)
     confirm_hits: int = 3  # M: updates needed ...
     confirm_window: int = 4  # N: ... within this many frames to confirm a trajectory
     max_misses: int = 6  # a confirmed trajectory is deleted after this many misses in a row
@@ -520,7 +522,8 @@ class TrajectoryManager:
                 return False
             res, H, R = kalman.point_rows(point, cov, tr.x)
         elif method == "planes":
-            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma, sm, self.fopt.body_cap_px)
+            res, H, R = kalman.plane_rows(G, meas, tr.x, sigma, sm, self.fopt.body_cap_px,
+                                          instrumental=self.options.instrumental_planes)
         else:
             upx = np.array([m * g.f + g.c for g, m in zip(G, meas, strict=True)])
             res, H, R = kalman.pinhole_rows(G, upx, tr.x, sigma, sm, self.fopt.body_cap_px)
