@@ -105,3 +105,21 @@ def test_plug_beyond_the_mask_ends_on_its_own_midline_not_the_tilted_cable_axis(
     assert abs(plug.end_uv[1] - 239.5) <= 1.0  # across: on the plug's midline
     assert abs(plug.connector_uv[1] - 239.5) <= 1.0
 
+
+
+@pytest.mark.parametrize("min_plug_contrast", [0.12, 0.0])
+def test_faint_grain_beyond_a_bare_tip_is_no_plug(min_plug_contrast):
+    from sensorimotor.cable.grasp import GraspOptions, _plug_beyond
+
+    # a bright cable (contrast 115) ends at u = 420.5; beyond it a patch the size of a
+    # plug but only 12 grey levels off the table, like a wooden table's grain
+    image = np.full((480, 640, 3), (120, 130, 140), np.uint8)
+    cv2.rectangle(image, (421, 231), (444, 248), (108, 118, 128), thickness=cv2.FILLED)
+    plug = _plug_beyond(image, np.array([420.5, 239.5]), np.array([1.0, 0.0]), 8.0,
+                        GraspOptions(min_plug_contrast=min_plug_contrast),
+                        np.array([235.0, 245.0, 255.0]))
+    if min_plug_contrast > 0:
+        assert plug is None
+    else:  # without the contrast bound the grain passes the low threshold (the test's
+        # own check that the patch is plug-like in every other respect)
+        assert plug is not None

@@ -60,12 +60,16 @@ class GraspOptions:
     min_connector_px: float = 4.0  # shortest connector, pixels (and never shorter than
     # the cable is wide)
     max_connector_px: float = 60.0  # longest connector, pixels
+    min_plug_contrast: float = 0.12  # a plug beyond the mask must differ from the table
+    # by at least this share of the cable's own contrast (0..1; simulated plugs show 0.16
+    # and more, a wooden table's grain beyond a bare tip 0.04 to 0.10)
 
     def __post_init__(self) -> None:
         for name in ("grasp_distance_px", "fit_radius_px", "curved_fit_radius_px",
                      "sample_spacing_px",
                      "connector_search_px", "connector_width_factor",
-                     "connector_color_distance", "min_connector_px", "max_connector_px"):
+                     "connector_color_distance", "min_connector_px", "max_connector_px",
+                     "min_plug_contrast"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite non-negative number, got {value!r}")
@@ -269,6 +273,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     dist = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2])  # (across, along)
     noise = float(median(np.abs(dist[:3]))) + 1.0
     level = 0.25 * opts.connector_color_distance
+    contrast = 0.0
     if cable_color is not None:  # in dim light every contrast shrinks alike
         contrast = float(np.max(np.abs(np.asarray(cable_color, dtype=np.float32) - table)))
         level = min(level, 0.4 * contrast)
@@ -312,6 +317,10 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # low threshold above widens a blurred plug by a pixel or two)
     profile = dist[centre]
     plateau = float(median(profile[best - len(runs):best]))
+    # a plug stands out from the table like a cable does; the grain of a wooden table
+    # beyond a bare tip passes the low threshold above but stays faint beside the cable
+    if plateau < opts.min_plug_contrast * contrast:
+        return None
     j = best - 1
     while j + 1 < len(profile) and profile[j + 1] >= 0.5 * plateau:
         j += 1
