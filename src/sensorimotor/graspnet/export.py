@@ -4,26 +4,187 @@ The exported graph takes ``input`` of shape (N, C, S, S) float32 (N dynamic, S f
 export) and returns ``maps`` of shape (N, 4, S, S). The network configuration and the
 input size travel in the ONNX metadata (``graspnet_config``, ``input_size``), so
 :mod:`sensorimotor.graspnet.infer` needs nothing else.
+
+Export-time optimization (:func:`fuse_tail`, on by default): the network's last two
+layers, the k x k convolution ``conv6`` and the 2x2 ``head`` on its replicate-padded
+output, are linear with nothing between them, so they compose into one (k+1) x (k+1)
+convolution with 4 output channels (0.32 instead of 1.05 GMAC at 224 x 224 for k = 9).
+ONNX Runtime's blocked (NCHWc) CPU kernels pad output channels to a block of 8 or 16,
+which would eat the gain on 4 channels, so the composed convolution runs as a stride-2
+convolution whose 16 output channels are the four 2x2 output phases, then a pixel
+shuffle (0.39 GMAC). The replicate padding is honoured exactly by recomputing the last
+two rows and columns with the original layers. The fused network equals the original up
+to float rounding (checked at every export).
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
+from torch import nn
 
 from sensorimotor.graspnet.checkpoint import load_model
 from sensorimotor.graspnet.model import GraspNet
 
-__all__ = ["export_model", "export_onnx", "quantize_int8"]
+__all__ = ["FusedTail", "export_model", "export_onnx", "fuse_tail", "quantize_int8"]
+
+# Largest |fused - original| accepted at export, relative to 1 + max |original output|.
+_FUSION_TOLERANCE = 1e-4
+
+
+class FusedTail(nn.Module):
+    """``head(pad_replicate(conv(z), bottom=1, right=1))`` as one exact, cheaper module.
+
+    Parameters
+    ----------
+    conv : nn.Conv2d
+        k x k convolution (k odd, stride 1, zero padding k // 2), C -> C' channels.
+    head : nn.Conv2d
+        2 x 2 convolution (stride 1, no padding), C' -> P channels, applied to ``conv``'s
+        output padded by one replicated row and column at the bottom and right.
+
+    Notes
+    -----
+    ``forward(z)`` takes z of shape (N, C, H, W), H, W >= 3, and returns (N, P, H, W).
+    Away from the last row and column the two layers are one (k+1) x (k+1) convolution
+    with zero padding, kernel ``Wc[p, c] = sum_o sum_(a,b) head[p, o, a, b] conv[o, c]``
+    shifted by (a, b) (the full correlation composition), bias ``head_b + sum head *
+    conv_b``. It runs as a stride-2 convolution with a (k+2) x (k+2) kernel and 4 P output
+    channels, one per output phase (row parity, column parity), followed by a pixel
+    shuffle: P C (k+2)^2 multiply-adds per output pixel instead of C' C k^2 + 4 P C'
+    (7,744 instead of 20,992 for the paper's k = 9, C = C' = 16, P = 4), on channel
+    counts that suit blocked CPU kernels.
+    With symmetric padding k // 2 that convolution covers the first 2 floor((H - 1) / 2)
+    rows (and likewise columns); the remaining one or two last rows and columns, where
+    the replicate padding matters, are computed by ``conv`` on thin strips of z and then
+    ``head`` on the replicate-padded strips, as the original network does.
+    """
+
+    def __init__(self, conv: nn.Conv2d, head: nn.Conv2d) -> None:
+        super().__init__()
+        k = conv.kernel_size[0]
+        if (conv.kernel_size != (k, k) or k % 2 == 0 or conv.stride != (1, 1)
+                or conv.padding != (k // 2, k // 2) or conv.dilation != (1, 1)
+                or conv.groups != 1 or conv.padding_mode != "zeros"):
+            raise ValueError(f"conv must be an odd square stride-1 'same' convolution, "
+                             f"got {conv}")
+        if (head.kernel_size != (2, 2) or head.stride != (1, 1) or head.padding != (0, 0)
+                or head.dilation != (1, 1) or head.groups != 1
+                or head.in_channels != conv.out_channels):
+            raise ValueError(f"head must be a 2x2 stride-1 convolution without padding on "
+                             f"conv's {conv.out_channels} channels, got {head}")
+        self.radius = k // 2
+        w6, wh = conv.weight.detach().double(), head.weight.detach().double()
+        b6 = (conv.bias.detach().double() if conv.bias is not None
+              else torch.zeros(conv.out_channels, dtype=torch.float64))
+        bh = (head.bias.detach().double() if head.bias is not None
+              else torch.zeros(head.out_channels, dtype=torch.float64))
+        p, c = wh.shape[0], w6.shape[1]
+        composed = torch.zeros(p, c, k + 1, k + 1, dtype=torch.float64)
+        for a in range(2):
+            for b in range(2):
+                composed[:, :, a:a + k, b:b + k] += torch.einsum("po,ocuv->pcuv",
+                                                                 wh[:, :, a, b], w6)
+        phases = torch.zeros(p, 2, 2, c, k + 2, k + 2, dtype=torch.float64)
+        for a in range(2):  # output (2m + a, 2n + b) = phase (a, b) at (m, n)
+            for b in range(2):
+                phases[:, a, b, :, a:a + k + 1, b:b + k + 1] = composed
+        bias = bh + torch.einsum("poab,o->p", wh, b6)
+        dtype = conv.weight.dtype
+        self.register_buffer("phase_weight", phases.reshape(4 * p, c, k + 2, k + 2).to(dtype))
+        self.register_buffer("phase_bias", bias.repeat_interleave(4).to(dtype))
+        self.register_buffer("conv_weight", conv.weight.detach().clone())
+        self.register_buffer("conv_bias", b6.to(dtype))
+        self.register_buffer("head_weight", head.weight.detach().clone())
+        self.register_buffer("head_bias", bh.to(dtype))
+
+    def _edge(self, z: torch.Tensor, rows: int, cols: int) -> torch.Tensor:
+        """The original two layers on the last ``rows`` rows (all columns) if ``rows``,
+        else on the last ``cols`` columns (all rows): z's strip with the zeros the
+        convolution's padding would read, ``conv`` without padding, then ``head``."""
+        r = self.radius
+        if rows:
+            strip = z[..., max(z.shape[-2] - rows - r, 0):, :]
+            need = rows + r - strip.shape[-2]  # rows above z the padding supplies
+            strip = F.pad(strip, (r, r, need, r))
+        else:
+            strip = z[..., :, max(z.shape[-1] - cols - r, 0):]
+            need = cols + r - strip.shape[-1]
+            strip = F.pad(strip, (need, r, r, r))
+        y = F.conv2d(strip, self.conv_weight, self.conv_bias)
+        return F.conv2d(F.pad(y, (0, 1, 0, 1), mode="replicate"), self.head_weight,
+                        self.head_bias)
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        height, width = z.shape[-2], z.shape[-1]
+        if height < 3 or width < 3:
+            raise ValueError(f"z must be at least 3x3, got {tuple(z.shape)}")
+        inner = F.pixel_shuffle(F.conv2d(z, self.phase_weight, self.phase_bias, stride=2,
+                                         padding=self.radius), 2)
+        rows, cols = height - inner.shape[-2], width - inner.shape[-1]  # 1 or 2 each
+        right = self._edge(z, 0, cols)[..., : height - rows, :]
+        return torch.cat([torch.cat([inner, right], dim=-1), self._edge(z, rows, 0)],
+                         dim=-2)
+
+
+class _DropReplicatePad(nn.Module):
+    """Stands in for ``GraspNet.head``, which receives ``conv6``'s output padded by one
+    replicated row and column (``conv6`` itself replaced by the identity): undoes that
+    padding and runs the fused tail."""
+
+    def __init__(self, tail: FusedTail) -> None:
+        super().__init__()
+        self.tail = tail
+
+    def forward(self, padded: torch.Tensor) -> torch.Tensor:
+        return self.tail(padded[..., :-1, :-1])
+
+
+def fuse_tail(model: GraspNet) -> GraspNet:
+    """A copy of ``model`` (eval mode) whose ``conv6`` and ``head`` run as one
+    :class:`FusedTail`; same outputs up to float rounding, about a third of the work of
+    those two layers.
+
+    The copy keeps :meth:`GraspNet.forward` (so input padding, normalization and cropping
+    stay the model's own): its ``conv6`` becomes the identity and its ``head`` takes the
+    replicate-padded input of the old ``conv6`` and drops the padding again (one cheap
+    slice). Building the fusion in PyTorch rather than by surgery on the exported ONNX
+    graph keeps it independent of the exporter's node names and lets
+    :func:`export_model` check it against the original before writing anything.
+    """
+    fused = copy.deepcopy(model).eval()
+    fused.head = _DropReplicatePad(FusedTail(model.conv6, model.head))
+    fused.conv6 = nn.Identity()
+    return fused
+
+
+def _check_fusion(model: GraspNet, fused: GraspNet, size_px: int) -> float:
+    """Largest |fused - model| on a seeded random input; RuntimeError if not rounding."""
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(2, model.config.in_channels, size_px, size_px, generator=gen)
+    with torch.no_grad():
+        ref, got = model(x), fused(x)
+    error = float((got - ref).abs().max())
+    if not error <= _FUSION_TOLERANCE * (1.0 + float(ref.abs().max())):
+        raise RuntimeError(f"fused tail differs from the network by {error:.3g}; export "
+                           "with fuse=False and report this")
+    return error
 
 
 def export_model(model: GraspNet, out: Path, *, size_px: int = 224,
-                 metadata: dict | None = None) -> Path:
-    """Write ``model`` as ONNX (opset 17) to ``out``; return the path."""
+                 metadata: dict | None = None, fuse: bool = True) -> Path:
+    """Write ``model`` as ONNX (opset 17) to ``out``; return the path.
+
+    With ``fuse`` (default) the last two layers are exported as one :class:`FusedTail`
+    (see :func:`fuse_tail`), checked against the unfused model on a random input first;
+    the metadata key ``fused_tail`` records it.
+    """
     import onnx
 
     if size_px < 4 or size_px % 4:
@@ -31,17 +192,22 @@ def export_model(model: GraspNet, out: Path, *, size_px: int = 224,
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     model = model.eval()
+    net = model
+    if fuse:
+        net = fuse_tail(model)
+        _check_fusion(model, net, size_px)
     x = torch.zeros(1, model.config.in_channels, size_px, size_px)
     tmp = out.with_suffix(".tmp.onnx")
     with warnings.catch_warnings():  # the TorchScript exporter's notes on constant folding
         warnings.simplefilter("ignore")
-        torch.onnx.export(model, (x,), str(tmp), input_names=["input"],
+        torch.onnx.export(net, (x,), str(tmp), input_names=["input"],
                           output_names=["maps"],
                           dynamic_axes={"input": {0: "batch"}, "maps": {0: "batch"}},
                           opset_version=17, dynamo=False)
     proto = onnx.load(str(tmp))
     meta = {"graspnet_config": json.dumps(model.config.to_dict()),
-            "input_size": str(size_px), **{k: json.dumps(v) for k, v in
+            "input_size": str(size_px), "fused_tail": json.dumps(bool(fuse)),
+            **{k: json.dumps(v) for k, v in
                                            (metadata or {}).items()}}
     for key, value in meta.items():
         entry = proto.metadata_props.add()

@@ -1,0 +1,138 @@
+"""The export-time fusion of the last two layers (conv6 + replicate-padded 2x2 head)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("onnx")
+
+import torch.nn.functional as F  # noqa: E402
+from torch import nn  # noqa: E402
+
+from sensorimotor.graspnet.config import GRCONVNET16, GraspNetConfig  # noqa: E402
+from sensorimotor.graspnet.export import FusedTail, export_model, fuse_tail  # noqa: E402
+from sensorimotor.graspnet.model import GraspNet  # noqa: E402
+
+SMALL = GraspNetConfig(channels=4, residual_blocks=1, first_kernel=9)
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def _tail(conv: nn.Conv2d, head: nn.Conv2d, z: torch.Tensor) -> torch.Tensor:
+    """What GraspNet.forward does after its last normalization."""
+    return head(F.pad(conv(z), (0, 1, 0, 1), mode="replicate"))
+
+
+def _randomized(model: GraspNet, seed: int) -> GraspNet:
+    """Random weights and, for batch norm, non-trivial running statistics."""
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.copy_(torch.randn(p.shape, generator=gen) * 0.3)
+        for m in model.modules():
+            if isinstance(m, nn.BatchNorm2d):
+                m.running_mean.copy_(torch.randn(m.num_features, generator=gen))
+                m.running_var.copy_(torch.rand(m.num_features, generator=gen) + 0.5)
+    return model.eval()
+
+
+@pytest.mark.parametrize("kernel", [1, 3, 5, 9])
+@pytest.mark.parametrize("size", [(3, 3), (4, 7), (9, 10), (16, 13), (3, 21)])
+def test_fused_tail_equals_the_two_layers_everywhere(kernel, size):
+    torch.manual_seed(kernel)
+    conv, head = nn.Conv2d(5, 6, kernel, padding=kernel // 2), nn.Conv2d(6, 4, 2)
+    fused = FusedTail(conv, head)
+    z = torch.randn(2, 5, *size)
+    with torch.no_grad():
+        ref, got = _tail(conv, head, z), fused(z)
+    assert got.shape == ref.shape == (2, 4, *size)
+    scale = float(ref.abs().max())
+    # the whole map, and the last row and column (where the replicate padding acts) alone
+    assert float((got - ref).abs().max()) < 1e-5 * scale
+    assert float((got - ref)[..., -1, :].abs().max()) < 1e-5 * scale
+    assert float((got - ref)[..., :, -1].abs().max()) < 1e-5 * scale
+
+
+def test_the_border_rows_need_their_own_treatment():
+    """The plain composition (one (k+1)^2 convolution with zero padding) is wrong on the
+    last row and column and right elsewhere, so the border checks above can fail."""
+    torch.manual_seed(0)
+    conv, head = nn.Conv2d(3, 3, 5, padding=2), nn.Conv2d(3, 4, 2)
+    fused = FusedTail(conv, head)
+    z = torch.randn(1, 3, 12, 12)
+    composed = fused.phase_weight.reshape(4, 2, 2, 3, 7, 7)[:, 0, 0, :, :6, :6]
+    bias = fused.phase_bias[::4]
+    with torch.no_grad():
+        plain = F.conv2d(F.pad(z, (2, 3, 2, 3)), composed, bias)
+        ref = _tail(conv, head, z)
+    np.testing.assert_allclose(plain[..., :-1, :-1], ref[..., :-1, :-1], atol=1e-5)
+    assert float((plain - ref)[..., -1, :].abs().max()) > 1e-2
+    assert float((plain - ref)[..., :, -1].abs().max()) > 1e-2
+
+
+@pytest.mark.parametrize("config", [SMALL, replace(SMALL, first_kernel=5),
+                                    replace(GRCONVNET16, channels=4, residual_blocks=1),
+                                    replace(SMALL, inputs="depth", fpn=False)])
+@pytest.mark.parametrize("size", [(32, 32), (37, 50), (17, 23)])
+def test_fused_network_equals_the_network(config, size):
+    model = _randomized(GraspNet(config), seed=len(size) + config.first_kernel)
+    fused = fuse_tail(model)
+    x = torch.randn(2, config.in_channels, *size, generator=torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        ref, got = model(x), fused(x)
+    assert got.shape == ref.shape
+    assert float((got - ref).abs().max()) < 1e-5 * (1 + float(ref.abs().max()))
+    assert isinstance(model.conv6, nn.Conv2d)  # the original is left alone
+
+
+def test_fused_onnx_equals_pytorch_and_the_unfused_onnx(tmp_path):
+    from sensorimotor.graspnet.infer import GraspDetector
+
+    model = _randomized(GraspNet(SMALL), seed=7)
+    fused = GraspDetector(export_model(model, tmp_path / "fused.onnx", size_px=48), threads=1)
+    plain = GraspDetector(export_model(model, tmp_path / "plain.onnx", size_px=48,
+                                       fuse=False), threads=1)
+    meta = fused.session.get_modelmeta().custom_metadata_map
+    assert meta["fused_tail"] == "true"
+    assert plain.session.get_modelmeta().custom_metadata_map["fused_tail"] == "false"
+    ops = {n.op_type for n in __import__("onnx").load(str(fused.path)).graph.node}
+    assert "DepthToSpace" in ops  # the phase convolution is what got exported
+    rng = np.random.default_rng(0)
+    ramp = np.broadcast_to(np.linspace(-1, 1, 48), (1, 4, 48, 48)) * [[[[1]], [[2]], [[0.5]],
+                                                                       [[-1]]]]
+    # (not a constant image: instance norm of a constant map is 0/0, where ORT and torch
+    # round differently whether fused or not)
+    for x in (rng.normal(size=(2, 4, 48, 48)), rng.uniform(0, 1, size=(1, 4, 48, 48)),
+              ramp.transpose(0, 1, 3, 2)):
+        x = x.astype(np.float32)
+        with torch.no_grad():
+            ref = model(torch.from_numpy(x)).numpy()
+        got = fused.predict(x)
+        tol = 1e-5 * (1 + np.abs(ref).max())
+        assert np.abs(got - ref).max() < tol
+        assert np.abs(got - plain.predict(x)).max() < tol
+        assert np.abs(got[..., -1, :] - ref[..., -1, :]).max() < tol
+        assert np.abs(got[..., :, -1] - ref[..., :, -1]).max() < tol
+
+
+def test_fusion_refuses_layers_it_does_not_cover():
+    with pytest.raises(ValueError, match="conv must be"):
+        FusedTail(nn.Conv2d(4, 4, 4, padding=2), nn.Conv2d(4, 4, 2))
+    with pytest.raises(ValueError, match="conv must be"):
+        FusedTail(nn.Conv2d(4, 4, 3, padding=1, stride=2), nn.Conv2d(4, 4, 2))
+    with pytest.raises(ValueError, match="head must be"):
+        FusedTail(nn.Conv2d(4, 4, 3, padding=1), nn.Conv2d(4, 4, 3))
+    with pytest.raises(ValueError, match="head must be"):
+        FusedTail(nn.Conv2d(4, 4, 3, padding=1), nn.Conv2d(5, 4, 2))
+    with pytest.raises(ValueError, match="at least 3x3"):
+        FusedTail(nn.Conv2d(4, 4, 3, padding=1), nn.Conv2d(4, 4, 2))(torch.zeros(1, 4, 2, 8))
