@@ -123,3 +123,27 @@ def test_faint_grain_beyond_a_bare_tip_is_no_plug(min_plug_contrast):
     else:  # without the contrast bound the grain passes the low threshold (the test's
         # own check that the patch is plug-like in every other respect)
         assert plug is not None
+
+
+def test_highlight_slit_along_the_cable_is_filled_but_a_loop_hole_is_kept():
+    # a saturated highlight as bright as the table splits the mask along the cable's middle
+    line = np.stack([np.linspace(120.0, 420.0, 300), np.full(300, 240.0)], axis=1)
+    image, _ = render_cable(line, 10, cable_colour=(60, 60, 200),
+                            table_colour=(240, 240, 240))
+    plain = segment_cable(image)
+    cv2.line(image, (200, 240), (330, 240), (240, 240, 240), 1)
+    seg = segment_cable(image)
+    assert seg, str(seg)
+    hierarchy = cv2.findContours(seg.mask.view(np.uint8), cv2.RETR_CCOMP,
+                                 cv2.CHAIN_APPROX_NONE)[1]
+    assert (hierarchy[0, :, 3] < 0).all()  # no hole left
+    # measured as without the slit (its rim would count as outline: 2A/P far too small)
+    assert abs(seg.width_px - plain.width_px) <= 0.5
+    # a loop's hole is table, not a slit
+    loop = _loop(30, 60)
+    image, _ = render_cable(loop, 8)
+    seg = segment_cable(image)
+    assert seg, str(seg)
+    hierarchy = cv2.findContours(seg.mask.view(np.uint8), cv2.RETR_CCOMP,
+                                 cv2.CHAIN_APPROX_NONE)[1]
+    assert (hierarchy[0, :, 3] >= 0).any()

@@ -432,6 +432,21 @@ def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list, width: float) 
     return float(np.max(np.abs(c_hole - c_out))) > 0.5 * float(np.max(np.abs(c_blob - c_out)))
 
 
+def _is_slit(blob: np.ndarray, hole: np.ndarray, offset: tuple[int, int]) -> bool:
+    """Whether a hole of a blob is at most two pixels thick (a 3x3 erosion clears it)."""
+    u0, v0, bw, bh = cv2.boundingRect(hole)
+    u0, v0 = u0 + offset[0], v0 + offset[1]
+    inside = np.zeros((bh + 2, bw + 2), np.uint8)
+    cv2.drawContours(inside, [hole], -1, 1, cv2.FILLED, offset=(offset[0] - u0 + 1,
+                                                                 offset[1] - v0 + 1))
+    region = blob[max(0, v0 - 1):v0 + bh + 1, max(0, u0 - 1):u0 + bw + 1]
+    pad = (max(0, 1 - v0), max(0, 1 - u0))
+    around = np.zeros_like(inside)
+    around[pad[0]:pad[0] + region.shape[0], pad[1]:pad[1] + region.shape[1]] = region
+    hole_px = inside & (around == 0)
+    return not cv2.erode(hole_px, np.ones((3, 3), np.uint8)).any()
+
+
 def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
                  method: str = "", image: np.ndarray | None = None
                  ) -> Segmentation | NoCable:
@@ -524,10 +539,24 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
     best = found[0]
     n_cables = 1 + sum(1 for f in found[1:] if f[0] >= opts.several_ratio * best[0])
     blob, bu, bv = best[4]
+    length_px, width_px = float(best[0]), float(best[1])
+    # slits in the mask along the cable (a highlight as bright as the table, in high
+    # light): holes no more than two pixels thick (one 3x3 erosion removes them; table
+    # seen through a loop or between crossing strands is thicker) are filled, and the
+    # cable measured again
+    holes = children.get(best[2], [])
+    slits = [j for j in holes if _is_slit(blob, contours[j], (-bu, -bv))]
+    if slits:
+        cv2.drawContours(blob, [contours[j] for j in slits], -1, 1, cv2.FILLED,
+                         offset=(-bu, -bv))
+        kept = [j for j in holes if j not in slits]
+        area = areas[best[2]] + sum(max(0.0, polygon[j] - 0.5 * lengths[j]) for j in slits)
+        perimeter = float(lengths[best[2]] + sum(lengths[j] for j in kept))
+        length_px, width_px = perimeter / 2.0, 2.0 * area / perimeter
     full = np.zeros((h, w), dtype=bool)
     full[bv:bv + blob.shape[0], bu:bu + blob.shape[1]] = blob > 0
     return Segmentation(mask=full, contour=contours[best[2]][:, 0, :].astype(np.int32),
-                        width_px=float(best[1]), length_px=float(best[0]), method=method,
+                        width_px=width_px, length_px=length_px, method=method,
                         n_cables=n_cables, bbox=best[3])
 
 
