@@ -126,12 +126,17 @@ def test_faint_grain_beyond_a_bare_tip_is_no_plug(min_plug_contrast):
 
 
 def test_highlight_slit_along_the_cable_is_filled_but_a_loop_hole_is_kept():
-    # a saturated highlight as bright as the table splits the mask along the cable's middle
+    # a saturated highlight as bright as the table pierces the mask along the cable's
+    # middle: diamond-shaped specks, which leave plus-shaped holes after the mask's 3x3
+    # closing (as seen in high light)
     line = np.stack([np.linspace(120.0, 420.0, 300), np.full(300, 240.0)], axis=1)
     image, _ = render_cable(line, 10, cable_colour=(60, 60, 200),
                             table_colour=(240, 240, 240))
     plain = segment_cable(image)
-    cv2.line(image, (200, 240), (330, 240), (240, 240, 240), 1)
+    for u in range(200, 330, 8):
+        for du in range(-2, 3):
+            for dv in range(-2 + abs(du), 3 - abs(du)):
+                image[240 + dv, u + du] = 240
     seg = segment_cable(image)
     assert seg, str(seg)
     hierarchy = cv2.findContours(seg.mask.view(np.uint8), cv2.RETR_CCOMP,
