@@ -5,8 +5,10 @@ For the network of Wang et al. 2023 (instance norm + FPN), the GR-ConvNet-16 bas
 norm), each trained here on the same data (synthetic scenes + Cornell pcd0100-0139) with
 the same budget: rectangle-metric accuracy at IoU 0.25 ... 0.50 on held-out Cornell
 images (pcd0140-0149, never trained on) and on held-out synthetic scenes, parameters, and
-frames per second at 224x224 for PyTorch and ONNX Runtime with 1 and 2 threads. The
-shipped model is measured the same way, plus its int8-quantized ONNX variant.
+frames per second at 224x224 for PyTorch and ONNX Runtime with 1 and 2 threads, ONNX both
+as the plain export and with the fused tail (:func:`~sensorimotor.graspnet.export.fuse_tail`,
+the default export), timed interleaved in one loop so that their ratio holds on a busy
+machine. The shipped model is measured the same way, plus its int8-quantized ONNX variants.
 
 Environment variables: ``SENSORIMOTOR_GRASP_BUDGET_MIN`` (training minutes per model,
 default 12), ``SENSORIMOTOR_GRASP_MODELS`` (comma-separated presets to train, default all
@@ -29,35 +31,44 @@ DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cornell
 HELDOUT = "pcd014*"
 
 
-def _speed(predict, x: np.ndarray, reps: int) -> float:
-    predict(x)
-    times = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        predict(x)
-        times.append(time.perf_counter() - t0)
-    return 1.0 / statistics.median(times)
-
-
-def _torch_fps(model, threads: int, reps: int, size: int = 224) -> float:
+def _fps(model, onnx: dict[str, Path], reps: int, size: int = 224) -> dict[str, float]:
+    """Frames per second, median of ``reps`` calls, of eager PyTorch (``model``; None: not
+    timed) and of each ONNX file in ``onnx`` (key: label), with 1 and 2 threads: every
+    variant is called once per round, in a rotating order, so all see the same load."""
     import torch
 
-    before = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    x = torch.zeros(1, model.config.in_channels, size, size)
-    model.eval()
-    with torch.no_grad():
-        fps = _speed(lambda a: model(a), x, reps)
-    torch.set_num_threads(before)
-    return fps
-
-
-def _ort_fps(path: Path, threads: int, reps: int) -> float:
     from sensorimotor.graspnet.infer import GraspDetector
 
-    det = GraspDetector(path, threads=threads)
-    x = np.zeros((det.config.in_channels, det.size_px, det.size_px), np.float32)
-    return _speed(det.predict, x, reps)
+    calls = {}
+    if model is not None:
+        x = torch.zeros(1, model.config.in_channels, size, size)
+        model.eval()
+
+        def eager(threads: int):
+            def call() -> None:
+                torch.set_num_threads(threads)
+                with torch.no_grad():
+                    model(x)
+            return call
+
+        calls.update({f"torch_{t}t": eager(t) for t in (1, 2)})
+    for label, path in onnx.items():
+        for t in (1, 2):
+            det = GraspDetector(path, threads=t)
+            xo = np.zeros((det.config.in_channels, det.size_px, det.size_px), np.float32)
+            calls[f"{label}_{t}t"] = (lambda d, a: lambda: d.predict(a))(det, xo)
+    before = torch.get_num_threads()
+    names = list(calls)
+    times = {k: [] for k in names}
+    for k in names:  # warm-up
+        calls[k]()
+    for r in range(reps):
+        for k in names[r % len(names):] + names[: r % len(names)]:
+            t0 = time.perf_counter()
+            calls[k]()
+            times[k].append(time.perf_counter() - t0)
+    torch.set_num_threads(before)
+    return {k: 1.0 / statistics.median(v) for k, v in times.items()}
 
 
 def _heldout(seed: int, n_synth: int):
@@ -111,21 +122,22 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     rows, results = [], {"models": {}, "budget_min_per_model": 0 if quick else budget}
     tmp = Path(tempfile.mkdtemp(prefix="bench_grasp_"))
 
-    def measure(label: str, model, onnx_path: Path, acc: dict, extra: dict) -> None:
-        speeds = {f"torch_{t}t": _torch_fps(model, t, reps) for t in (1, 2)}
-        speeds.update({f"ort_{t}t": _ort_fps(onnx_path, t, reps) for t in (1, 2)})
+    def measure(label: str, model, acc: dict, extra: dict, title: str = "") -> None:
+        plain = export_model(model, tmp / f"{label}_plain.onnx", fuse=False)
+        fused = export_model(model, tmp / f"{label}_fused.onnx")
+        speeds = _fps(model, {"ort": plain, "ort_fused": fused}, reps)
         results["models"][label] = {"config": model.config.to_dict(),
                                     "parameters": count_parameters(model),
                                     "accuracy": acc, "fps": speeds, **extra}
-        rows.append((label, model.config, count_parameters(model), acc, speeds))
+        rows.append((title or label, model.config, count_parameters(model), acc, speeds))
 
     # the shipped model
     shipped = default_weights()
     if shipped.is_file() and shipped.with_suffix(".safetensors").is_file():
         model = load_model(shipped.with_suffix(".safetensors"))
         det = GraspDetector(shipped, threads=2)
-        measure("shipped", model, shipped, _accuracy(det.predict, model.config.inputs,
-                                                     cornell, synth), {})
+        measure("shipped", model, _accuracy(det.predict, model.config.inputs, cornell, synth),
+                {})
         # int8: static quantization calibrated on training-distribution inputs
         from sensorimotor.graspnet.data import CropOptions, prepare_sample
         from sensorimotor.graspnet.train import synthetic_samples
@@ -135,15 +147,20 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
         root_log = logging.getLogger()
         level = root_log.level
         root_log.setLevel(logging.ERROR)  # the quantizer logs a line per normalization
-        try:
-            int8 = quantize_int8(shipped, tmp / "shipped_int8.onnx", np.stack(calib))
+        try:  # of the plain and of the fused float export
+            int8 = {key: quantize_int8(tmp / f"shipped_{name}.onnx",
+                                       tmp / f"shipped_{name}_int8.onnx", np.stack(calib))
+                    for key, name in (("ort", "plain"), ("ort_fused", "fused"))}
         finally:
             root_log.setLevel(level)
-        det8 = GraspDetector(int8, threads=2)
-        acc8 = _accuracy(det8.predict, model.config.inputs, cornell, synth)
-        fps8 = {f"ort_{t}t": _ort_fps(int8, t, reps) for t in (1, 2)}
-        results["models"]["shipped-int8"] = {"accuracy": acc8, "fps": fps8}
-        rows.append(("shipped int8 (ORT)", model.config, count_parameters(model), acc8,
+        acc8 = {key: _accuracy(GraspDetector(path, threads=2).predict, model.config.inputs,
+                               cornell, synth) for key, path in int8.items()}
+        fps8 = _fps(None, int8, reps)
+        results["models"]["shipped-int8"] = {"accuracy": acc8["ort_fused"],
+                                             "accuracy_plain_export": acc8["ort"],
+                                             "fps": fps8}
+        rows.append(("shipped int8 (ORT; accuracy of the fused one)", model.config,
+                     count_parameters(model), acc8["ort_fused"],
                      {"torch_1t": float("nan"), "torch_2t": float("nan"), **fps8}))
 
     # the comparison: each preset trained with the same data and budget
@@ -173,27 +190,21 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
                                    seed=seed, max_minutes=budget)
         result = train(sources, tmp / name, config=config, options=options, progress=False)
         model = load_model(tmp / name / "best.safetensors")
-        onnx_path = export_model(model, tmp / f"{name}.onnx")
-        det = GraspDetector(onnx_path, threads=2)
-        measure(name, model, onnx_path, _accuracy(det.predict, config.inputs, cornell, synth),
+        det = GraspDetector(export_model(model, tmp / f"{name}.onnx"), threads=2)
+        measure(name, model, _accuracy(det.predict, config.inputs, cornell, synth),
                 {"steps": result.step})
 
     # a cheaper first and last layer (5x5 instead of 9x9): speed only, not trained here
     from dataclasses import replace
 
     cheap = GraspNet(replace(PRESETS["paper"], first_kernel=5)).eval()
-    cheap_onnx = export_model(cheap, tmp / "cheap.onnx")
-    speeds = {f"torch_{t}t": _torch_fps(cheap, t, reps) for t in (1, 2)}
-    speeds.update({f"ort_{t}t": _ort_fps(cheap_onnx, t, reps) for t in (1, 2)})
-    results["models"]["paper-5x5-speed-only"] = {"config": cheap.config.to_dict(),
-                                                 "parameters": count_parameters(cheap),
-                                                 "fps": speeds}
-    rows.append(("paper, 5x5 first/last conv (speed only, untrained)", cheap.config,
-                 count_parameters(cheap), {}, speeds))
+    measure("paper-5x5-speed-only", cheap, {}, {},
+            title="paper, 5x5 first/last conv (speed only, untrained)")
 
     header = ("| model | norm | FPN | params | " +
               " | ".join(f"Cornell IoU {t:.2f}" for t in IOU_THRESHOLDS) +
-              " | synthetic IoU 0.25 | PyTorch 1t / 2t (frame/s) | ORT 1t / 2t (frame/s) |")
+              " | synthetic IoU 0.25 | PyTorch 1t / 2t (frame/s) | ORT 1t / 2t (frame/s) |"
+              " ORT fused tail 1t / 2t (frame/s) |")
     lines = [header, "|" + "---|" * (header.count("|") - 1)]
     for label, config, params, acc, fps in rows:
         lines.append(f"| {label} | {config.norm} | {'yes' if config.fpn else 'no'} | "
@@ -201,12 +212,16 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
                      " | ".join(_fmt(acc, "cornell", f"{t:.2f}") for t in IOU_THRESHOLDS) +
                      f" | {_fmt(acc, 'synthetic', '0.25')} | "
                      f"{fps['torch_1t']:.1f} / {fps['torch_2t']:.1f} | "
-                     f"{fps['ort_1t']:.1f} / {fps['ort_2t']:.1f} |")
+                     f"{fps['ort_1t']:.1f} / {fps['ort_2t']:.1f} | "
+                     f"{fps['ort_fused_1t']:.1f} / {fps['ort_fused_2t']:.1f} |")
     lines.append("")
     lines.append(f"Accuracy in %: top grasp within 30° and IoU above the threshold, on "
                  f"{len(cornell)} held-out Cornell images (pcd0140-0149) and {len(synth)} "
                  "held-out synthetic scenes; image-centre 320 px crop. Paper: 94.4 % / 80.9 % "
-                 "at IoU 0.25 / 0.50, 40.8 frame/s, 478,900 parameters. " +
+                 "at IoU 0.25 / 0.50, 40.8 frame/s, 478,900 parameters. ORT: the plain export "
+                 "and the default one with the last two layers fused (equal to rounding), "
+                 "timed interleaved; accuracy from the shipped ONNX file, the default export "
+                 "of each trained model and the fused int8 model. " +
                  ("Trained here: " + ", ".join(names) +
                   (" (2 steps each, quick)" if quick else f", {budget:g} min each on this CPU")
                   if names else "No model trained in this run (shipped model only)") + ".")
