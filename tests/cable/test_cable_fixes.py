@@ -152,3 +152,20 @@ def test_highlight_slit_along_the_cable_is_filled_but_a_loop_hole_is_kept():
     hierarchy = cv2.findContours(seg.mask.view(np.uint8), cv2.RETR_CCOMP,
                                  cv2.CHAIN_APPROX_NONE)[1]
     assert (hierarchy[0, :, 3] >= 0).any()
+
+
+def test_plug_behind_a_one_sample_blip_at_the_tip_is_still_found():
+    from sensorimotor.cable.grasp import GraspOptions, find_connector
+
+    # the tip's last column is off-colour (one flagged sample), then two samples of plain
+    # cable, then the plug: the blip used to be taken for the (too short) connector
+    image = np.full((480, 640, 3), (150, 150, 150), np.uint8)
+    cv2.rectangle(image, (100, 236), (302, 243), (40, 40, 200), cv2.FILLED)  # 8 px cable
+    cv2.rectangle(image, (282, 231), (299, 248), (90, 160, 90), cv2.FILLED)  # the plug
+    image[236:244, 302] = (20, 20, 20)
+    mask = np.any(image != 150, axis=2)
+    line = np.stack([np.linspace(302.0, 100.0, 203), np.full(203, 239.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([40.0, 40.0, 200.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert con.found
+    assert abs(con.connector_uv[0] - 291.6) <= 1.5 and abs(con.connector_uv[1] - 239.5) <= 1.0

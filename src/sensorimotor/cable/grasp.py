@@ -433,14 +433,20 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     first, last = 0, 0
     # the run starts at the tip, give or take the blurred end face (a slanted plug face
     # cuts the first cross-sections short for up to a width)
-    if smooth[: max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))].any():
-        first = int(np.argmax(smooth))
+    window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
+    shortest = max(opts.min_connector_px, cable_width_px)
+    start = 0
+    while smooth[start:window].any():
+        first = start + int(np.argmax(smooth[start:window]))
         stop = np.flatnonzero(~smooth[first:])
         last = first + int(stop[0]) if stop.size else len(smooth)
-        shortest = max(opts.min_connector_px, cable_width_px)
         span = s[last - 1] - s[first] + 1.0
+        if span < shortest and last < window:  # a blip (on the tip's last sliver): the
+            start, first, last = last, 0, 0  # next run within the window may be the plug
+            continue
         if span < shortest or span > opts.max_connector_px or last >= len(smooth):
             first = last = 0
+        break
     if bare:
         first = last = 0
     found = last > first
