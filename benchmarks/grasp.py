@@ -33,8 +33,12 @@ HELDOUT = "pcd014*"
 
 def _fps(model, onnx: dict[str, Path], reps: int, size: int = 224) -> dict[str, float]:
     """Frames per second, median of ``reps`` calls, of eager PyTorch (``model``; None: not
-    timed) and of each ONNX file in ``onnx`` (key: label), with 1 and 2 threads: every
-    variant is called once per round, in a rotating order, so all see the same load."""
+    timed) and of each ONNX file in ``onnx`` (key: label), with 1 and 2 threads.
+
+    Every variant runs twice per round, in a rotating order, so all see the same load; only
+    the second call is timed, so that threads still spinning from the previous variant
+    (OpenMP's after PyTorch, ONNX Runtime's after a session) do not land on one variant.
+    """
     import torch
 
     from sensorimotor.graspnet.infer import GraspDetector
@@ -64,6 +68,7 @@ def _fps(model, onnx: dict[str, Path], reps: int, size: int = 224) -> dict[str, 
         calls[k]()
     for r in range(reps):
         for k in names[r % len(names):] + names[: r % len(names)]:
+            calls[k]()
             t0 = time.perf_counter()
             calls[k]()
             times[k].append(time.perf_counter() - t0)
