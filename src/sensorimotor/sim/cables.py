@@ -287,8 +287,9 @@ def _draw_tube(img: np.ndarray, mask: np.ndarray, pts: np.ndarray, width: float,
 def _plug(img: np.ndarray, mask: np.ndarray, tip: np.ndarray, inward: np.ndarray,
           length: float, width: float, colour: np.ndarray) -> np.ndarray:
     nrm = np.array([-inward[1], inward[0]]) * width / 2
-    back = tip + inward * length
-    face = tip + AA_GROWTH_PX * inward  # the drawn tip on the true one (AA_GROWTH_PX)
+    # both faces drawn AA_GROWTH_PX inside the true plug, so that the drawn plug spans it
+    back = tip + inward * (length - AA_GROWTH_PX)
+    face = tip + AA_GROWTH_PX * inward
     quad = np.array([face + nrm, back + nrm, back - nrm, face - nrm])
     q16 = np.round(quad * 16).astype(np.int32)
     cv2.fillConvexPoly(img, q16, colour.tolist(), cv2.LINE_AA, 4)
