@@ -295,7 +295,7 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all;
-    # in place where possible (fresh full-size buffers cost page faults)
+    # in place where possible (fewer full-size buffers to allocate and fill)
     flip = (*tuple(0.0 if b else 255.0 for b in is_bright), 0.0)
     residue = cv2.bitwise_xor(image, flip)
     cv2.bitwise_xor(model, flip, dst=model)

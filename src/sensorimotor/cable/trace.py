@@ -713,6 +713,8 @@ def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
     v = np.floor(points[:, 1:2] + t[None, :] * tangents[:, :1] + 0.5).astype(np.intp)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     flat = mask.reshape(-1)
+    if flat.dtype != np.bool_:  # (a 0/255 mask: any non-zero is on)
+        flat = flat != 0
     vals = flat.take(np.where(inside, v * w + u, 0)) & inside
     # the run through the on-pixel nearest the point (ties: the negative side, as
     # argmin takes the first), bounded by the last off-pixel before it and the first
