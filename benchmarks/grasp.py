@@ -6,9 +6,10 @@ norm), each trained here on the same data (synthetic scenes + Cornell pcd0100-01
 the same budget: rectangle-metric accuracy at IoU 0.25 ... 0.50 on held-out Cornell
 images (pcd0140-0149, never trained on) and on held-out synthetic scenes, parameters, and
 frames per second at 224x224 for PyTorch and ONNX Runtime with 1 and 2 threads, ONNX both
-as the plain export and with the fused tail (:func:`~sensorimotor.graspnet.export.fuse_tail`,
-the default export), timed interleaved in one loop so that their ratio holds on a busy
-machine. The shipped model is measured the same way, plus its int8-quantized ONNX variants.
+as the plain export and as the default one with the exact export-time rewrites (fused
+tail, phase upsampling: :mod:`sensorimotor.graspnet.export`), timed interleaved in one
+loop so that their ratio holds on a busy machine. The shipped model is measured the same
+way, plus its int8-quantized ONNX variants.
 
 Environment variables: ``SENSORIMOTOR_GRASP_BUDGET_MIN`` (training minutes per model,
 default 12), ``SENSORIMOTOR_GRASP_MODELS`` (comma-separated presets to train, default all
@@ -128,7 +129,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="bench_grasp_"))
 
     def measure(label: str, model, acc: dict, extra: dict, title: str = "") -> None:
-        plain = export_model(model, tmp / f"{label}_plain.onnx", fuse=False)
+        plain = export_model(model, tmp / f"{label}_plain.onnx", fuse=False,
+                             phase_upsampling=False)
         fused = export_model(model, tmp / f"{label}_fused.onnx")
         speeds = _fps(model, {"ort": plain, "ort_fused": fused}, reps)
         results["models"][label] = {"config": model.config.to_dict(),
@@ -164,7 +166,7 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
         results["models"]["shipped-int8"] = {"accuracy": acc8["ort_fused"],
                                              "accuracy_plain_export": acc8["ort"],
                                              "fps": fps8}
-        rows.append(("shipped int8 (ORT; accuracy of the fused one)", model.config,
+        rows.append(("shipped int8 (ORT; accuracy of the rewritten one)", model.config,
                      count_parameters(model), acc8["ort_fused"],
                      {"torch_1t": float("nan"), "torch_2t": float("nan"), **fps8}))
 
@@ -209,7 +211,7 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     header = ("| model | norm | FPN | params | " +
               " | ".join(f"Cornell IoU {t:.2f}" for t in IOU_THRESHOLDS) +
               " | synthetic IoU 0.25 | PyTorch 1t / 2t (frame/s) | ORT 1t / 2t (frame/s) |"
-              " ORT fused tail 1t / 2t (frame/s) |")
+              " ORT rewritten 1t / 2t (frame/s) |")
     lines = [header, "|" + "---|" * (header.count("|") - 1)]
     for label, config, params, acc, fps in rows:
         lines.append(f"| {label} | {config.norm} | {'yes' if config.fpn else 'no'} | "
@@ -224,9 +226,9 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
                  f"{len(cornell)} held-out Cornell images (pcd0140-0149) and {len(synth)} "
                  "held-out synthetic scenes; image-centre 320 px crop. Paper: 94.4 % / 80.9 % "
                  "at IoU 0.25 / 0.50, 40.8 frame/s, 478,900 parameters. ORT: the plain export "
-                 "and the default one with the last two layers fused (equal to rounding), "
-                 "timed interleaved; accuracy from the shipped ONNX file, the default export "
-                 "of each trained model and the fused int8 model. " +
+                 "and the default one, rewritten (fused tail, phase upsampling; equal to "
+                 "rounding), timed interleaved; accuracy from the shipped ONNX file, the "
+                 "default export of each trained model and the rewritten int8 model. " +
                  ("Trained here: " + ", ".join(names) +
                   (" (2 steps each, quick)" if quick else f", {budget:g} min each on this CPU")
                   if names else "No model trained in this run (shipped model only)") + ".")

@@ -1,4 +1,5 @@
-"""The export-time fusion of the last two layers (conv6 + replicate-padded 2x2 head)."""
+"""The export-time rewrites: the fused last two layers (conv6 + replicate-padded 2x2 head)
+and the transposed convolutions as phase convolutions."""
 
 from __future__ import annotations
 
@@ -14,7 +15,13 @@ import torch.nn.functional as F  # noqa: E402
 from torch import nn  # noqa: E402
 
 from sensorimotor.graspnet.config import GRCONVNET16, GraspNetConfig  # noqa: E402
-from sensorimotor.graspnet.export import FusedTail, export_model, fuse_tail  # noqa: E402
+from sensorimotor.graspnet.export import (  # noqa: E402
+    FusedTail,
+    PhaseConvTranspose,
+    export_model,
+    fuse_tail,
+    with_phase_upsampling,
+)
 from sensorimotor.graspnet.model import GraspNet  # noqa: E402
 
 SMALL = GraspNetConfig(channels=4, residual_blocks=1, first_kernel=9)
@@ -84,15 +91,31 @@ def test_the_border_rows_need_their_own_treatment():
                                     replace(GRCONVNET16, channels=4, residual_blocks=1),
                                     replace(SMALL, inputs="depth", fpn=False)])
 @pytest.mark.parametrize("size", [(32, 32), (37, 50), (17, 23)])
-def test_fused_network_equals_the_network(config, size):
+def test_rewritten_network_equals_the_network(config, size):
     model = _randomized(GraspNet(config), seed=len(size) + config.first_kernel)
-    fused = fuse_tail(model)
     x = torch.randn(2, config.in_channels, *size, generator=torch.Generator().manual_seed(1))
     with torch.no_grad():
-        ref, got = model(x), fused(x)
-    assert got.shape == ref.shape
-    assert float((got - ref).abs().max()) < 1e-5 * (1 + float(ref.abs().max()))
-    assert isinstance(model.conv6, nn.Conv2d)  # the original is left alone
+        ref = model(x)
+        for net in (fuse_tail(model), with_phase_upsampling(model),
+                    fuse_tail(with_phase_upsampling(model))):
+            got = net(x)
+            assert got.shape == ref.shape
+            assert float((got - ref).abs().max()) < 1e-5 * (1 + float(ref.abs().max()))
+    # the original is left alone
+    assert isinstance(model.conv6, nn.Conv2d) and isinstance(model.up1, nn.ConvTranspose2d)
+
+
+@pytest.mark.parametrize("size", [(1, 1), (3, 5), (8, 7)])
+def test_phase_convolution_equals_the_transposed_convolution(size):
+    torch.manual_seed(size[1])
+    up = nn.ConvTranspose2d(6, 5, 4, stride=2, padding=1)
+    x = torch.randn(2, 6, *size)
+    with torch.no_grad():
+        ref, got = up(x), PhaseConvTranspose(up)(x)
+    assert got.shape == ref.shape == (2, 5, 2 * size[0], 2 * size[1])
+    assert float((got - ref).abs().max()) < 1e-5 * float(ref.abs().max())
+    with pytest.raises(ValueError, match="up must be"):
+        PhaseConvTranspose(nn.ConvTranspose2d(6, 5, 3, stride=2, padding=1))
 
 
 def test_fused_onnx_equals_pytorch_and_the_unfused_onnx(tmp_path):
@@ -101,12 +124,16 @@ def test_fused_onnx_equals_pytorch_and_the_unfused_onnx(tmp_path):
     model = _randomized(GraspNet(SMALL), seed=7)
     fused = GraspDetector(export_model(model, tmp_path / "fused.onnx", size_px=48), threads=1)
     plain = GraspDetector(export_model(model, tmp_path / "plain.onnx", size_px=48,
-                                       fuse=False), threads=1)
+                                       fuse=False, phase_upsampling=False), threads=1)
     meta = fused.session.get_modelmeta().custom_metadata_map
-    assert meta["fused_tail"] == "true"
-    assert plain.session.get_modelmeta().custom_metadata_map["fused_tail"] == "false"
-    ops = {n.op_type for n in __import__("onnx").load(str(fused.path)).graph.node}
-    assert "DepthToSpace" in ops  # the phase convolution is what got exported
+    assert meta["fused_tail"] == meta["phase_upsampling"] == "true"
+    meta = plain.session.get_modelmeta().custom_metadata_map
+    assert meta["fused_tail"] == meta["phase_upsampling"] == "false"
+    import onnx
+
+    ops = [n.op_type for n in onnx.load(str(fused.path)).graph.node]
+    assert ops.count("DepthToSpace") == 3 and "ConvTranspose" not in ops  # rewritten
+    assert "DepthToSpace" not in {n.op_type for n in onnx.load(str(plain.path)).graph.node}
     rng = np.random.default_rng(0)
     ramp = np.broadcast_to(np.linspace(-1, 1, 48), (1, 4, 48, 48)) * [[[[1]], [[2]], [[0.5]],
                                                                        [[-1]]]]

@@ -13,8 +13,15 @@ ONNX Runtime's blocked (NCHWc) CPU kernels pad output channels to a block of 8 o
 which would eat the gain on 4 channels, so the composed convolution runs as a stride-2
 convolution whose 16 output channels are the four 2x2 output phases, then a pixel
 shuffle (0.39 GMAC). The replicate padding is honoured exactly by recomputing the last
-two rows and columns with the original layers. The fused network equals the original up
-to float rounding (checked at every export).
+two rows and columns with the original layers.
+
+Second rewrite (:func:`with_phase_upsampling`, on by default): each 4x4 stride-2 transposed
+convolution of the decoder runs as one 2x2 convolution giving its four output phases,
+interleaved by a pixel shuffle. ONNX Runtime's CPU ConvTranspose is a GEMM plus col2im
+outside its blocked kernels and stays float in an int8 model; as a convolution it is
+quantized too (int8: about 1.2x faster; float: about the same).
+
+Both rewrites equal the original network up to float rounding (checked at every export).
 """
 
 from __future__ import annotations
@@ -32,7 +39,15 @@ from torch import nn
 from sensorimotor.graspnet.checkpoint import load_model
 from sensorimotor.graspnet.model import GraspNet
 
-__all__ = ["FusedTail", "export_model", "export_onnx", "fuse_tail", "quantize_int8"]
+__all__ = [
+    "FusedTail",
+    "PhaseConvTranspose",
+    "export_model",
+    "export_onnx",
+    "fuse_tail",
+    "quantize_int8",
+    "with_phase_upsampling",
+]
 
 # Largest |fused - original| accepted at export, relative to 1 + max |original output|.
 _FUSION_TOLERANCE = 1e-4
@@ -164,6 +179,60 @@ def fuse_tail(model: GraspNet) -> GraspNet:
     return fused
 
 
+class PhaseConvTranspose(nn.Module):
+    """A 4x4, stride-2, padding-1 ``nn.ConvTranspose2d`` as a convolution and a pixel shuffle.
+
+    Parameters
+    ----------
+    up : nn.ConvTranspose2d
+        C -> C' channels, kernel 4, stride 2, padding 1, no output padding or groups.
+
+    Notes
+    -----
+    ``forward(x)`` takes (N, C, h, w) and returns (N, C', 2h, 2w), as ``up`` does.
+    Output pixel (2m + a, 2n + b) of the transposed convolution reads the inputs at rows
+    m - 1 + a + d and columns n - 1 + b + e, d, e in {0, 1}, through the kernel tap
+    (3 - a - 2d, 3 - b - 2e). One 2x2 convolution with padding 1 and 4 C' output channels
+    (one group per phase (a, b)) computes them all at (m + a, n + b); the phases are cut
+    out with their offsets and interleaved. Same multiply-adds as ``up``.
+    """
+
+    def __init__(self, up: nn.ConvTranspose2d) -> None:
+        super().__init__()
+        if (up.kernel_size != (4, 4) or up.stride != (2, 2) or up.padding != (1, 1)
+                or up.output_padding != (0, 0) or up.dilation != (1, 1) or up.groups != 1):
+            raise ValueError(f"up must be a 4x4 stride-2 padding-1 transposed convolution, "
+                             f"got {up}")
+        w = up.weight.detach()  # (C, C', 4, 4)
+        c, c_out = w.shape[:2]
+        kernel = torch.zeros(c_out, 2, 2, c, 2, 2, dtype=w.dtype)
+        for a in range(2):
+            for b in range(2):
+                for d in range(2):
+                    for e in range(2):
+                        kernel[:, a, b, :, d, e] = w[:, :, 3 - a - 2 * d, 3 - b - 2 * e].T
+        bias = up.bias.detach() if up.bias is not None else torch.zeros(c_out, dtype=w.dtype)
+        self.out_channels = c_out
+        self.register_buffer("weight", kernel.reshape(4 * c_out, c, 2, 2))
+        self.register_buffer("bias", bias.repeat_interleave(4).clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, h, w = x.shape[0], x.shape[-2], x.shape[-1]  # n: not -1, so the exporter
+        y = F.conv2d(x, self.weight, self.bias, padding=1)  # keeps the channel count
+        y = y.reshape(n, self.out_channels, 2, 2, h + 1, w + 1)  # (N, 4 C', h + 1, w + 1)
+        phases = torch.stack([y[:, :, a, b, a:a + h, b:b + w] for a in range(2)
+                              for b in range(2)], dim=2)
+        return F.pixel_shuffle(phases.reshape(n, 4 * self.out_channels, h, w), 2)
+
+
+def with_phase_upsampling(model: GraspNet) -> GraspNet:
+    """A copy of ``model`` (eval mode) whose transposed convolutions ``up1``, ``up2`` run
+    as :class:`PhaseConvTranspose`; same outputs up to float rounding."""
+    out = copy.deepcopy(model).eval()
+    out.up1, out.up2 = PhaseConvTranspose(model.up1), PhaseConvTranspose(model.up2)
+    return out
+
+
 def _check_fusion(model: GraspNet, fused: GraspNet, size_px: int) -> float:
     """Largest |fused - model| on a seeded random input; RuntimeError if not rounding."""
     gen = torch.Generator().manual_seed(0)
@@ -172,18 +241,21 @@ def _check_fusion(model: GraspNet, fused: GraspNet, size_px: int) -> float:
         ref, got = model(x), fused(x)
     error = float((got - ref).abs().max())
     if not error <= _FUSION_TOLERANCE * (1.0 + float(ref.abs().max())):
-        raise RuntimeError(f"fused tail differs from the network by {error:.3g}; export "
-                           "with fuse=False and report this")
+        raise RuntimeError(f"rewritten network differs from the original by {error:.3g}; "
+                           "export with fuse=False, phase_upsampling=False and report this")
     return error
 
 
 def export_model(model: GraspNet, out: Path, *, size_px: int = 224,
-                 metadata: dict | None = None, fuse: bool = True) -> Path:
+                 metadata: dict | None = None, fuse: bool = True,
+                 phase_upsampling: bool = True) -> Path:
     """Write ``model`` as ONNX (opset 17) to ``out``; return the path.
 
     With ``fuse`` (default) the last two layers are exported as one :class:`FusedTail`
-    (see :func:`fuse_tail`), checked against the unfused model on a random input first;
-    the metadata key ``fused_tail`` records it.
+    (see :func:`fuse_tail`), with ``phase_upsampling`` (default) the transposed
+    convolutions as :class:`PhaseConvTranspose`; the rewritten network is checked against
+    the original on a random input first, and the metadata keys ``fused_tail`` and
+    ``phase_upsampling`` record what was done.
     """
     import onnx
 
@@ -192,9 +264,9 @@ def export_model(model: GraspNet, out: Path, *, size_px: int = 224,
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     model = model.eval()
-    net = model
-    if fuse:
-        net = fuse_tail(model)
+    net = with_phase_upsampling(model) if phase_upsampling else model
+    net = fuse_tail(net) if fuse else net
+    if net is not model:
         _check_fusion(model, net, size_px)
     x = torch.zeros(1, model.config.in_channels, size_px, size_px)
     tmp = out.with_suffix(".tmp.onnx")
@@ -207,6 +279,7 @@ def export_model(model: GraspNet, out: Path, *, size_px: int = 224,
     proto = onnx.load(str(tmp))
     meta = {"graspnet_config": json.dumps(model.config.to_dict()),
             "input_size": str(size_px), "fused_tail": json.dumps(bool(fuse)),
+            "phase_upsampling": json.dumps(bool(phase_upsampling)),
             **{k: json.dumps(v) for k, v in
                                            (metadata or {}).items()}}
     for key, value in meta.items():
