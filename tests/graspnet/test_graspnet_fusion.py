@@ -163,3 +163,39 @@ def test_fusion_refuses_layers_it_does_not_cover():
         FusedTail(nn.Conv2d(4, 4, 3, padding=1), nn.Conv2d(5, 4, 2))
     with pytest.raises(ValueError, match="at least 3x3"):
         FusedTail(nn.Conv2d(4, 4, 3, padding=1), nn.Conv2d(4, 4, 2))(torch.zeros(1, 4, 2, 8))
+
+
+def test_int8_of_the_rewritten_model_keeps_the_first_conv_float(tmp_path):
+    import logging
+
+    import onnx
+
+    from sensorimotor.graspnet.export import quantize_int8
+    from sensorimotor.graspnet.infer import GraspDetector
+
+    model = _randomized(GraspNet(SMALL), seed=3)
+    path = export_model(model, tmp_path / "fused.onnx", size_px=32)
+    calib = np.random.default_rng(0).normal(size=(4, 4, 32, 32)).astype(np.float32)
+    root = logging.getLogger()
+    level = root.level
+    root.setLevel(logging.ERROR)  # the quantizer logs a line per normalization
+    try:
+        q8 = quantize_int8(path, tmp_path / "int8.onnx", calib)
+        q8_all = quantize_int8(path, tmp_path / "int8_all.onnx", calib, float_first_conv=False)
+    finally:
+        root.setLevel(level)
+
+    def reads_input_quantized(p):
+        graph = onnx.load(str(p)).graph
+        return any(n.op_type == "QuantizeLinear" and n.input[0] == graph.input[0].name
+                   for n in graph.node)
+
+    assert not reads_input_quantized(q8) and reads_input_quantized(q8_all)
+    det = GraspDetector(q8, threads=1)
+    assert det.session.get_modelmeta().custom_metadata_map["fused_tail"] == "true"
+    with torch.no_grad():
+        ref = model(torch.from_numpy(calib)).numpy()
+    got = det.predict(calib)
+    assert got.shape == ref.shape
+    # 8-bit activations: close, not equal (a wrong graph would be off by the output scale)
+    assert np.abs(got - ref).max() < 0.2 * np.abs(ref).max()
