@@ -228,7 +228,7 @@ def _speed(rng, reps: int) -> dict:
 def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     rng = np.random.default_rng(seed)
     n = 6 if quick else 200
-    n_render = 1 if quick else 16
+    n_render = 1 if quick else 40
     rows = []
     details = {}
     for name, (nd, wob, clut) in CONDITIONS.items():

@@ -447,17 +447,16 @@ def test_manager_starts_no_ghost_from_a_second_view_of_a_dart_body():
     must start no trajectory, while the dart itself stays tracked."""
     rng = np.random.default_rng(15)
     rig = sd.dart_rig(2, rng)
-    times = np.arange(0.0, 0.15, 0.005)
+    times = np.arange(0.0, 0.2, 0.005)
     v = np.array([0.0, 1.2, -7.0])
     pa, va = _ballistic(np.array([0.0, 0.0, 2.4]), v, times)
     for claim in (True, False):
         m = TrajectoryManager(rig, BOARD, options=ManagerOptions(
-            body_ahead_m=0.15 if claim else 0.0, body_behind_m=0.04 if claim else 0.0,
-            body_halfwidth_m=0.03 if claim else 0.0))
+            body_length_m=0.15 if claim else 0.0, body_halfwidth_m=0.03 if claim else 0.0))
         spawned = 0
         for k, t in enumerate(times):
             uv = [rig.project(c, pa[k:k + 1]) for c in range(2)]
-            if k >= 10:  # the barrel, 6 cm ahead, seen by camera 0 ...
+            if k >= 20:  # once established: the barrel, 6 cm ahead, seen by camera 0 ...
                 part = pa[k] + 0.06 * va[k] / np.linalg.norm(va[k])
                 ray = part - rig.cam2world[0][:3, 3]
                 ghost = part + 0.3 * ray / np.linalg.norm(ray)  # ... on the ghost's viewline
@@ -465,7 +464,7 @@ def test_manager_starts_no_ghost_from_a_second_view_of_a_dart_body():
                 uv[1] = np.vstack([uv[1], rig.project(1, ghost[None])])
             res = m.step(float(t), [CameraObservation(u + rng.normal(0.0, 0.2, u.shape))
                                     for u in uv])
-            if k >= 10:
+            if k >= 20:
                 spawned += res.spawned
         assert (spawned == 0) if claim else (spawned >= 1)  # without the rule: a ghost
         conf = [tr for tr in res.tracks if tr.confirmed]

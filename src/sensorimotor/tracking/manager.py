@@ -57,10 +57,11 @@ class ManagerOptions:
     min_separation_m: float = 0.12  # no new trajectory this close to an existing one [m]
     lateral_separation_m: float = 0.05  # ... unless this far beside its flight line: a
     # second view of one dart lies along it (flights, barrel), another dart may lie beside [m]
-    body_ahead_m: float = 0.15  # a left-over detection on the image of a confirmed
-    body_behind_m: float = 0.04  # trajectory's dart - the segment from this far behind to
-    body_halfwidth_m: float = 0.03  # this far ahead of its point along the flight, this
-    # wide - is another part of that dart (flights, barrel) and starts no trajectory [m]
+    body_length_m: float = 0.15  # a left-over detection on the image of a dart a confirmed
+    body_halfwidth_m: float = 0.03  # trajectory took - the segment this long either side of
+    # the taken detection along the flight, this wide - is another part of that dart
+    # (flights, barrel) and starts no trajectory [m]
+    body_min_speed: float = 4.0  # ... if that trajectory flies at least this fast [m/s]
     edge_margin_px: float = 8.0  # a dart this near an image edge may be missed unseen [px]
     past_board_m: float = 0.05  # a trajectory this far behind the board plane is deleted [m]
     coast_min_updates: int = 15  # trajectories with this many updates coast out of view ...
@@ -315,7 +316,7 @@ class TrajectoryManager:
                 if other is not tr:
                     tr.together[other.id] = tr.together.get(other.id, 0) + 1
         self.tracks = self._drop_duplicates(keep)
-        self._claim_bodies(xy, free)
+        self._claim_bodies(xy, free, assigned, updated)
         # unsynchronised cameras: pair with another camera's recent left-over detections
         xy_sp, free_sp = list(xy), list(free)
         for i in range(len(xy)):
@@ -584,32 +585,43 @@ class TrajectoryManager:
         return len(self.tracks) - n0
 
     def _claim_bodies(self, xy: list[NDArray[np.float64] | None],
-                      free: list[NDArray[np.bool_]]) -> None:
-        """Left-over detections on the image of a confirmed trajectory's dart are no longer
-        free: close up the segmentation finds the flights and the barrel as separate darts,
-        and pairing such parts across the cameras (or with the other dart's) gives ghost
-        points that the 3D test of :meth:`_near_track` cannot tell from a new dart."""
+                      free: list[NDArray[np.bool_]], assigned: dict[int, dict[int, int]],
+                      updated: set[int]) -> None:
+        """Left-over detections on the image of a dart whose detection a confirmed
+        trajectory took in this step are no longer free: close up the segmentation finds
+        the flights and the barrel as separate darts, and pairing such parts across the
+        cameras (or with the other dart's) gives ghost points that the 3D test of
+        :meth:`_near_track` cannot tell from a new dart. The dart's image is the segment
+        ``body_length_m`` either side of the taken detection along the projected flight,
+        ``body_halfwidth_m`` wide: anchored on what the trajectory took, not on where it
+        is predicted, so a trajectory gone astray claims nothing of the dart it lost. Only
+        well-established trajectories (``coast_min_updates``) of darts in flight
+        (``body_min_speed``) claim: a young one may have taken a dart-coloured object beside
+        its dart, and a slow one is such an object, whose neighbours it would block."""
         opt = self.options
+        L = opt.body_length_m
         for tr in self.tracks:
             speed = float(np.linalg.norm(tr.x[3:]))
-            if not tr.confirmed or speed <= opt.min_speed:
+            if (not (tr.confirmed and tr.id in updated) or speed < opt.body_min_speed
+                    or tr.updates < opt.coast_min_updates):
                 continue
             ahead = tr.x[3:] / speed
-            ends = np.stack([tr.x[:3] - opt.body_behind_m * ahead,
-                             tr.x[:3] + opt.body_ahead_m * ahead])
-            for i, g in enumerate(self.geom):
+            pts = np.stack([tr.x[:3], tr.x[:3] - L * ahead, tr.x[:3] + L * ahead])
+            for i, k in assigned[tr.id].items():
                 if xy[i] is None or not free[i].any():
                     continue
-                pc = ends @ g.R.T + g.t
+                g = self.geom[i]
+                pc = pts @ g.R.T + g.t
                 if np.any(pc[:, 2] <= 0.05):
                     continue
-                a, b = pc[0, :2] / pc[0, 2], pc[1, :2] / pc[1, 2]  # segment, normalised
-                ab = b - a
+                proj = pc[:, :2] / pc[:, 2:]
+                a = xy[i][k] + proj[1] - proj[0]  # the segment, normalised coordinates
+                ab = proj[2] - proj[1]
                 w = xy[i] - a
                 s = np.clip((w @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
                 dist = np.linalg.norm(w - s[:, None] * ab, axis=1)
-                z = float(pc[:, 2].min())
-                lim = opt.body_halfwidth_m / z + self.fopt.pixel_sigma_px * 3 / float(g.f.mean())
+                lim = (opt.body_halfwidth_m / float(pc[0, 2])
+                       + 3.0 * self.fopt.pixel_sigma_px / float(g.f.mean()))
                 free[i] &= dist > lim
 
     def _drop_duplicates(self, tracks: list[Track]) -> list[Track]:
