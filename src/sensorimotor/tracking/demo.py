@@ -203,11 +203,13 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
 
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # timing on a shared machine: no thread-pool waits
-    floor = med(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs]) * 1e3
-    full = med(lambda: [detect_darts(b, opt) for b in bgrs]) * 1e3
-    uv = [d.uv[0] for d in (detect_darts(b, opt) for b in bgrs) if len(d)]
+    floor = med(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs], 100) * 1e3
+    full = med(lambda: [detect_darts(b, opt) for b in bgrs], 100) * 1e3
+    # ROI windows around the dart's true tail (a clutter object may be the biggest blob)
+    uv = [seq.scene.rig.project(c, seq.darts[0].tail[k:k + 1])[0]
+          for c in range(2) if seq.frames[k][c] is not None]
     roi = med(lambda: [detect_darts(b, opt, roi=(u[0] - 24, u[1] - 24, u[0] + 25, u[1] + 25))
-                       for b, u in zip(bgrs, uv, strict=False)]) * 1e3
+                       for b, u in zip(bgrs, uv, strict=True)], 200) * 1e3
     fo = kalman.FilterOptions()
     geom = kalman.camera_geometry(seq.scene.rig)
     x0 = np.concatenate([seq.darts[0].com[k], seq.darts[0].throw.v0])
