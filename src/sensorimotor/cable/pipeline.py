@@ -339,6 +339,13 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         tried.append(other.centerline)
         if float(arc_length(other.centerline)[-1]) > longest:
             trace, longest = other, float(arc_length(other.centerline)[-1])
+    if longest < 0.7 * seg.length_px and not opts.trace.slant_bends:
+        # still short: a bend tighter than the windows follow, read as a crossing; once
+        # more from the first start, taking hard-bent wide runs for slanted cuts
+        other = trace_cable(seg.mask, start[0], start[1], seg.width_px,
+                            replace(opts.trace, slant_bends=True), seg.length_px)
+        if float(arc_length(other.centerline)[-1]) > longest:
+            trace, longest = other, float(arc_length(other.centerline)[-1])
     t2 = time.perf_counter()
     timings["trace"] = t2 - t1
     length = float(arc_length(trace.centerline)[-1])

@@ -52,6 +52,9 @@ class TraceOptions:
     max_turn_deg: float = 35.0  # largest change of direction per step, degrees
     wide_factor: float = 1.6  # a run wider than this many cable widths is a crossing
     max_length_factor: float = 2.5  # the trace stops after this many cable lengths
+    slant_bends: bool = False  # a wide run where the trace bends hard is first tried as
+    # the cable cut at a slant, not a crossing (for a retry where a trace came out short:
+    # on plain traces it takes crossings in loops for bends as often as it helps)
 
     def __post_init__(self) -> None:
         for name in ("step_per_width", "min_step_px", "window_per_width", "wide_factor",
@@ -285,8 +288,8 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             if sec is not None and sec[1] >= 0.6 * width:
                 found = (qx, qy, ex, ey, sec[0], sec[1])
                 break
-        if found is not None and found[5] > wide_thr and not in_crossing \
-                and override is None and len(turns) >= 2:
+        if opts.slant_bends and found is not None and found[5] > wide_thr \
+                and not in_crossing and override is None and len(turns) >= 2:
             # a wide run in a tight bend may be the cable cut at a slant, not a crossing:
             # where a window turned further the way the trace has been bending reads a
             # run as wide as the cable, that is the way on
