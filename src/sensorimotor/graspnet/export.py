@@ -19,9 +19,13 @@ Second rewrite (:func:`with_phase_upsampling`, on by default): each 4x4 stride-2
 convolution of the decoder runs as one 2x2 convolution giving its four output phases,
 interleaved by a pixel shuffle. ONNX Runtime's CPU ConvTranspose is a GEMM plus col2im
 outside its blocked kernels and stays float in an int8 model; as a convolution it is
-quantized too (int8: about 1.2x faster; float: about the same).
+quantized too.
 
 Both rewrites equal the original network up to float rounding (checked at every export).
+Measured on the shipped model at 224 x 224 on the 2-core development CPU (interleaved
+A/B, frame/s with 1 / 2 threads): plain export 16.6 / 28.8, fused tail 20.4 / 34.2,
+both rewrites 20.7 / 35.4; int8 (:func:`quantize_int8`) of the plain export 30.5 / 43.6,
+of the rewritten one 43.6 / 53.1.
 """
 
 from __future__ import annotations
