@@ -36,9 +36,11 @@ def _fps(model, onnx: dict[str, Path], reps: int, size: int = 224) -> dict[str, 
     """Frames per second, median of ``reps`` calls, of eager PyTorch (``model``; None: not
     timed) and of each ONNX file in ``onnx`` (key: label), with 1 and 2 threads.
 
-    Every variant runs twice per round, in a rotating order, so all see the same load; only
-    the second call is timed, so that threads still spinning from the previous variant
-    (OpenMP's after PyTorch, ONNX Runtime's after a session) do not land on one variant.
+    The ONNX variants are interleaved among themselves, then the PyTorch ones: every
+    variant runs twice per round, in a rotating order, so all see the same load, and only
+    the second call is timed, so that threads still spinning from the previous variant do
+    not land on one variant. PyTorch's OpenMP threads spin long enough after a call to
+    halve the speed of a 2-thread ORT call that follows, hence the two loops.
     """
     import torch
 
@@ -63,16 +65,17 @@ def _fps(model, onnx: dict[str, Path], reps: int, size: int = 224) -> dict[str, 
             xo = np.zeros((det.config.in_channels, det.size_px, det.size_px), np.float32)
             calls[f"{label}_{t}t"] = (lambda d, a: lambda: d.predict(a))(det, xo)
     before = torch.get_num_threads()
-    names = list(calls)
-    times = {k: [] for k in names}
-    for k in names:  # warm-up
+    times = {k: [] for k in calls}
+    for k in calls:  # warm-up
         calls[k]()
-    for r in range(reps):
-        for k in names[r % len(names):] + names[: r % len(names)]:
-            calls[k]()
-            t0 = time.perf_counter()
-            calls[k]()
-            times[k].append(time.perf_counter() - t0)
+    for names in ([k for k in calls if not k.startswith("torch")],
+                  [k for k in calls if k.startswith("torch")]):
+        for r in range(reps if names else 0):
+            for k in names[r % len(names):] + names[: r % len(names)]:
+                calls[k]()
+                t0 = time.perf_counter()
+                calls[k]()
+                times[k].append(time.perf_counter() - t0)
     torch.set_num_threads(before)
     return {k: 1.0 / statistics.median(v) for k, v in times.items()}
 
