@@ -305,9 +305,11 @@ def quantize_int8(onnx_path: Path, out: Path, calibration: np.ndarray, *,
 
     Uses :mod:`onnxruntime.quantization`; the metadata of ``onnx_path`` is kept. With
     ``float_first_conv`` (default) the convolution reading the network input stays float:
-    8-bit RGB-D input costs the most accuracy there (largest map error of the shipped model
-    against float 0.41 with it quantized, 0.09 without), and an int8 kernel over only
-    4 input channels is slower than the float one.
+    ONNX Runtime's int8 kernel over only 4 input channels is slower than the float one
+    (shipped model, 1 thread: 1.87x the float model's speed with it quantized, 2.07x
+    without), and 8-bit RGB-D input loses a little more (mean map error against float
+    0.0144 vs 0.0140 on held-out synthetic scenes; on random-normal input, largest error
+    0.41 vs 0.09).
     """
     import onnx
     from onnxruntime.quantization import (
