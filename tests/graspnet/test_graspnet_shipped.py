@@ -54,3 +54,29 @@ def test_shipped_model_on_held_out_cornell_images(shared_data):
     assert result.n_images == 10
     # the figure stated in the shipped metadata is reproduced exactly
     assert result.to_dict()["accuracy"] == pytest.approx(_meta()["heldout_cornell"]["accuracy"])
+
+
+def test_shipped_int8_model_on_held_out_cornell_images(shared_data):
+    """The int8 model reproduces its documented held-out accuracy (to one image of ten:
+    int8 kernels may round differently on another CPU) and stays near the float model."""
+    from sensorimotor.graspnet.data import CropOptions, find_cornell, load_cornell
+    from sensorimotor.graspnet.evaluate import evaluate
+
+    path = default_weights(int8=True)
+    assert path.is_file() and path.stat().st_size < 5e6
+    meta = _meta()["int8"]
+    assert meta["file"] == path.name
+    root = shared_data("cornell", "01")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        samples = [load_cornell(f) for f in find_cornell(root) if f.name.startswith("pcd014")]
+    det = GraspDetector(path, threads=1)
+    got = evaluate(det.predict, samples, crop=CropOptions(crop_px=det.crop_px)).to_dict()
+    for iou, want in meta["heldout_cornell"]["accuracy"].items():
+        assert abs(got["accuracy"][iou] - want) <= 0.1 + 1e-9
+    from sensorimotor.graspnet.data import prepare_sample
+    from sensorimotor.graspnet.train import synthetic_samples
+
+    x = prepare_sample(synthetic_samples(1, seed=30_000)[0], CropOptions(crop_px=320))[0]
+    float_maps = GraspDetector(threads=1).predict(x)
+    assert np.abs(det.predict(x)[0] - float_maps[0]).mean() < 0.05  # quality maps agree

@@ -98,10 +98,14 @@ def _export(args: argparse.Namespace) -> int:
 
 def _detect(args: argparse.Namespace) -> int:
     from sensorimotor.cli import emit
-    from sensorimotor.graspnet.infer import detect_file
+    from sensorimotor.graspnet.infer import default_weights, detect_file
 
+    if args.int8 and args.weights:
+        raise ValueError("--int8 and --weights: give one (--int8 is the shipped int8 model)")
+    weights = Path(args.weights) if args.weights else (default_weights(int8=True)
+                                                       if args.int8 else None)
     result = detect_file(Path(args.image), depth=Path(args.depth) if args.depth else None,
-                         weights=Path(args.weights) if args.weights else None,
+                         weights=weights,
                          n_grasps=args.n, crop_px=args.crop_px, threads=args.threads)
     data = result.to_dict()
     if args.overlay:
@@ -196,6 +200,8 @@ def register(commands) -> None:
     d.add_argument("--depth", default=None, help="depth image (TIFF in m, 16-bit PNG in mm)")
     d.add_argument("--weights", default=None,
                    help="ONNX model (default: the shipped one); safetensors needs torch")
+    d.add_argument("--int8", action="store_true",
+                   help="use the shipped int8 model (about 1.5-2.6x faster on a CPU)")
     d.add_argument("-n", type=int, default=3, help="number of grasps (default 3)")
     d.add_argument("--crop-px", type=float, default=None,
                    help="side of the image-centre crop, px (default: min(320, image side))")

@@ -49,11 +49,14 @@ __all__ = [
 ]
 
 _SHIPPED = "graspnet.onnx"
+_SHIPPED_INT8 = "graspnet_int8.onnx"
 
 
-def default_weights() -> Path:
-    """Path of the shipped ONNX model."""
-    return Path(str(resources.files("sensorimotor.graspnet") / "weights" / _SHIPPED))
+def default_weights(int8: bool = False) -> Path:
+    """Path of the shipped ONNX model, or of its int8 quantization (faster, see
+    ``graspnet.json`` for the accuracy of each)."""
+    name = _SHIPPED_INT8 if int8 else _SHIPPED
+    return Path(str(resources.files("sensorimotor.graspnet") / "weights" / name))
 
 
 @dataclass(frozen=True)
