@@ -248,3 +248,21 @@ def test_cli_detect_and_bad_input(tiny_onnx, tmp_path, capsys):
     assert main(["grasp", "detect", str(image), "--depth", str(depth), "--weights",
                  str(bad)]) == 2
     assert "not a loadable ONNX model" in capsys.readouterr().err
+
+
+def test_cli_detect_with_the_shipped_int8_model(tmp_path, capsys):
+    import cv2
+
+    from sensorimotor.sim.grasp_scenes import render_grasp_scene
+
+    scene = render_grasp_scene(np.random.default_rng(5))
+    image, depth = tmp_path / "scene.png", tmp_path / "scene.tiff"
+    cv2.imwrite(str(image), cv2.cvtColor(scene.rgb, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(depth), scene.depth)
+    assert main(["grasp", "detect", str(image), "--depth", str(depth), "--int8", "--json",
+                 "--threads", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["grasps"]
+    assert main(["grasp", "detect", str(image), "--depth", str(depth), "--int8",
+                 "--weights", str(tmp_path / "x.onnx")]) == 2
+    assert "--int8 and --weights" in capsys.readouterr().err
