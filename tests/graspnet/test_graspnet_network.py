@@ -266,3 +266,19 @@ def test_cli_detect_with_the_shipped_int8_model(tmp_path, capsys):
     assert main(["grasp", "detect", str(image), "--depth", str(depth), "--int8",
                  "--weights", str(tmp_path / "x.onnx")]) == 2
     assert "--int8 and --weights" in capsys.readouterr().err
+
+
+def test_split_seed_keeps_the_validation_images_across_training_seeds(tmp_path):
+    from sensorimotor.graspnet.train import DataSource, TrainOptions, train
+
+    sources = [DataSource("synthetic", count=10, seed=1)]
+    options = TrainOptions(steps=1, batch_size=2, eval_every=1, val_fraction=0.3,
+                           window_px=64, threads=1)
+
+    def split(name, **kw):
+        run = train(sources, tmp_path / name, config=TINY, options=replace(options, **kw),
+                    progress=False)
+        return json.loads((run.run_dir / "config.json").read_text())["split"]
+
+    assert split("a", seed=1, split_seed=0) == split("b", seed=2, split_seed=0)
+    assert split("c", seed=1) != split("d", seed=2)  # without it the split follows the seed

@@ -41,7 +41,8 @@ def _sources(args: argparse.Namespace):
                                   include=tuple(args.include), crop_px=args.crop_px))
     n_synth = args.synthetic if args.format != "synthetic" else (args.synthetic or 200)
     if n_synth:
-        sources.append(DataSource("synthetic", count=n_synth, seed=args.seed))
+        seed = args.seed if args.data_seed is None else args.data_seed
+        sources.append(DataSource("synthetic", count=n_synth, seed=seed))
     return sources
 
 
@@ -51,7 +52,8 @@ def _train(args: argparse.Namespace) -> int:
     from sensorimotor.graspnet.train import TrainOptions, options_with, train
 
     options = options_with(TrainOptions(), steps=args.steps, batch_size=args.batch_size,
-                           lr=args.lr, seed=args.seed, val_fraction=args.val_fraction,
+                           lr=args.lr, seed=args.seed, split_seed=args.data_seed,
+                           val_fraction=args.val_fraction,
                            synthetic_fraction=args.synthetic_fraction,
                            eval_every=args.eval_every, max_minutes=args.minutes,
                            threads=args.threads, window_px=args.window,
@@ -162,6 +164,10 @@ def register(commands) -> None:
     t.add_argument("--batch-size", type=int, default=None, help="images per step (default 8)")
     t.add_argument("--lr", type=float, default=None, help="peak learning rate (default 1e-3)")
     t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    t.add_argument("--data-seed", type=int, default=None,
+                   help="seeds the synthetic scenes and the validation split apart from --seed "
+                        "(default: --seed); keep it fixed across fine-tuning runs so that they "
+                        "validate on the same images")
     t.add_argument("--val-fraction", type=float, default=None,
                    help="share of images held out for validation (default 0.1)")
     t.add_argument("--eval-every", type=int, default=None,

@@ -72,7 +72,9 @@ class TrainOptions:
     min_lr_ratio: float = 0.05  # final learning rate / peak (cosine decay)
     warmup_steps: int = 50  # linear warm-up steps
     weight_decay: float = 0.0  # Adam weight decay
-    seed: int = 0  # seeds the initial weights, the split and every batch
+    seed: int = 0  # seeds the initial weights, the split (unless split_seed) and every batch
+    split_seed: int | None = None  # seeds the validation split alone; keep it fixed across
+    # fine-tuning runs so that they validate on the same images and their scores compare
     val_fraction: float = 0.1  # share of each source's images held out for validation
     synthetic_fraction: float = 0.5  # share of a batch drawn from synthetic scenes (if mixed)
     eval_every: int = 200  # steps between validations and checkpoints
@@ -312,7 +314,8 @@ def train(sources: Sequence[DataSource], run_dir: Path, *,
     train_pools, val_sets = [], []
     for src in sources:
         samples = load_source(src, on_warning=say)
-        tr, va = split_images(len(samples), options.val_fraction, options.seed)
+        tr, va = split_images(len(samples), options.val_fraction,
+                              options.seed if options.split_seed is None else options.split_seed)
         train_pools.append(([samples[i] for i in tr], src.crop))
         val_sets.append((src.format, [samples[i] for i in va], src.crop))
         say(f"{src.format}: {len(tr)} training images, {len(va)} validation images "
