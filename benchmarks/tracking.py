@@ -181,23 +181,7 @@ def _speed(rng, reps: int) -> dict:
     truth = [seq.scene.rig.project(c, seq.darts[0].tail[k:k + 1])[0] for c in range(2)]
     rois = [(int(u - 24), int(v - 24), int(u + 25), int(v + 25)) for u, v in truth]
 
-    def med(fn):
-        fn()
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            fn()
-            ts.append(time.perf_counter() - t0)
-        return float(np.median(ts))
-
-    floor = med(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs])
-    full = med(lambda: [detect_darts(b, opt) for b in bgrs])
     rec = SegmentOptions(search="recursive")
-    full_rec = med(lambda: [detect_darts(b, rec) for b in bgrs])
-    full_raw = med(lambda: [detect_darts(r, opt_raw) for r in raws])
-    roi = med(lambda: [detect_darts(b, opt, roi=w) for b, w in zip(bgrs, rois, strict=True)])
-    roi_raw = med(lambda: [detect_darts(r, opt_raw, roi=w)
-                           for r, w in zip(raws, rois, strict=True)])
     found = [len(detect_darts(b, opt)) for b in bgrs]
     # one filter step (predict, two-camera plane rows update) plus the hit prediction
     geom = kalman.camera_geometry(seq.scene.rig)
@@ -216,13 +200,42 @@ def _speed(rng, reps: int) -> dict:
         up = kalman.update(x, P, res, H, R, gate)
         return predict_impact(up.x, up.P, board, fo.g)
 
-    filt = med(step)
+    fns = {
+        "floor": lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs],
+        "full": lambda: [detect_darts(b, opt) for b in bgrs],
+        "full_rec": lambda: [detect_darts(b, rec) for b in bgrs],
+        "full_raw": lambda: [detect_darts(r, opt_raw) for r in raws],
+        "roi": lambda: [detect_darts(b, opt, roi=w) for b, w in zip(bgrs, rois, strict=True)],
+        "roi_raw": lambda: [detect_darts(r, opt_raw, roi=w)
+                            for r, w in zip(raws, rois, strict=True)],
+        "filt": step,
+    }
+    def med(fn):  # each operation in a loop of its own: caches and allocator warm
+        fn()
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+        return float(np.median(ts))
+
+    floor, full, full_rec, full_raw, roi, roi_raw, filt = (med(fn) for fn in fns.values())
+    # ... and all of them in rotation, as they alternate in a tracker: each one then finds
+    # the caches as the previous one left them
+    rot: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(reps):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            rot[name].append(time.perf_counter() - t0)
+    rotation = {name: float(np.median(v)) for name, v in rot.items()}
     return {"floor_hsv_pair_ms": floor * 1e3, "full_frame_pair_ms": full * 1e3,
             "full_frame_recursive_pair_ms": full_rec * 1e3, "recursive_ratio": full_rec / floor,
             "full_frame_bayer_pair_ms": full_raw * 1e3, "roi_pair_ms": roi * 1e3,
             "roi_bayer_pair_ms": roi_raw * 1e3, "filter_step_prediction_us": filt * 1e6,
             "full_ratio": full / floor, "roi_ratio": roi / floor, "filter_ratio": filt / floor,
-            "darts_found_per_frame": found, "roi_px": 49}
+            "darts_found_per_frame": found, "roi_px": 49,
+            "rotation_ms": {name: v * 1e3 for name, v in rotation.items()}}
 
 
 def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
@@ -282,17 +295,27 @@ def _table(rows: list[dict], speed: dict) -> str:
             + (f"{r['no_swap_share'] * 100:.1f} %" if "no_swap_share" in r else "-")
             + f" | {r['outlier_rate'] * 100:.2f} % |")
     s = speed
-    lines += ["", "| speed (median, this machine) | time | ratio to the floor |", "|---|---|---|",
-              f"| floor: BGR to HSV of the 640x480 pair | {s['floor_hsv_pair_ms']:.3f} ms | 1 |",
+    r = s.get("rotation_ms", {})
+
+    def rot(name, unit=1.0, fmt=".3f", suffix=" ms"):
+        return f"{r[name] * unit:{fmt}}{suffix}" if name in r else "-"
+
+    lines += ["", "| speed (median, this machine) | time | ratio to the floor | "
+              "in rotation with the others |", "|---|---|---|---|",
+              f"| floor: BGR to HSV of the 640x480 pair | {s['floor_hsv_pair_ms']:.3f} ms | 1 | "
+              f"{rot('floor')} |",
               f"| image analysis, full frame, colour pair | {s['full_frame_pair_ms']:.3f} ms | "
-              f"{s['full_ratio']:.2f} |",
+              f"{s['full_ratio']:.2f} | {rot('full')} |",
               f"| ... with the paper's recursive search instead of the box-filter scan | "
-              f"{s['full_frame_recursive_pair_ms']:.3f} ms | {s['recursive_ratio']:.2f} |",
+              f"{s['full_frame_recursive_pair_ms']:.3f} ms | {s['recursive_ratio']:.2f} | "
+              f"{rot('full_rec')} |",
               f"| image analysis, full frame, raw Bayer pair (with demosaicing) | "
-              f"{s['full_frame_bayer_pair_ms']:.3f} ms | - |",
+              f"{s['full_frame_bayer_pair_ms']:.3f} ms | - | {rot('full_raw')} |",
               f"| image analysis, ROI {s['roi_px']}x{s['roi_px']}, colour pair | "
-              f"{s['roi_pair_ms']:.3f} ms | {s['roi_ratio']:.2f} |",
-              f"| image analysis, ROI, raw Bayer pair | {s['roi_bayer_pair_ms']:.3f} ms | - |",
+              f"{s['roi_pair_ms']:.3f} ms | {s['roi_ratio']:.2f} | {rot('roi')} |",
+              f"| image analysis, ROI, raw Bayer pair | {s['roi_bayer_pair_ms']:.3f} ms | - | "
+              f"{rot('roi_raw')} |",
               f"| filter step (2 cameras) + hit prediction | "
-              f"{s['filter_step_prediction_us']:.1f} us | {s['filter_ratio']:.3f} |"]
+              f"{s['filter_step_prediction_us']:.1f} us | {s['filter_ratio']:.3f} | "
+              f"{rot('filt', 1e3, '.1f', ' us')} |"]
     return "\n".join(lines)
