@@ -20,6 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sensorimotor.bench import median_seconds
 from sensorimotor.camera import CameraRig
 from sensorimotor.sim import darts as sd
 from sensorimotor.tracking import kalman
@@ -210,16 +211,9 @@ def _speed(rng, reps: int) -> dict:
                             for r, w in zip(raws, rois, strict=True)],
         "filt": step,
     }
-    def med(fn):  # each operation in a loop of its own: caches and allocator warm
-        fn()
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            fn()
-            ts.append(time.perf_counter() - t0)
-        return float(np.median(ts))
-
-    floor, full, full_rec, full_raw, roi, roi_raw, filt = (med(fn) for fn in fns.values())
+    # each operation in a loop of its own: caches and allocator warm
+    floor, full, full_rec, full_raw, roi, roi_raw, filt = (
+        median_seconds(fn, reps) for fn in fns.values())
     # ... and all of them in rotation, as they alternate in a tracker: each one then finds
     # the caches as the previous one left them
     rot: dict[str, list[float]] = {name: [] for name in fns}

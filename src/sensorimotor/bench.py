@@ -12,12 +12,14 @@ import importlib.util
 import json
 import os
 import platform
+import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["BenchResult", "benchmarks_dir", "list_benchmarks", "run_benchmark"]
+__all__ = ["BenchResult", "benchmarks_dir", "list_benchmarks", "median_seconds",
+           "run_benchmark"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,17 @@ class BenchResult:
     table_path: Path
     results: dict[str, Any]
     table: str
+
+
+def median_seconds(fn, reps: int) -> float:
+    """Median wall time of ``fn()`` over ``reps`` calls after one warm-up call [s]."""
+    fn()
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(statistics.median(ts))
 
 
 def benchmarks_dir() -> Path:

@@ -27,12 +27,7 @@ from sensorimotor.graspnet.model import GraspNet  # noqa: E402
 SMALL = GraspNetConfig(channels=4, residual_blocks=1, first_kernel=9)
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _tail(conv: nn.Conv2d, head: nn.Conv2d, z: torch.Tensor) -> torch.Tensor:

@@ -25,13 +25,7 @@ from sensorimotor.graspnet.model import GraspNet, count_parameters  # noqa: E402
 TINY = GraspNetConfig(channels=4, residual_blocks=1, first_kernel=3)
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """One torch thread: small tensors on a shared 2-core machine run fastest that way."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_parameter_counts():

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +97,7 @@ def _overlay(path, seq, preds, frame: int, title: str) -> Path:
 
 
 def section(out_dir: Path, rng: np.random.Generator) -> Section:
+    from sensorimotor.bench import median_seconds
     from sensorimotor.sim import darts as sd
     from sensorimotor.tracking import kalman
     from sensorimotor.tracking.impact import predict_impact
@@ -190,26 +190,19 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
     bgrs = [demosaic(r, seq.options.bayer_pattern) for r in raws]
     opt = SegmentOptions()
 
-    def med(fn, reps=30):
-        fn()
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            fn()
-            ts.append(time.perf_counter() - t0)
-        return float(np.median(ts))
-
     import cv2
 
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # timing on a shared machine: no thread-pool waits
-    floor = med(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs], 100) * 1e3
-    full = med(lambda: [detect_darts(b, opt) for b in bgrs], 100) * 1e3
+    floor = median_seconds(lambda: [cv2.cvtColor(b, cv2.COLOR_BGR2HSV) for b in bgrs],
+                           100) * 1e3
+    full = median_seconds(lambda: [detect_darts(b, opt) for b in bgrs], 100) * 1e3
     # ROI windows around the dart's true tail (a clutter object may be the biggest blob)
     uv = [seq.scene.rig.project(c, seq.darts[0].tail[k:k + 1])[0]
           for c in range(2) if seq.frames[k][c] is not None]
-    roi = med(lambda: [detect_darts(b, opt, roi=(u[0] - 24, u[1] - 24, u[0] + 25, u[1] + 25))
-                       for b, u in zip(bgrs, uv, strict=True)], 200) * 1e3
+    roi = median_seconds(
+        lambda: [detect_darts(b, opt, roi=(u[0] - 24, u[1] - 24, u[0] + 25, u[1] + 25))
+                 for b, u in zip(bgrs, uv, strict=True)], 200) * 1e3
     fo = kalman.FilterOptions()
     geom = kalman.camera_geometry(seq.scene.rig)
     x0 = np.concatenate([seq.darts[0].com[k], seq.darts[0].throw.v0])
@@ -222,7 +215,7 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
         up = kalman.update(x, P, r, H, R)
         predict_impact(up.x, up.P, seq.scene.board, fo.g)
 
-    filt = med(step, 200) * 1e6
+    filt = median_seconds(step, 200) * 1e6
     cv2.setNumThreads(threads)
     metrics += [
         Metric(f"floor: BGR to HSV of the same {len(bgrs)} frames", f"{floor:.2f} ms", "", ""),
