@@ -232,6 +232,45 @@ def _speed(rng, reps: int) -> dict:
             "rotation_ms": {name: v * 1e3 for name, v in rotation.items()}}
 
 
+def _end_to_end(rng, n_throws: int, reps: int) -> dict:
+    """Per-frame time of the whole :meth:`Tracker.step` on rendered throws (colour pairs,
+    demosaiced beforehand): gate windows, segmentation, trajectories and hit prediction, in
+    the order a tracker runs them. Frames are split by what the step did: only the gate
+    windows (ROI mode, tracking), the whole frames while tracking (every
+    ``full_frame_every``-th frame), or the whole frames with no trajectory yet."""
+    seqs = [sd.simulate_throws(rng, n_cameras=2, render=True) for _ in range(n_throws)]
+    frames = [[FrameSet(seq.times[k], tuple(None if f is None else
+                                            demosaic(f, seq.options.bayer_pattern)
+                                            for f in seq.frames[k]))
+               for k in range(len(seq.frames))] for seq in seqs]
+    kinds: dict[str, dict[str, list[float]]] = {
+        k: {"total": [], "segment": [], "manager": []} for k in ("roi", "full", "searching")}
+    side: list[float] = []
+    for _ in range(reps):
+        for seq, fs in zip(seqs, frames, strict=True):
+            tracker = Tracker(seq.scene.rig, seq.scene.board)
+            for f in fs:
+                tracking = bool(tracker.manager.tracks)
+                pred = tracker.step(f)
+                tm = pred.timing
+                if tm is None:
+                    continue
+                kind = "searching" if not tracking else ("full" if tm.full_frame else "roi")
+                for key, v in (("total", tm.total_s), ("segment", tm.segment_s),
+                               ("manager", tm.manager_s)):
+                    kinds[kind][key].append(v)
+                if kind == "roi":
+                    side += [float(np.sqrt(d.mask.size)) for d in pred.detections
+                             if d is not None and d.mask.size]
+    out = {kind: {key: float(np.median(v)) * 1e3 if v else float("nan")
+                  for key, v in d.items()} | {"frames": len(d["total"])}
+           for kind, d in kinds.items()}
+    out["roi_window_side_px_median"] = float(np.median(side)) if side else float("nan")
+    out["throws"] = n_throws
+    out["repeats"] = reps
+    return out
+
+
 def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     rng = np.random.default_rng(seed)
     n = 6 if quick else 200
@@ -264,6 +303,7 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     cv2.setNumThreads(1)  # a shared 2-core machine: OpenCV's thread pool only adds waits
     try:
         speed = _speed(rng, 20 if quick else 300)
+        speed["end_to_end_ms"] = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3)
     finally:
         cv2.setNumThreads(threads)
     speed["opencv_threads"] = 1
@@ -312,4 +352,16 @@ def _table(rows: list[dict], speed: dict) -> str:
               f"| filter step (2 cameras) + hit prediction | "
               f"{s['filter_step_prediction_us']:.1f} us | {s['filter_ratio']:.3f} | "
               f"{rot('filt', 1e3, '.1f', ' us')} |"]
+    e = s.get("end_to_end_ms")
+    if e:
+        lines += ["", f"| whole Tracker.step per colour pair (median over {e['throws']} rendered "
+                  f"throws x {e['repeats']}) | frames | total | segmentation (with gate "
+                  "windows) | trajectories and hit |", "|---|---|---|---|---|"]
+        for kind, label in (("roi", "tracking, gate windows only (median side "
+                                    f"{_fmt(e['roi_window_side_px_median'], 0)} px)"),
+                            ("full", "tracking, full-frame search"),
+                            ("searching", "no trajectory yet, full frame")):
+            d = e[kind]
+            lines.append(f"| {label} | {d['frames']} | {_fmt(d['total'], 3)} ms | "
+                         f"{_fmt(d['segment'], 3)} ms | {_fmt(d['manager'], 3)} ms |")
     return "\n".join(lines)

@@ -510,3 +510,69 @@ def test_one_camera_manager_tracks_with_instrumental_plane_rows():
         errs[inst] = np.linalg.norm(last - seq.darts[0].hit_board)
     assert errs[True] < 0.03
     assert errs[False] > 2 * errs[True]
+
+
+def test_pinhole_rows_are_the_projection_and_its_jacobian():
+    rng = np.random.default_rng(31)
+    seq = sd.simulate_throws(rng, n_cameras=3, render=False)
+    rig = seq.scene.rig
+    geom = kf.camera_geometry(rig)
+    x = np.concatenate([seq.darts[0].com[10], seq.darts[0].throw.v0])
+    uv = rng.normal(320.0, 50.0, (3, 2))
+
+    def pixels(p):  # the ideal (undistorted) pinhole projection of every camera
+        out = []
+        for g in geom:
+            X, Y, Z = g.R @ p + g.t
+            out += [g.f[0] * X / Z + g.c[0], g.f[1] * Y / Z + g.c[1]]
+        return np.array(out)
+
+    res, H, R = kf.pinhole_rows(list(geom), uv, x, 0.8)
+    np.testing.assert_allclose(res, uv.ravel() - pixels(x[:3]), atol=1e-9)
+    J = np.stack([(pixels(x[:3] + e) - pixels(x[:3] - e)) / 2e-6 for e in np.eye(3) * 1e-6],
+                 axis=1)
+    np.testing.assert_allclose(H[:, :3], J, rtol=1e-5)
+    assert np.all(H[:, 3:] == 0)
+    np.testing.assert_allclose(R, np.eye(6) * 0.64)
+    # the body spread seen through each camera's own rows only, capped in pixels
+    B = np.diag([0.04, 0.01, 0.01]) ** 2
+    _, H2, R2 = kf.pinhole_rows(list(geom), uv, x, 0.8, B, 2.0)
+    assert np.all(R2[:2, 2:] == 0) and np.all(R2[2:4, 4:] == 0)
+    assert np.all(np.diag(R2) <= 0.64 + 4.0 + 1e-9)
+    full = H2[:, :3] @ B @ H2[:, :3].T
+    k = int(np.argmin(np.diag(full)))
+    if full[k, k] < 4.0:  # an uncapped row keeps its spread
+        assert np.isclose(R2[k, k], full[k, k] + 0.64)
+
+
+def test_joint_association_costs_match_a_per_choice_solve():
+    from itertools import product
+
+    from sensorimotor.tracking.manager import _tuple_costs
+
+    rng = np.random.default_rng(32)
+    for K in (1, 2, 3):
+        A = rng.normal(size=(2 * K, 2 * K))
+        S = A @ A.T + np.eye(2 * K)
+        resid = [rng.normal(0, 2.0, (int(rng.integers(0, 4)), 2)) for _ in range(K)]
+        nis = [np.array([d @ np.linalg.solve(S[2 * k:2 * k + 2, 2 * k:2 * k + 2], d)
+                         for d in r]) for k, r in enumerate(resid)]
+        gate = 9.2
+        scored = _tuple_costs(S, resid, nis, gate, limit=1000)
+        expect = []
+        for tup in product(*[[-1] + [j for j in range(len(n)) if n[j] <= gate]
+                             for n in nis]):
+            sel = [k for k, c in enumerate(tup) if c >= 0]
+            cost = gate * (K - len(sel))
+            if sel:
+                idx = np.ravel([(2 * k, 2 * k + 1) for k in sel])
+                d = np.concatenate([resid[k][tup[k]] for k in sel])
+                cost += d @ np.linalg.solve(S[np.ix_(idx, idx)], d)
+            expect.append((cost, tup))
+        assert sorted(t for _, t in scored) == sorted(t for _, t in expect)
+        got = dict((t, c) for c, t in scored)
+        for c, t in expect:
+            assert np.isclose(got[t], c, rtol=1e-9)
+        assert [c for c, _ in scored] == sorted(c for c, _ in scored)
+    assert _tuple_costs(np.eye(4), [np.zeros((20, 2))] * 2, [np.zeros(20)] * 2, 9.2,
+                        limit=256) is None  # 21 x 21 choices: too many

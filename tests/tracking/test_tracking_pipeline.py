@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from sensorimotor.cli import main
 from sensorimotor.errors import InputError
 from sensorimotor.sim import darts as sd
+from sensorimotor.tracking import kalman as kf
 from sensorimotor.tracking.io import FolderSource, load_board, load_timestamps
 from sensorimotor.tracking.pipeline import FrameSet, Tracker, TrackerOptions
 from sensorimotor.tracking.segment import SegmentOptions, detect_darts
@@ -220,3 +221,37 @@ def test_fuzzed_board_and_timestamp_files(tmp_path, text):
             load()
         except InputError as exc:
             assert str(p) in str(exc)
+
+
+def test_gate_windows_hold_the_gate_and_steps_report_their_time(rendered):
+    seq = rendered
+    tracker = Tracker(seq.scene.rig, seq.scene.board, TrackerOptions(
+        segment=SegmentOptions(bayer_pattern=seq.options.bayer_pattern)))
+    checked = 0
+    for k in range(len(seq.frames)):
+        fs = FrameSet(seq.times[k], tuple(seq.frames[k]))
+        if tracker.manager.tracks and np.isfinite(fs.times[0]):
+            t = float(fs.times[0])
+            boxes = tracker._windows(t, 0)
+            m = tracker.manager
+            for tr, (u0, v0, u1, v1) in zip(m.tracks, boxes, strict=False):
+                x, P, _ = kf.predict(tr.x, tr.P, t - tr.t, m.g, m.fopt.accel_noise)
+                _, H, R = kf.pinhole_rows([m.geom[0]], np.zeros((1, 2)), x,
+                                          m.fopt.pixel_sigma_px,
+                                          kf.body_covariance(x, m.fopt), m.fopt.body_cap_px)
+                S = H @ P @ H.T + R
+                # the roi_sigma ellipse: its extreme points lie inside the window
+                uv = seq.scene.rig.cameras[0].project((m.geom[0].R @ x[:3] + m.geom[0].t)[None])[0]
+                w, h = seq.scene.rig.cameras[0].image_size
+                half = tracker.options.roi_sigma * np.sqrt(np.diag(S))
+                if np.all(half < (w / 4, h / 4)):
+                    assert u0 <= uv[0] - half[0] and uv[0] + half[0] <= u1
+                    assert v0 <= uv[1] - half[1] and uv[1] + half[1] <= v1
+                    checked += 1
+        pred = tracker.step(fs)
+        if np.isfinite(fs.times).any():
+            tm = pred.timing
+            assert tm is not None and tm.segment_s > 0 and tm.manager_s > 0
+            assert tm.total_s == pytest.approx(tm.segment_s + tm.manager_s)
+            assert "timing_ms" in pred.to_dict()
+    assert checked > 10

@@ -25,6 +25,7 @@ _EXPORTS = {
     "SegmentOptions": "segment",
     "StepResult": "manager",
     "TrackReport": "manager",
+    "StepTiming": "pipeline",
     "Tracker": "pipeline",
     "TrackerOptions": "pipeline",
     "TrajectoryManager": "manager",

@@ -254,6 +254,7 @@ class _Stacked:
     r3c: NDArray[np.float64]  # (2C,) r3 . c, repeated
     centers: NDArray[np.float64]  # (2C, 3) centres, repeated
     f: NDArray[np.float64]  # (2C,) fx, fy
+    c: NDArray[np.float64]  # (2C,) cx, cy
     blocks: NDArray[np.float64]  # (2C, 2C) ones on each camera's 2x2 diagonal block
 
 
@@ -265,6 +266,7 @@ def _stacked(cams: tuple[CameraGeometry, ...]) -> _Stacked:
     return _Stacked(r12=r12, r3=r3, r12c=(r12 * centers).sum(axis=1),
                     r3c=(r3 * centers).sum(axis=1), centers=centers,
                     f=np.concatenate([c.f for c in cams]),
+                    c=np.concatenate([c.c for c in cams]),
                     blocks=np.kron(np.eye(len(cams)), np.ones((2, 2))))
 
 
@@ -375,26 +377,26 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
     residual (2C,), H (2C, 6), R (2C, 2C)
     """
     C = len(cams)
-    H = np.zeros((2 * C, 6))
-    res = np.empty(2 * C)
+    st = _stack(cams)
     p = x[:3]
-    for i, (cam, m) in enumerate(zip(cams, uv, strict=True)):
-        X, Y, Z = cam.R @ p + cam.t
-        Z = max(Z, 1e-3)
-        xn, yn = X / Z, Y / Z
-        res[2 * i] = m[0] - (cam.f[0] * xn + cam.c[0])
-        res[2 * i + 1] = m[1] - (cam.f[1] * yn + cam.c[1])
-        J = np.array([[1.0, 0.0, -xn], [0.0, 1.0, -yn]]) @ cam.R
-        H[2 * i, :3] = cam.f[0] / Z * J[0]
-        H[2 * i + 1, :3] = cam.f[1] / Z * J[1]
-    R = np.eye(2 * C) * sigma_px ** 2
-    if body_cov is not None:
+    # all cameras at once from the cached stacked rows: (X, Y) and Z of p in each camera
+    num = st.r12.dot(p) - st.r12c
+    z = np.maximum(st.r3.dot(p) - st.r3c, 1e-3)
+    xn = num / z  # x/z, y/z of each camera, interleaved
+    res = np.asarray(uv, dtype=np.float64).reshape(2 * C) - (st.f * xn + st.c)
+    fz = st.f / z
+    H = np.zeros((2 * C, 6))
+    H[:, :3] = fz[:, None] * (st.r12 - xn[:, None] * st.r3)  # f / Z [1, 0, -X/Z] R
+    if body_cov is None:
+        R = np.zeros((2 * C, 2 * C))
+    else:
         J = H[:, :3]
-        B = (J @ body_cov @ J.T) * _stack(cams).blocks
+        R = J.dot(body_cov).dot(J.T) * st.blocks
         if cap_px is not None:
-            scale = np.minimum(1.0, cap_px ** 2 / np.maximum(np.diag(B), 1e-30))
-            B = B * np.sqrt(np.outer(scale, scale))
-        R += B
+            s = np.sqrt(np.minimum(1.0, cap_px ** 2 / np.maximum(R.diagonal(), 1e-30)))
+            R *= s
+            R *= s[:, None]
+    R.flat[::2 * C + 1] += sigma_px ** 2
     return res, H, R
 
 

@@ -20,6 +20,7 @@ Systems", 1999, ch. 6-7):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import product
 
 import numpy as np
 from numpy.typing import NDArray
@@ -370,25 +371,20 @@ class TrajectoryManager:
                                             self.fopt.pixel_sigma_px,
                                             kalman.body_covariance(tr.x, self.fopt),
                                             self.fopt.body_cap_px)
-            S = H @ tr.P @ H.T + R
-            preds.append(-res.reshape(-1, 2))
+            S = H.dot(tr.P).dot(H.T)
+            S += R
+            pred = -res.reshape(-1, 2)
+            preds.append(pred)
             covs.append(S)
             for k, i in enumerate(cams_seen):
                 cam = self.geom[i]
-                pc = cam.R @ tr.x[:3] + cam.t
-                if pc[2] <= 1e-3:
+                if float(cam.R[2].dot(tr.x[:3])) + float(cam.t[2]) <= 1e-3:
                     continue
-                u, v = -res[2 * k], -res[2 * k + 1]
+                u, v = pred[k]
                 w, h = self.rig.cameras[i].image_size
                 if tr.confirmed and not (-m_out <= u <= w + m_out and -m_out <= v <= h + m_out):
                     continue  # predicted out of this view: nothing here can be the dart
-                Sk = S[2 * k:2 * k + 2, 2 * k:2 * k + 2]
-                try:
-                    Si = np.linalg.inv(Sk)
-                except np.linalg.LinAlgError:
-                    continue
-                d = upx[i] - preds[-1][k]
-                costs[i][r] = np.einsum("ki,ij,kj->k", d, Si, d)
+                costs[i][r] = _nis2(upx[i] - pred[k], S[2 * k:2 * k + 2, 2 * k:2 * k + 2])
         # darts overlapping in one view give one blob between them: that view is left out
         for k, i in enumerate(cams_seen):
             for r1 in range(len(self.tracks)):
@@ -398,35 +394,24 @@ class TrajectoryManager:
                     if gap < opt.unresolved_px and np.count_nonzero(near) < 2:
                         costs[i][r1] = np.inf
                         costs[i][r2] = np.inf
-        # candidate camera tuples per trajectory
+        # candidate camera tuples per trajectory, each with the NIS of its stacked measurement
         options_per_track = []
         n_combos = 1
         for r in range(len(self.tracks)):
-            per_cam = [[-1] + [int(c) for c in np.nonzero(costs[i][r] <= gate)[0]]
-                       for i in cams_seen]
-            tuples = [()]
-            for ks in per_cam:
-                tuples = [(*t, k) for t in tuples for k in ks]
-                if len(tuples) > 256:
-                    break
-            if len(tuples) > 256:
+            resid = [upx[i] - preds[r][k] for k, i in enumerate(cams_seen)]
+            scored = _tuple_costs(covs[r], resid, [costs[i][r] for i in cams_seen], gate,
+                                  limit=256)
+            if scored is None:
                 n_combos = np.inf
                 break
-            scored = []
-            for tup in tuples:
-                sel = [k for k, c in enumerate(tup) if c >= 0]
-                cost = gate * (len(tup) - len(sel))
-                if sel:
-                    idx = np.array([[2 * k, 2 * k + 1] for k in sel]).ravel()
-                    d = np.concatenate([upx[cams_seen[k]][tup[k]] - preds[r][k] for k in sel])
-                    try:
-                        cost += float(d @ np.linalg.solve(covs[r][np.ix_(idx, idx)], d))
-                    except np.linalg.LinAlgError:
-                        continue
-                scored.append((cost, tup))
-            scored.sort(key=lambda q: q[0])
             options_per_track.append(scored)
             n_combos *= len(scored)
+        if len(options_per_track) == 1 and options_per_track[0]:  # one trajectory: its best
+            for k, c in enumerate(options_per_track[0][0][1]):
+                if c >= 0:
+                    assigned[self.tracks[0].id][cams_seen[k]] = c
+                    free[cams_seen[k]][c] = False
+            return assigned, free
         if n_combos <= 20000:
             best_cost = np.inf
             best: list[tuple[int, ...]] = []
@@ -725,3 +710,70 @@ def _pair_gaps(o1, d1, o2, d2):
     gap = np.linalg.norm(p1 - p2, axis=-1)
     gap = np.where(denom > 1e-12, gap, np.inf)
     return gap, s1, s2
+
+
+def _nis2(d: NDArray[np.float64], S: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``d_k^T S^-1 d_k`` for residuals ``d`` (K, 2) and one 2x2 covariance ``S``, in closed
+    form (``np.linalg.inv`` and ``einsum`` cost ten times more at this size); inf where
+    ``S`` is singular."""
+    a, b, c = float(S[0, 0]), float(S[0, 1]), float(S[1, 1])
+    det = a * c - b * b
+    if not det > 0:
+        return np.full(d.shape[0], np.inf)
+    x, y = d[:, 0], d[:, 1]
+    return (c * x * x - 2.0 * b * x * y + a * y * y) / det
+
+
+def _tuple_costs(S: NDArray[np.float64], resid: list[NDArray[np.float64]],
+                 nis: list[NDArray[np.float64]], gate: float, limit: int
+                 ) -> list[tuple[float, tuple[int, ...]]] | None:
+    """Every choice of one gated detection (or none, -1) per camera, with its cost, sorted.
+
+    The cost of a choice is the NIS of the stacked residuals of the cameras it takes from
+    (under their joint innovation covariance, the cameras' block of ``S`` (2K, 2K)) plus
+    ``gate`` per camera it takes nothing from. ``resid[k]`` (N_k, 2) are camera k's
+    residuals and ``nis[k]`` (N_k,) their own NIS (the cost of a one-camera choice); a
+    detection is a candidate when that passes the gate. One inverse per subset of two or
+    more cameras serves all the choices of that subset. None when the choices exceed
+    ``limit``.
+    """
+    K = len(nis)
+    gated = [np.flatnonzero(n <= gate).tolist() for n in nis]
+    if int(np.prod([len(g) + 1 for g in gated])) > limit:
+        return None
+    scored: list[tuple[float, tuple[int, ...]]] = []
+    for subset in range(1 << K):
+        sel = [k for k in range(K) if subset >> k & 1]
+        if any(not gated[k] for k in sel):
+            continue
+        miss = gate * (K - len(sel)) if len(sel) < K else 0.0  # no inf * 0 = NaN
+        if len(sel) <= 1:
+            if not sel:
+                scored.append((miss, (-1,) * K))
+                continue
+            k = sel[0]
+            blank = [-1] * K
+            for j in gated[k]:
+                blank[k] = j
+                scored.append((float(nis[k][j]) + miss, tuple(blank)))
+            continue
+        if len(sel) == K:
+            block = S
+        else:
+            idx = np.array([(2 * k, 2 * k + 1) for k in sel]).ravel()
+            block = S[np.ix_(idx, idx)]
+        try:
+            Si = np.linalg.inv(block)
+        except np.linalg.LinAlgError:
+            continue
+        combos = list(product(*[gated[k] for k in sel]))
+        C = np.array(combos)  # (M, len(sel))
+        D = np.concatenate([resid[k][C[:, j]] for j, k in enumerate(sel)], axis=1)
+        cost = ((D.dot(Si) * D).sum(axis=1) + miss).tolist()
+        for c, combo in zip(cost, combos, strict=True):
+            full = [-1] * K
+            for k, j in zip(sel, combo, strict=True):
+                full[k] = j
+            scored.append((c, tuple(full)))
+    scored.sort(key=lambda q: q[0])
+    return scored

@@ -12,6 +12,7 @@ manager one after another in time order. :func:`track_sequence` runs it over any
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -31,8 +32,8 @@ from sensorimotor.tracking.manager import (
 from sensorimotor.tracking.orientation import image_axis
 from sensorimotor.tracking.segment import Detections, SegmentOptions, detect_darts
 
-__all__ = ["FramePrediction", "FrameSet", "FrameSource", "Tracker", "TrackerOptions",
-           "track_sequence"]
+__all__ = ["FramePrediction", "FrameSet", "FrameSource", "StepTiming", "Tracker",
+           "TrackerOptions", "track_sequence"]
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class TrackerOptions:
     filter: kalman.FilterOptions = field(default_factory=kalman.FilterOptions)
     manager: ManagerOptions = field(default_factory=ManagerOptions)
     roi: bool = True  # analyse only windows around predicted projections while tracking
-    roi_sigma: float = 4.0  # half window size in innovation standard deviations
+    roi_sigma: float = 4.0  # half window, per image axis, in innovation standard deviations
     roi_margin_px: float = 16.0  # added to the half window [px]
     full_frame_every: int = 8  # while tracking in ROI mode, a full-frame search every n frames
     axis_radius_px: float = 40.0  # orientation: half window of pixels for the image axis
@@ -88,6 +89,19 @@ class FrameSource(Protocol):
 
 
 @dataclass(frozen=True)
+class StepTiming:
+    """Where the time of one :meth:`Tracker.step` went (wall clock, seconds)."""
+
+    segment_s: float  # gate windows, segmentation and dart axes of every camera
+    manager_s: float  # prediction, association, updates, bookkeeping and hit predictions
+    full_frame: bool  # whether the frames were searched whole (else only gate windows)
+
+    @property
+    def total_s(self) -> float:
+        return self.segment_s + self.manager_s
+
+
+@dataclass(frozen=True)
 class FramePrediction:
     """The hit prediction after one frame set."""
 
@@ -99,6 +113,7 @@ class FramePrediction:
     outliers: int = 0  # associated measurements rejected by the gate
     used: int = 0  # measurements used by updates
     skipped: str = ""  # non-empty: the frame set was not used, and why
+    timing: StepTiming | None = None  # where the step's time went; None without frames
 
     def to_dict(self) -> dict:
         d = {"t": self.t, "track": self.track_id, "skipped": self.skipped,
@@ -108,6 +123,10 @@ class FramePrediction:
              "tracks": [{"id": tr.id, "confirmed": tr.confirmed, "x": tr.x.tolist(),
                          "impact": tr.impact.to_dict()} for tr in self.tracks]}
         d["impact"] = self.impact.to_dict()
+        if self.timing is not None:
+            d["timing_ms"] = {"segment": self.timing.segment_s * 1e3,
+                              "manager": self.timing.manager_s * 1e3,
+                              "full_frame": self.timing.full_frame}
         return d
 
     def describe(self) -> str:
@@ -141,17 +160,29 @@ class Tracker:
         self.board = board
         self.manager = TrajectoryManager(rig, board, self.options.filter, self.options.manager)
         self.frames = 0
+        self._predicted: dict[tuple[int, float], tuple[NDArray[np.float64],
+                                                       NDArray[np.float64]]] = {}
 
     def _windows(self, t: float, camera: int) -> list[tuple[int, int, int, int]]:
+        """The gate window (u0, v0, u1, v1) of every trajectory in one camera at time ``t``:
+        the bounding box of its ``roi_sigma`` innovation ellipse (half widths ``roi_sigma
+        sqrt(S_uu)``, ``roi_sigma sqrt(S_vv)``) plus ``roi_margin_px``. The ellipse is long
+        along the dart's image (its body point wanders along it), so the box is about half
+        the area of the square around the ellipse's major axis."""
         opt = self.options
         out = []
         m = self.manager
         geom = m.geom[camera]
         cam = self.rig.cameras[camera]
+        w, h = cam.image_size
         for tr in m.tracks:
-            x, P, _ = kalman.predict(tr.x, tr.P, max(t - tr.t, 0.0), m.g,
-                                     m.fopt.accel_noise, m.fopt.drag_per_m)
-            pc = geom.R @ x[:3] + geom.t
+            key = (tr.id, t)  # synchronised cameras share one prediction per trajectory
+            if key not in self._predicted:
+                self._predicted[key] = kalman.predict(
+                    tr.x, tr.P, max(t - tr.t, 0.0), m.g, m.fopt.accel_noise,
+                    m.fopt.drag_per_m)[:2]
+            x, P = self._predicted[key]
+            pc = geom.R.dot(x[:3]) + geom.t
             if pc[2] <= 1e-3:
                 continue
             uv = cam.project(pc[None])[0]
@@ -160,11 +191,12 @@ class Tracker:
             _, H, R = kalman.pinhole_rows([geom], np.zeros((1, 2)), x, m.fopt.pixel_sigma_px,
                                          kalman.body_covariance(x, m.fopt),
                                          m.fopt.body_cap_px)
-            S = H @ P @ H.T + R
-            half = opt.roi_sigma * np.sqrt(np.max(np.linalg.eigvalsh(S))) + opt.roi_margin_px
-            half = min(half, max(cam.image_size))
-            out.append((int(uv[0] - half), int(uv[1] - half), int(uv[0] + half) + 1,
-                        int(uv[1] + half) + 1))
+            S = H.dot(P).dot(H.T)
+            S += R
+            hu = min(opt.roi_sigma * np.sqrt(S[0, 0]) + opt.roi_margin_px, w)
+            hv = min(opt.roi_sigma * np.sqrt(S[1, 1]) + opt.roi_margin_px, h)
+            out.append((int(uv[0] - hu), int(uv[1] - hv), int(uv[0] + hu) + 1,
+                        int(uv[1] + hv) + 1))
         return out
 
     def _detect(self, image: NDArray[np.uint8], t: float, camera: int, full: bool
@@ -209,15 +241,18 @@ class Tracker:
             return self._result(float("nan"), None, (None,) * C, "no frame from any camera")
         t_ref = float(np.nanmax(frames.times))
         self.frames += 1
+        self._predicted.clear()
         full = (not self.options.roi or not self.manager.tracks
                 or self.frames % self.options.full_frame_every == 0)
         dets: list[Detections | None] = [None] * C
         obs: list[CameraObservation | None] = [None] * C
+        t0 = time.perf_counter()
         for c in range(C):
             if present[c]:
                 dets[c] = self._detect(frames.images[c], float(frames.times[c]), c, full)
                 obs[c] = self._observation(dets[c], frames.images[c], not full)
         times = frames.times[present]
+        t1 = time.perf_counter()
         result = None
         if float(times.max() - times.min()) <= self.options.sync_tolerance_s:
             result = self.manager.step(float(np.mean(times)), obs)
@@ -226,10 +261,11 @@ class Tracker:
             for c in order[:int(present.sum())]:
                 single = [obs[c] if i == c else None for i in range(C)]
                 result = self.manager.step(float(frames.times[c]), single)
-        return self._result(t_ref, result, tuple(dets), "")
+        timing = StepTiming(t1 - t0, time.perf_counter() - t1, full)
+        return self._result(t_ref, result, tuple(dets), "", timing)
 
-    def _result(self, t: float, result: StepResult | None, dets, skipped: str
-                ) -> FramePrediction:
+    def _result(self, t: float, result: StepResult | None, dets, skipped: str,
+                timing: StepTiming | None = None) -> FramePrediction:
         if result is None:
             return FramePrediction(t, NoImpact(skipped or "no frame"), None, (), dets,
                                    skipped=skipped)
@@ -245,7 +281,7 @@ class Tracker:
             impact = NoImpact("no confirmed trajectory")
         return FramePrediction(result.t, impact, None if prim is None else prim.id,
                                result.tracks, dets, result.rejected, result.used,
-                               result.skipped)
+                               result.skipped, timing)
 
     def run(self, source: Iterable[FrameSet],
             callback: Callable[[FramePrediction], None] | None = None
