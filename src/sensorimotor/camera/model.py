@@ -62,7 +62,19 @@ def distort_normalized(xy: ArrayLike, dist: ArrayLike) -> NDArray[np.float64]:
     d = np.asarray(dist, dtype=np.float64).ravel()
     if d.size == 0:
         return xy.copy()
-    k1, k2, p1, p2, k3, k4, k5, k6 = _padded_dist(d)
+    k1, k2, p1, p2, k3, k4, k5, k6 = _padded_dist(d).tolist()
+    if xy.shape[0] <= 4:
+        # a tracker projects one or two points per call: Python floats take 3 us where the
+        # ~30 NumPy calls below take 25 (the same expressions, so the same result)
+        out = np.empty_like(xy)
+        for i, (x, y) in enumerate(xy.tolist()):
+            r2 = x * x + y * y
+            r4 = r2 * r2
+            r6 = r4 * r2
+            radial = (1 + k1 * r2 + k2 * r4 + k3 * r6) / (1 + k4 * r2 + k5 * r4 + k6 * r6)
+            out[i, 0] = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+            out[i, 1] = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        return out
     x, y = xy[:, 0], xy[:, 1]
     r2 = x * x + y * y
     r4 = r2 * r2
@@ -226,10 +238,9 @@ class CameraModel:
             ``uv``; rows are NaN for points on or behind the camera plane (z <= 0).
         """
         p = _as_points(points_cam, 3, "points_cam")
-        z = p[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xy = p[:, :2] / z[:, None]
-        xy[~(z > 0)] = np.nan
+        z = p[:, 2:]
+        # divide only in front of the camera (np.errstate would cost more than the division)
+        xy = np.divide(p[:, :2], z, out=np.full((p.shape[0], 2), np.nan), where=z > 0)
         return self.normalized_to_pixels(xy)
 
     def normalize(self, uv: ArrayLike) -> NDArray[np.float64]:
