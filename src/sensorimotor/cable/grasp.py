@@ -234,6 +234,43 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     return float(t[i] + f * (t[i + 1] - t[i]))
 
 
+def _table_plane(patch: np.ndarray) -> np.ndarray:
+    """The table's colour under a patch, a plane per channel fitted to its border.
+
+    Least squares over the patch's outer three rows on both sides and its last three
+    columns, once more without the samples more than three median deviations off
+    (another strand of cable, a plug crossing the border). A plane, not one colour:
+    the light, shadows and the table's own clouding vary over a patch several plug
+    lengths across, by more than a faint plug stands out.
+
+    Parameters
+    ----------
+    patch : ndarray of float32, shape (A, L, 3)
+
+    Returns
+    -------
+    model : ndarray of float32, shape (A, L, 3)
+    border : ndarray of bool, shape (A, L)
+        The pixels it was fitted to.
+    """
+    n_a, n_l = patch.shape[:2]
+    ii, jj = np.mgrid[0:n_a, 0:n_l].astype(np.float32)
+    border = np.zeros((n_a, n_l), dtype=bool)
+    border[:3] = border[-3:] = True
+    border[:, -3:] = True
+    design = np.stack([np.ones(int(border.sum()), np.float32), ii[border] / n_a,
+                       jj[border] / n_l], axis=1)
+    values = patch[border]
+    keep = np.ones(len(values), dtype=bool)
+    for _ in range(2):
+        coef = np.linalg.lstsq(design[keep], values[keep], rcond=None)[0]
+        res = np.max(np.abs(values - design @ coef), axis=1)
+        mad = float(np.median(res[keep])) + 0.5
+        keep = res <= 3.0 * mad
+    full = np.stack([np.ones_like(ii), ii / n_a, jj / n_l], axis=-1)
+    return full @ coef.astype(np.float32), border
+
+
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
                  opts: GraspOptions, cable_color: np.ndarray | None = None
                  ) -> ConnectorEstimate | None:
@@ -267,11 +304,12 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR).astype(np.float32)
-    table = median(np.concatenate([patch[:3].reshape(-1, 3), patch[-3:].reshape(-1, 3),
-                                      patch[:, -3:].reshape(-1, 3)]), axis=0)
-    diff = np.abs(patch - table)
+    centre = half  # the row on the end's axis
+    model, border = _table_plane(patch)
+    table = model[centre, 0]  # the table's colour at the tip
+    diff = np.abs(patch - model)
     dist = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2])  # (across, along)
-    noise = float(median(np.abs(dist[:3]))) + 1.0
+    noise = float(median(dist[border])) + 1.0  # how well the model fits the table
     level = 0.25 * opts.connector_color_distance
     contrast = 0.0
     if cable_color is not None:  # in dim light every contrast shrinks alike
@@ -283,7 +321,6 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     gap = max(3, math.ceil(0.6 * width) | 1)
     on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE,
                           np.ones((gap, 1), np.uint8)).astype(bool)
-    centre = half
     # per column, the run through the axis: (lo, hi), or None where it is not plug-like
     # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
     # (all columns at once: the last off-pixel before the axis and the first after it)

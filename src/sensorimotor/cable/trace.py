@@ -121,7 +121,7 @@ class _Mask:
     without bounds checks.
     """
 
-    __slots__ = ("h", "pad", "pbuf", "pw", "w")
+    __slots__ = ("bytes", "h", "pad", "pbuf", "pw", "w")
 
     def __init__(self, mask: np.ndarray, pad: int = 0) -> None:
         self.h, self.w = mask.shape
@@ -129,6 +129,7 @@ class _Mask:
         self.pw = self.w + 2 * self.pad
         bytes_ = np.ascontiguousarray(mask).view(np.uint8) if mask.dtype == bool else \
             (mask != 0).view(np.uint8)
+        self.bytes = bytes_  # the mask as 0/1 bytes, (H, W)
         self.pbuf = cv2.copyMakeBorder(bytes_, self.pad, self.pad, self.pad, self.pad,
                                        cv2.BORDER_CONSTANT, value=0).tobytes()
 
@@ -224,6 +225,59 @@ def _window(m: _Mask, x: float, y: float, dx: float, dy: float, step: float, r: 
     return sum(offsets) / len(offsets), float(widths[len(widths) // 2])
 
 
+def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
+    """Whether the cable runs from (x0, y0) (the last traced point on the mask) on to
+    (x1, y1), not across table.
+
+    A window may find cable across a strip of table (the other end lying next to a
+    plug, a strand beside the one traced): that is no continuation. The straight path
+    is read every pixel; where it is off the mask for two pixels or more, the two
+    points must be connected in the mask near them (:func:`_near_connected`).
+    """
+    n = math.ceil(math.hypot(x1 - x0, y1 - y0))
+    ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
+    off = 0
+    for k in range(1, n + 1):
+        if m.at(x0 + k * ddx, y0 + k * ddy):
+            off = 0
+        else:
+            off += 1
+            if off == 2:
+                return _near_connected(m, x0, y0, x1, y1, margin)
+    return True
+
+
+def _near_connected(m: _Mask, x0: float, y0: float, x1: float, y1: float,
+                    margin: float) -> bool:
+    """Whether two points lie on mask connected within their bounding box grown by
+    ``margin`` pixels; a point off the mask (a window centred between two strands, a
+    point past an end face) stands for the mask pixel nearest it within ``margin``.
+
+    (A straight path may cut across the notch of table where two strands meet at an
+    acute crossing; the mask joins them there.)
+    """
+    g = math.ceil(margin)
+    a = max(0, math.floor(min(x0, x1) + 0.5) - g)
+    b = min(m.w, math.floor(max(x0, x1) + 0.5) + g + 1)
+    c = max(0, math.floor(min(y0, y1) + 0.5) - g)
+    d = min(m.h, math.floor(max(y0, y1) + 0.5) + g + 1)
+    if a >= b or c >= d:
+        return False
+    _, labels = cv2.connectedComponents(np.ascontiguousarray(m.bytes[c:d, a:b]),
+                                        connectivity=8)
+    found = []
+    for x, y in ((x0, y0), (x1, y1)):
+        u, v = math.floor(x + 0.5) - a, math.floor(y + 0.5) - c
+        lo_v, lo_u = max(0, v - g), max(0, u - g)
+        near = labels[lo_v:max(0, v + g + 1), lo_u:max(0, u + g + 1)]
+        on = np.argwhere(near > 0)
+        if on.size == 0:
+            return False
+        k = int(np.argmin((on[:, 0] + lo_v - v) ** 2 + (on[:, 1] + lo_u - u) ** 2))
+        found.append(near[on[k, 0], on[k, 1]])
+    return bool(found[0] == found[1])
+
+
 def _march(m: _Mask, x: float, y: float, dx: float, dy: float, limit: float) -> float:
     """How far the mask stays on from (x, y) along (dx, dy), in half-pixel steps."""
     t = 0.0
@@ -250,6 +304,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     r = math.ceil(opts.window_per_width * width) + 1
     wide_thr = opts.wide_factor * width
     narrow = math.ceil(0.75 * width) + 1
+    edge_slack = 0.5 * width + 1.0  # off-mask pixels forgiven at a path's ends (_joined)
     max_turn = math.radians(opts.max_turn_deg)
     cos_max = math.cos(max_turn)
     tries = [(0.0, 1.0), (0.0, 0.5)]
@@ -271,7 +326,10 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     snapshot = None  # the state on entering the last crossing
     alternatives: list[float] | None = None  # bends through it not yet tried, radians
     override: float | None = None  # the bend to take through it on a retry
+    ax, ay = x, y  # the last traced point on the mask (see _joined)
     for _ in range(max_steps):
+        if m.at(x, y):
+            ax, ay = x, y
         found = None
         leaves = False
         for ang, frac in tries + (far if in_crossing else []):
@@ -284,8 +342,10 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                     break
                 continue
             sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
-            # a sliver (the corner of the end face) is no continuation
-            if sec is not None and sec[1] >= 0.6 * width:
+            # a sliver (the corner of the end face) is no continuation, nor is cable
+            # across a strip of table
+            if sec is not None and sec[1] >= 0.6 * width and _joined(
+                    m, ax, ay, qx - sec[0] * ey, qy + sec[0] * ex, edge_slack):
                 found = (qx, qy, ex, ey, sec[0], sec[1])
                 break
         if opts.slant_bends and found is not None and found[5] > wide_thr \
@@ -364,13 +424,16 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             in_crossing = 4
             # look past the crossing for the plain stretch that continues this branch
             # (a narrow search across, so the other branch is not taken)
+            if m.at(x, y):
+                ax, ay = x, y
             for k in (1.0, 1.5, 2.0, 2.5, 3.0):
                 jx, jy = x + k * step * dx, y + k * step * dy
                 if not m.inside(jx, jy):
                     break
                 sec = _window(m, jx, jy, dx, dy, step, narrow, opts.rows)
                 if sec is not None and 0.6 * width <= sec[1] <= 1.4 * width + 1.0 \
-                        and abs(sec[0]) <= 0.5 * width:
+                        and abs(sec[0]) <= 0.5 * width and _joined(
+                            m, ax, ay, jx - sec[0] * dy, jy + sec[0] * dx, edge_slack):
                     windows.append((jx, jy, dx, dy))
                     x, y = jx - sec[0] * dy, jy + sec[0] * dx
                     points.append((x, y))
