@@ -8,7 +8,14 @@ import cv2
 import numpy as np
 import pytest
 
-from sensorimotor.cable import TraceOptions, arc_length, estimate_grasps, trace_cable
+from sensorimotor.cable import (
+    GraspOptions,
+    TraceOptions,
+    arc_length,
+    estimate_grasps,
+    find_connector,
+    trace_cable,
+)
 from sensorimotor.sim.cables import render_cable
 
 
@@ -66,3 +73,45 @@ def test_plug_beyond_the_mask_on_a_table_shaded_across_it():
     assert abs(end.end_uv[0] - 445.5) <= 3.0
     assert np.hypot(*(end.connector_uv - [434.5, 239.5])) <= 3.0
     assert arc_length(result.centerline)[-1] >= 300.0
+
+
+def _scene_with_plug(cable_bgr, plug_bgr, table_bgr=(120, 120, 120)):
+    """A horizontal cable (8 px, u 100..400, v 240) with a plug (20 px wide, u 400..424)
+    on a plain table; returns the image, the full mask and the centerline from the tip."""
+    image = np.empty((480, 640, 3), np.uint8)
+    image[:] = table_bgr
+    image[236:245, 100:400] = cable_bgr
+    image[230:251, 400:425] = plug_bgr
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[236:245, 100:400] = True
+    mask[230:251, 400:425] = True
+    from_end = np.stack([np.linspace(424.0, 100.0, 325), np.full(325, 240.0)], axis=1)
+    return image, mask, from_end
+
+
+def test_connector_whose_mask_holds_only_its_inner_part_is_measured_whole():
+    # a red plug on a brown table comes out of the background model ragged: the mask
+    # holds a strip of its inner 11 px, no wider than the cable; beyond lies the rest
+    # of the plug, of the same colour
+    image, mask, from_end = _scene_with_plug((60, 170, 240), (40, 40, 200), (80, 120, 150))
+    mask[:, 400:] = False
+    mask[236:245, 400:411] = True
+    from_end = from_end[from_end[:, 0] <= 410.0]
+    got = find_connector(mask, image, from_end, 9.0, np.array([60.0, 170.0, 240.0]),
+                         GraspOptions(), None, np.array([80.0, 120.0, 150.0]))
+    assert got.found
+    assert abs(got.end_uv[0] - 424.5) <= 2.0
+    assert abs(got.connector_uv[0] - 412.0) <= 2.0  # the whole plug's centre
+
+
+def test_connector_is_the_wide_run_where_the_cable_brightens_towards_it():
+    # the cable lies in shade except for its last 28 px before the plug: its colour
+    # there differs from the shaded rest by more than a connector's colour step, but
+    # the plug is the wide run only
+    image, mask, from_end = _scene_with_plug((40, 90, 40), (200, 60, 60))
+    image[236:245, 372:400] = (110, 230, 110)
+    got = find_connector(mask, image, from_end, 9.0, np.array([40.0, 90.0, 40.0]),
+                         GraspOptions(), None, np.array([120.0, 120.0, 120.0]))
+    assert got.found
+    assert abs(got.length_px - 25.0) <= 3.0
+    assert abs(got.connector_uv[0] - 412.0) <= 2.0

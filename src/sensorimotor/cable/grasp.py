@@ -209,6 +209,14 @@ def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return out
 
 
+def _bilinear_colour(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear BGR samples of an 8-bit image at ``uv`` points (N, 2), shape (N, 3)."""
+    mx = np.ascontiguousarray(pts[:, 0], dtype=np.float32).reshape(1, -1)
+    my = np.ascontiguousarray(pts[:, 1], dtype=np.float32).reshape(1, -1)
+    return cv2.remap(image, mx, my, cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE)[0].astype(np.float64)
+
+
 def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
                 reach: float) -> float:
     """Refine where the cable ends along a ray: its last half-contrast crossing.
@@ -427,6 +435,35 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                            options or GraspOptions(), score, table_color, False)
 
 
+def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
+             longest: float) -> tuple[int, int, bool]:
+    """The run of flagged samples (majority of three) that starts within ``window``
+    samples of the tip: ``(first, last + 1, too_long)``; ``(0, 0, too_long)`` where none
+    is between ``shortest`` and ``longest`` pixels long (``too_long``: one ran past
+    ``longest`` or to the end of the stretch).
+
+    A blip (on the tip's last sliver) shorter than ``shortest`` that ends inside the
+    window is skipped: the next run within the window may be the plug.
+    """
+    padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
+    smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
+    start = 0
+    while smooth[start:window].any():
+        first = start + int(np.argmax(smooth[start:window]))
+        stop = np.flatnonzero(~smooth[first:])
+        last = first + int(stop[0]) if stop.size else len(smooth)
+        span = s[last - 1] - s[first] + 1.0
+        if span < shortest and last < window:
+            start = last
+            continue
+        if span > longest or last >= len(smooth):
+            return 0, 0, True
+        if span < shortest:
+            return 0, 0, False
+        return first, last, False
+    return 0, 0, False
+
+
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
@@ -464,26 +501,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if ok.any() and coloured[ok].mean() > 0.8:  # no reference colour here (the stretch's
         coloured[:] = False  # inner half lies on a plug or a crossing): width alone
     flag = (wide | coloured) & ok
-    # majority of three against single-sample noise
-    padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
-    smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
-    first, last = 0, 0
     # the run starts at the tip, give or take the blurred end face (a slanted plug face
     # cuts the first cross-sections short for up to a width)
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
     shortest = max(opts.min_connector_px, cable_width_px)
-    start = 0
-    while smooth[start:window].any():
-        first = start + int(np.argmax(smooth[start:window]))
-        stop = np.flatnonzero(~smooth[first:])
-        last = first + int(stop[0]) if stop.size else len(smooth)
-        span = s[last - 1] - s[first] + 1.0
-        if span < shortest and last < window:  # a blip (on the tip's last sliver): the
-            start, first, last = last, 0, 0  # next run within the window may be the plug
-            continue
-        if span < shortest or span > opts.max_connector_px or last >= len(smooth):
-            first = last = 0
-        break
+    first, last, reaches = _tip_run(flag, s, window, shortest, opts.max_connector_px)
+    w_first, w_last, _ = _tip_run(wide & ok, s, window, shortest, opts.max_connector_px)
+    if w_last > w_first and (last == first or last > w_last + cable_width_px):
+        # the colour cue runs on far past the wide run (or to the end of the stretch):
+        # the cable's own colour drifts (shade, light), the wide run is the plug
+        first, last = (w_first if last == first or reaches else min(first, w_first)), w_last
     if bare:
         first = last = 0
     found = last > first
@@ -557,7 +584,19 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     in_mask = found and bool(wide[first:last].mean() > 0.5)
     plug = None if in_mask else _plug_beyond(image, end, axis, cable_width_px, opts,
                                              cable_color)
-    if plug is not None:
+    if plug is not None and found:
+        # the mask may hold the plug's inner part only (a plug whose colour stands out
+        # from the table in few channels comes out ragged): a plug beyond of the same
+        # colour as the run inside is the rest of it
+        t_out = np.arange(1.0, max(2.0, plug.length_px - 1.0), 1.0)
+        beyond = _bilinear_colour(image, end + t_out[:, None] * axis)
+        inside = colour[first:last][coloured[first:last]] if coloured[first:last].any() \
+            else colour[first:last]
+        same = float(np.max(np.abs(median(beyond, axis=0) - median(inside, axis=0))))
+        if same > step:
+            return plug
+        end = plug.end_uv
+    elif plug is not None:
         return plug
     if not found:
         return ConnectorEstimate(end, nothing, 0.0, "")
