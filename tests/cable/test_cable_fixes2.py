@@ -115,3 +115,29 @@ def test_connector_is_the_wide_run_where_the_cable_brightens_towards_it():
     assert got.found
     assert abs(got.length_px - 25.0) <= 3.0
     assert abs(got.connector_uv[0] - 412.0) <= 2.0
+
+
+@pytest.mark.parametrize("sharp", [False, True])
+def test_soft_shade_beyond_a_bare_tip_is_no_plug_but_a_dark_block_is(sharp):
+    # beyond a bare tip lies a dark patch of table 90 grey levels deep: a soft shade
+    # (a Gaussian, sigma 12 px, 20 px beyond the tip), which stands out from a plane
+    # fitted to the table around it but fades out over many pixels, or a block as dark
+    # with sharp faces (a plug the mask missed)
+    image = np.full((480, 640, 3), 150.0)
+    image[236:245, 100:420] = (40, 200, 230)
+    if sharp:
+        image[230:251, 420:446] -= 90.0
+    else:
+        yy, xx = np.mgrid[0:480, 0:640]
+        image -= 90.0 * np.exp(-((xx - 440.0) ** 2 + (yy - 240.0) ** 2) / 288.0)[..., None]
+    image = np.clip(image, 0, 255).astype(np.uint8)
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[236:245, 100:420] = True
+    from_end = np.stack([np.linspace(419.0, 100.0, 320), np.full(320, 240.0)], axis=1)
+    got = find_connector(mask, image, from_end, 9.0, np.array([40.0, 200.0, 230.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert got.found == sharp
+    if sharp:
+        assert abs(got.end_uv[0] - 445.5) <= 2.0
+    else:
+        assert abs(got.end_uv[0] - 419.5) <= 2.0

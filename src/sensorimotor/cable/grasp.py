@@ -262,21 +262,22 @@ def _table_plane(patch: np.ndarray) -> np.ndarray:
         The pixels it was fitted to.
     """
     n_a, n_l = patch.shape[:2]
-    ii, jj = np.mgrid[0:n_a, 0:n_l].astype(np.float32)
     border = np.zeros((n_a, n_l), dtype=bool)
     border[:3] = border[-3:] = True
     border[:, -3:] = True
-    design = np.stack([np.ones(int(border.sum()), np.float32), ii[border] / n_a,
-                       jj[border] / n_l], axis=1)
-    values = patch[border]
-    keep = np.ones(len(values), dtype=bool)
-    for _ in range(2):
-        coef = np.linalg.lstsq(design[keep], values[keep], rcond=None)[0]
+    ii, jj = np.nonzero(border)
+    design = np.stack([np.ones(ii.size), ii / n_a, jj / n_l], axis=1)
+    values = patch[ii, jj].astype(np.float64)
+    keep = np.ones(ii.size, dtype=bool)
+    for _ in range(2):  # least squares by the normal equations (3 unknowns per channel)
+        d = design[keep]
+        coef = np.linalg.solve(d.T @ d, d.T @ values[keep])
         res = np.max(np.abs(values - design @ coef), axis=1)
-        mad = float(np.median(res[keep])) + 0.5
-        keep = res <= 3.0 * mad
-    full = np.stack([np.ones_like(ii), ii / n_a, jj / n_l], axis=-1)
-    return full @ coef.astype(np.float32), border
+        keep = res <= 3.0 * (float(median(res[keep])) + 0.5)
+    coef = coef.astype(np.float32)
+    model = (coef[0] + (np.arange(n_a, dtype=np.float32) / n_a)[:, None, None] * coef[1]
+             + (np.arange(n_l, dtype=np.float32) / n_l)[None, :, None] * coef[2])
+    return model, border
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
@@ -365,6 +366,18 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # a plug stands out from the table like a cable does; the grain of a wooden table
     # beyond a bare tip passes the low threshold above but stays faint beside the cable
     if plateau < opts.min_plug_contrast * contrast:
+        return None
+    # a plug is an object: its far face is an edge, blurred by a pixel or two, where the
+    # table's soft shading (which a plane does not model) fades out over many pixels
+    k = best - 1  # the last sample of the run at 3/4 of the plateau or more ...
+    while k > best - len(runs) and profile[k] < 0.75 * plateau:
+        k -= 1
+    while k + 1 < len(profile) and profile[k + 1] >= 0.75 * plateau:
+        k += 1
+    f = k + 1  # ... and the first after it below 1/4
+    while f < len(profile) and profile[f] >= 0.25 * plateau:
+        f += 1
+    if f - k > max(4.0, 0.75 * width):
         return None
     j = best - 1
     while j + 1 < len(profile) and profile[j + 1] >= 0.5 * plateau:

@@ -236,9 +236,12 @@ def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float)
     """
     n = math.ceil(math.hypot(x1 - x0, y1 - y0))
     ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
+    buf, pw, pad = m.pbuf, m.pw, m.pad
+    bx, by = x0 + pad + 0.5, y0 + pad + 0.5
     off = 0
     for k in range(1, n + 1):
-        if m.at(x0 + k * ddx, y0 + k * ddy):
+        u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor on the padding
+        if pad <= u < m.w + pad and pad <= v < m.h + pad and buf[v * pw + u]:
             off = 0
         else:
             off += 1
