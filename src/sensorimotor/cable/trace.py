@@ -116,28 +116,35 @@ class Trace:
 class _Mask:
     """A bool mask as a flat byte string: fast single-pixel reads from Python.
 
-    ``pbuf`` holds the mask inside a border of ``pad`` zeros, ``pw`` bytes a row, so
-    that a cross-section reaching at most ``pad - 1`` px beyond the picture reads it
-    without bounds checks.
+    ``pbuf`` holds the mask's bounding box of on-pixels (the rest of the mask is off)
+    inside a border of ``pad`` zeros, ``pw`` bytes a row; pixel ``(u, v)`` of the mask
+    is byte ``(v + oy) * pw + u + ox``. A read reaching at most ``pad - 1`` px beyond
+    the box (or the picture) needs no bounds check. (Only the box is copied: copying
+    and padding a whole 640x480 mask took longer than a trace's reads.)
     """
 
-    __slots__ = ("bytes", "h", "pad", "pbuf", "pw", "w")
+    __slots__ = ("bytes", "h", "ox", "oy", "pbuf", "ph", "pw", "w")
 
     def __init__(self, mask: np.ndarray, pad: int = 0) -> None:
         self.h, self.w = mask.shape
-        self.pad = int(pad)
-        self.pw = self.w + 2 * self.pad
+        pad = int(pad)
         bytes_ = np.ascontiguousarray(mask).view(np.uint8) if mask.dtype == bool else \
             (mask != 0).view(np.uint8)
         self.bytes = bytes_  # the mask as 0/1 bytes, (H, W)
-        self.pbuf = cv2.copyMakeBorder(bytes_, self.pad, self.pad, self.pad, self.pad,
+        u0, v0, bw, bh = cv2.boundingRect(bytes_)
+        if bw == 0 or bh == 0:
+            u0, v0, bw, bh = 0, 0, 1, 1
+        self.ox, self.oy = pad - u0, pad - v0
+        self.pw, self.ph = bw + 2 * pad, bh + 2 * pad
+        self.pbuf = cv2.copyMakeBorder(bytes_[v0:v0 + bh, u0:u0 + bw], pad, pad, pad, pad,
                                        cv2.BORDER_CONSTANT, value=0).tobytes()
 
     def at(self, x: float, y: float) -> bool:
         u = math.floor(x + 0.5)
         v = math.floor(y + 0.5)
-        return 0 <= u < self.w and 0 <= v < self.h and \
-            self.pbuf[(v + self.pad) * self.pw + u + self.pad] != 0
+        bu, bv = u + self.ox, v + self.oy
+        return 0 <= u < self.w and 0 <= v < self.h and 0 <= bu < self.pw \
+            and 0 <= bv < self.ph and self.pbuf[bv * self.pw + bu] != 0
 
     def inside(self, x: float, y: float) -> bool:
         return -0.5 <= x <= self.w - 0.5 and -0.5 <= y <= self.h - 0.5
@@ -185,7 +192,7 @@ def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
     buf, pw = m.pbuf, m.pw
     # int() truncates like floor() on the padded, positive coordinates; the reads are
     # written out (no helper function): this is the trace's innermost loop
-    bx, by = x + m.pad + 0.5, y + m.pad + 0.5
+    bx, by = x + m.ox + 0.5, y + m.oy + 0.5
     if buf[int(by) * pw + int(bx)]:
         t0 = 0
     else:
@@ -236,12 +243,23 @@ def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float)
     """
     n = math.ceil(math.hypot(x1 - x0, y1 - y0))
     ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
-    buf, pw, pad = m.pbuf, m.pw, m.pad
-    bx, by = x0 + pad + 0.5, y0 + pad + 0.5
+    buf, pw, ox, oy = m.pbuf, m.pw, m.ox, m.oy
+    bx, by = x0 + ox + 0.5, y0 + oy + 0.5
+    # on the picture and in the buffer (beyond it the mask is off)
+    lo_u, hi_u = max(0, ox), min(pw, m.w + ox)
+    lo_v, hi_v = max(0, oy), min(m.ph, m.h + oy)
+    # every second pixel first (a gap of two pixels or more holds one of them): the
+    # common case, cable all along, costs half the reads
+    for k in range(2, n + 1, 2):
+        u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor on the padding
+        if not (lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]):
+            break
+    else:
+        return True
     off = 0
     for k in range(1, n + 1):
         u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor on the padding
-        if pad <= u < m.w + pad and pad <= v < m.h + pad and buf[v * pw + u]:
+        if lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]:
             off = 0
         else:
             off += 1
