@@ -172,3 +172,18 @@ def test_grasp_pose_from_a_rectangle_and_depth():
     assert np.linalg.det(pose.rotation) == pytest.approx(1.0)
     with pytest.raises(ValueError, match="no valid depth"):
         grasp_pose_from_rectangle(rect, np.full((480, 640), np.nan), cam)
+
+
+def test_quality_weighted_width_is_exact_where_a_plain_blur_shrinks_it():
+    # a short, narrow grasp region (15 px opening: a 5 px central third): a plain width
+    # blur mixes in the zeros around it; the quality-weighted mean does not
+    rect = GraspRectangle([50.0, 50.0], 0.3, 15.0, 8.0)
+    maps = draw_targets([rect], (100, 100))
+    weighted = decode_grasps(maps, 1, DecodeOptions(width_sigma_px=6.0))[0]
+    plain = decode_grasps(maps, 1, DecodeOptions(width_sigma_px=6.0, weighted_width=False))[0]
+    assert weighted.width_px == pytest.approx(15.0, rel=1e-3)
+    assert plain.width_px < 0.7 * 15.0
+    # noisy widths where the quality is low do not pull the opening
+    noisy = maps.copy()
+    noisy[3][noisy[0] == 0] = 5.0
+    assert decode_grasps(noisy, 1)[0].width_px == pytest.approx(15.0, rel=0.05)

@@ -81,9 +81,12 @@ def draw_targets(rects: Sequence[GraspRectangle], shape: tuple[int, int], *,
 class DecodeOptions:
     """How network maps become grasp rectangles."""
 
-    quality_sigma_px: float = 2.0  # Gaussian smoothing of the quality map, pixels
-    angle_sigma_px: float = 2.0  # Gaussian smoothing of the cos 2θ and sin 2θ maps, pixels
-    width_sigma_px: float = 1.0  # Gaussian smoothing of the width map, pixels
+    quality_sigma_px: float = 3.0  # Gaussian smoothing of the quality map, pixels
+    angle_sigma_px: float = 4.0  # Gaussian smoothing of the cos 2θ and sin 2θ maps, pixels
+    width_sigma_px: float = 4.0  # Gaussian smoothing of the width map, pixels
+    # width as the quality-weighted mean around each pixel, sum(G w q) / sum(G q) (exact on
+    # an ideal map, where a plain blur mixes in the zeros off the grasps); False: plain blur
+    weighted_width: bool = True
     min_distance_px: int = 10  # minimum distance between two returned grasps, pixels
     min_quality: float = 0.1  # smoothed quality below which no grasp is returned
     jaw_ratio: float = 0.5  # jaw size of a decoded rectangle as a fraction of its opening
@@ -117,7 +120,15 @@ def smooth_maps(maps: np.ndarray, options: DecodeOptions = DecodeOptions()) -> n
     cos2 = blur(maps[1], options.angle_sigma_px)
     sin2 = blur(maps[2], options.angle_sigma_px)
     angle = wrap_angle(0.5 * np.arctan2(sin2, cos2))
-    width = blur(maps[3], options.width_sigma_px) * options.width_scale_px
+    if options.weighted_width and options.width_sigma_px > 0:
+        # normalised convolution: the raw width map is noisy where the quality is low, and
+        # zero off the grasps, so a plain blur would shrink every opening near an edge
+        q = np.clip(maps[0], 0.0, None)
+        den = blur(q, options.width_sigma_px)
+        width = blur(maps[3] * q, options.width_sigma_px) / np.maximum(den, 1e-6)
+    else:
+        width = blur(maps[3], options.width_sigma_px)
+    width = width * options.width_scale_px
     return np.stack([quality, angle, width]).astype(np.float32)
 
 
