@@ -141,3 +141,17 @@ def test_soft_shade_beyond_a_bare_tip_is_no_plug_but_a_dark_block_is(sharp):
         assert abs(got.end_uv[0] - 445.5) <= 2.0
     else:
         assert abs(got.end_uv[0] - 419.5) <= 2.0
+
+
+def test_plug_face_is_found_by_colour_where_the_mask_ends_short_of_it():
+    # the mask holds the plug (wide, u 400..424) but for its last 7 px (a lighter part
+    # dropped out of it): the face is where the colour turns from the plug's to the
+    # table's, not where the mask ends
+    image, mask, from_end = _scene_with_plug((40, 90, 40), (200, 60, 60))
+    mask[:, 418:] = False
+    from_end = from_end[from_end[:, 0] <= 417.0]
+    got = find_connector(mask, image, from_end, 9.0, np.array([40.0, 90.0, 40.0]),
+                         GraspOptions(), None, np.array([120.0, 120.0, 120.0]))
+    assert got.found
+    assert abs(got.end_uv[0] - 424.5) <= 1.0
+    assert abs(got.connector_uv[0] - 412.0) <= 1.5

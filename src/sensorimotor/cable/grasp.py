@@ -448,6 +448,35 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                            options or GraspOptions(), score, table_color, False)
 
 
+def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
+               plug_colours: np.ndarray, table: np.ndarray, width: float,
+               min_contrast: float) -> np.ndarray:
+    """The plug's far face along its axis: where the colour, sampled every 0.5 px from
+    ``end`` outwards, first lies nearer the table's colour than the plug's (the mask
+    may end short of the face: a plug's lighter ridge or a part as light as the table
+    drops out of it). Moves ``end`` outwards by at most one cable width, or not at all
+    (nor where the plug's colour is within ``min_contrast`` of the table's).
+    """
+    if len(plug_colours) < 3:
+        return end
+    plug = median(plug_colours, axis=0)
+    if float(np.max(np.abs(plug - table))) < min_contrast:  # too faint to tell apart
+        return end
+    t = np.arange(0.0, max(4.0, width) + 0.5, 0.5)
+    cols = _bilinear_colour(image, end + t[:, None] * axis)
+    d_plug = np.max(np.abs(cols - plug), axis=1)
+    d_table = np.max(np.abs(cols - table), axis=1)
+    table_like = np.flatnonzero(d_plug >= d_table)
+    k = int(table_like[0]) if table_like.size else 0  # all plug-like: beyond the reach
+    if k <= 1:
+        return end
+    # between the last plug-like sample and the first table-like one, where the two
+    # distances are equal
+    g0, g1 = d_table[k - 1] - d_plug[k - 1], d_table[k] - d_plug[k]
+    f = g0 / (g0 - g1) if g0 != g1 else 0.0
+    return end + (t[k - 1] + f * (t[k] - t[k - 1])) * axis
+
+
 def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
              longest: float) -> tuple[int, int, bool]:
     """The run of flagged samples (majority of three) that starts within ``window``
@@ -613,6 +642,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         return plug
     if not found:
         return ConnectorEstimate(end, nothing, 0.0, "")
+    if table_color is not None:
+        # the table beside the plug's end (light and shade vary over the picture)
+        plug_w = float(median(width[first:last][ok[first:last]])) if ok[first:last].any() \
+            else cable_width_px
+        nrm = np.array([-axis[1], axis[0]])
+        side = np.array([end + a * axis + b * (0.5 * plug_w + 3.0) * nrm
+                         for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
+        local_table = median(_bilinear_colour(image, side), axis=0)
+        end = _plug_face(image, end, axis, colour[first:last][ok[first:last]],
+                         local_table, cable_width_px, step)
     inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
     length = float(np.dot(end - inner, axis))
     if length < max(opts.min_connector_px, cable_width_px):  # too short: a bare end
