@@ -232,23 +232,25 @@ def _speed(rng, reps: int) -> dict:
             "rotation_ms": {name: v * 1e3 for name, v in rotation.items()}}
 
 
-def _end_to_end(rng, n_throws: int, reps: int) -> dict:
+def _end_to_end(rng, n_throws: int, reps: int, raw: bool = False) -> dict:
     """Per-frame time of the whole :meth:`Tracker.step` on rendered throws (colour pairs,
-    demosaiced beforehand): gate windows, segmentation, trajectories and hit prediction, in
-    the order a tracker runs them. Frames are split by what the step did: only the gate
-    windows (ROI mode, tracking), the whole frames while tracking (every
-    ``full_frame_every``-th frame), or the whole frames with no trajectory yet."""
+    demosaiced beforehand, or with ``raw`` the Bayer frames, demosaiced by the tracker only
+    where it looks): gate windows, segmentation, trajectories and hit prediction, in the
+    order a tracker runs them. Frames are split by what the step did: only the gate windows
+    (ROI mode, tracking), the whole frames while tracking (every ``full_frame_every``-th
+    frame), or the whole frames with no trajectory yet."""
     seqs = [sd.simulate_throws(rng, n_cameras=2, render=True) for _ in range(n_throws)]
-    frames = [[FrameSet(seq.times[k], tuple(None if f is None else
+    frames = [[FrameSet(seq.times[k], tuple(f if f is None or raw else
                                             demosaic(f, seq.options.bayer_pattern)
                                             for f in seq.frames[k]))
                for k in range(len(seq.frames))] for seq in seqs]
+    segment = SegmentOptions(bayer_pattern=seqs[0].options.bayer_pattern if raw else None)
     kinds: dict[str, dict[str, list[float]]] = {
         k: {"total": [], "segment": [], "manager": []} for k in ("roi", "full", "searching")}
     side: list[float] = []
     for _ in range(reps):
         for seq, fs in zip(seqs, frames, strict=True):
-            tracker = Tracker(seq.scene.rig, seq.scene.board)
+            tracker = Tracker(seq.scene.rig, seq.scene.board, TrackerOptions(segment=segment))
             for f in fs:
                 tracking = bool(tracker.manager.tracks)
                 pred = tracker.step(f)
@@ -304,6 +306,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     try:
         speed = _speed(rng, 20 if quick else 300)
         speed["end_to_end_ms"] = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3)
+        speed["end_to_end_bayer_ms"] = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3,
+                                                   raw=True)
     finally:
         cv2.setNumThreads(threads)
     speed["opencv_threads"] = 1
@@ -352,9 +356,11 @@ def _table(rows: list[dict], speed: dict) -> str:
               f"| filter step (2 cameras) + hit prediction | "
               f"{s['filter_step_prediction_us']:.1f} us | {s['filter_ratio']:.3f} | "
               f"{rot('filt', 1e3, '.1f', ' us')} |"]
-    e = s.get("end_to_end_ms")
-    if e:
-        lines += ["", f"| whole Tracker.step per colour pair (median over {e['throws']} rendered "
+    for key, what in (("end_to_end_ms", "colour pair"), ("end_to_end_bayer_ms", "raw Bayer pair")):
+        e = s.get(key)
+        if not e:
+            continue
+        lines += ["", f"| whole Tracker.step per {what} (median over {e['throws']} rendered "
                   f"throws x {e['repeats']}) | frames | total | segmentation (with gate "
                   "windows) | trajectories and hit |", "|---|---|---|---|---|"]
         for kind, label in (("roi", "tracking, gate windows only (median side "
