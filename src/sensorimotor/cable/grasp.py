@@ -13,6 +13,7 @@ towards +v (clockwise on screen), undirected in (-90, 90] degrees.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -242,8 +243,22 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     return float(t[i] + f * (t[i + 1] - t[i]))
 
 
-def _table_plane(patch: np.ndarray) -> np.ndarray:
-    """The table's colour under a patch, a plane per channel fitted to its border.
+@functools.lru_cache(maxsize=16)
+def _plane_design(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The border pixels :func:`_table_residual` fits: (rows, columns, design (K, 3))."""
+    border = np.zeros((n_a, n_l), dtype=bool)
+    border[:3] = border[-3:] = True
+    border[:, -3:] = True
+    ii, jj = np.nonzero(border)
+    design = np.stack([np.ones(ii.size), ii / n_a, jj / n_l], axis=1)
+    for arr in (ii, jj, design):
+        arr.setflags(write=False)
+    return ii, jj, design
+
+
+def _table_residual(patch: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """How far a patch's colours lie from the table's, a plane per channel fitted to
+    the patch's border.
 
     Least squares over the patch's outer three rows on both sides and its last three
     columns, once more without the samples more than three median deviations off
@@ -254,30 +269,36 @@ def _table_plane(patch: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     patch : ndarray of float32, shape (A, L, 3)
+    row : int
+        The row whose first pixel's table colour is returned.
 
     Returns
     -------
-    model : ndarray of float32, shape (A, L, 3)
-    border : ndarray of bool, shape (A, L)
-        The pixels it was fitted to.
+    dist : ndarray of float32, shape (A, L)
+        The largest per-channel absolute difference from the plane.
+    table : ndarray of shape (3,)
+        The plane's colour at ``(row, 0)``.
+    noise : float
+        The median of ``dist`` over the border: how well the plane fits the table.
     """
     n_a, n_l = patch.shape[:2]
-    border = np.zeros((n_a, n_l), dtype=bool)
-    border[:3] = border[-3:] = True
-    border[:, -3:] = True
-    ii, jj = np.nonzero(border)
-    design = np.stack([np.ones(ii.size), ii / n_a, jj / n_l], axis=1)
+    ii, jj, design = _plane_design(n_a, n_l)
     values = patch[ii, jj].astype(np.float64)
-    keep = np.ones(ii.size, dtype=bool)
+    keep = None
     for _ in range(2):  # least squares by the normal equations (3 unknowns per channel)
-        d = design[keep]
-        coef = np.linalg.solve(d.T @ d, d.T @ values[keep])
+        d = design if keep is None else design[keep]
+        v = values if keep is None else values[keep]
+        coef = np.linalg.solve(d.T @ d, d.T @ v)
         res = np.max(np.abs(values - design @ coef), axis=1)
-        keep = res <= 3.0 * (float(median(res[keep])) + 0.5)
-    coef = coef.astype(np.float32)
-    model = (coef[0] + (np.arange(n_a, dtype=np.float32) / n_a)[:, None, None] * coef[1]
-             + (np.arange(n_l, dtype=np.float32) / n_l)[None, :, None] * coef[2])
-    return model, border
+        keep = res <= 3.0 * (float(median(res if keep is None else res[keep])) + 0.5)
+    c = coef.astype(np.float32)
+    diff = patch - c[0]
+    diff -= (np.arange(n_a, dtype=np.float32) / n_a)[:, None, None] * c[1]
+    diff -= (np.arange(n_l, dtype=np.float32) / n_l)[None, :, None] * c[2]
+    np.abs(diff, out=diff)
+    dist = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2])
+    table = coef[0] + (row / n_a) * coef[1]
+    return dist, table, float(median(dist[ii, jj]))
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
@@ -314,11 +335,8 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR).astype(np.float32)
     centre = half  # the row on the end's axis
-    model, border = _table_plane(patch)
-    table = model[centre, 0]  # the table's colour at the tip
-    diff = np.abs(patch - model)
-    dist = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2])  # (across, along)
-    noise = float(median(dist[border])) + 1.0  # how well the model fits the table
+    dist, table, noise = _table_residual(patch, centre)  # dist: (across, along)
+    noise += 1.0
     level = 0.25 * opts.connector_color_distance
     contrast = 0.0
     if cable_color is not None:  # in dim light every contrast shrinks alike
