@@ -155,3 +155,23 @@ def test_plug_face_is_found_by_colour_where_the_mask_ends_short_of_it():
     assert got.found
     assert abs(got.end_uv[0] - 424.5) <= 1.0
     assert abs(got.connector_uv[0] - 412.0) <= 1.5
+
+
+@pytest.mark.parametrize("sharp", [False, True])
+def test_colour_drift_into_light_is_no_connector_but_a_coloured_sleeve_is(sharp):
+    # a cable (9 px) whose last 40 px run out of shade into light, its colour turning
+    # gradually from the shaded rest's to a much brighter one: no connector; the same
+    # colours in a step (a sleeve as narrow as the cable, 25 px long) are one
+    image = np.full((480, 640, 3), 120, np.uint8)
+    dark, light = np.array([40.0, 90.0, 40.0]), np.array([110.0, 230.0, 110.0])
+    image[236:245, 100:400] = dark.astype(np.uint8)
+    for u in range(360, 400):
+        f = 1.0 if (sharp and u >= 375) else (0.0 if sharp else (u - 360) / 39.0)
+        image[236:245, u] = np.round(dark + f * (light - dark)).astype(np.uint8)
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[236:245, 100:400] = True
+    from_end = np.stack([np.linspace(399.0, 100.0, 300), np.full(300, 240.0)], axis=1)
+    got = find_connector(mask, image, from_end, 9.0, dark, GraspOptions(), None,
+                         np.array([120.0, 120.0, 120.0]))
+    assert got.found == sharp
+    assert abs(got.end_uv[0] - 399.5) <= 1.5

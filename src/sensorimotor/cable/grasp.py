@@ -571,6 +571,20 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         # the colour cue runs on far past the wide run (or to the end of the stretch):
         # the cable's own colour drifts (shade, light), the wide run is the plug
         first, last = (w_first if last == first or reaches else min(first, w_first)), w_last
+    elif last > first and wide[first:last].mean() <= 0.5 and last < len(s):
+        # a connector by colour alone must end in a seam, a step of colour within
+        # max(4 px, 0.75 widths) (samples are 1 px apart); the cable's colour drifting
+        # through a soft shade changes over many pixels
+        dcol = np.max(diff, axis=1)
+        plateau = float(median(dcol[first:last]))
+        k = last - 1
+        while k > first and dcol[k] < 0.75 * plateau:
+            k -= 1
+        f = k + 1
+        while f < len(dcol) and dcol[f] >= 0.25 * plateau:
+            f += 1
+        if f - k > max(4.0, 0.75 * cable_width_px):
+            first = last = 0
     if bare:
         first = last = 0
     found = last > first
