@@ -175,3 +175,19 @@ def test_colour_drift_into_light_is_no_connector_but_a_coloured_sleeve_is(sharp)
                          np.array([120.0, 120.0, 120.0]))
     assert got.found == sharp
     assert abs(got.end_uv[0] - 399.5) <= 1.5
+
+
+def test_plug_beyond_the_mask_whose_face_lies_at_the_end_of_the_look_ahead():
+    # a dark plug the mask misses, its far face (u = 636.5) three pixels from the
+    # picture's border: the look-ahead, shortened to stay inside the picture, ends just
+    # past the face, which must count as seen
+    image = np.full((480, 640, 3), 150, np.uint8)
+    image[236:245, 300:600] = (40, 200, 230)
+    image[231:250, 603:637] = (30, 30, 30)
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[236:245, 300:600] = True
+    from_end = np.stack([np.linspace(599.0, 300.0, 300), np.full(300, 240.0)], axis=1)
+    got = find_connector(mask, image, from_end, 9.0, np.array([40.0, 200.0, 230.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert got.found
+    assert abs(got.end_uv[0] - 636.5) <= 1.5

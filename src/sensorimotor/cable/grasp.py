@@ -375,7 +375,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         if j1 - j0 > len(runs):
             best, runs = j1, [c for c in cols[j0:j1] if c is not None]
     span = float(best) if runs else 0.0
-    if span < max(opts.min_connector_px, width) or span >= length:
+    if span < max(opts.min_connector_px, width) or best >= len(cols):  # no far face seen
         return None
     # the plug's far face where its contrast on the axis falls to half its plateau (the
     # low threshold above widens a blurred plug by a pixel or two)
