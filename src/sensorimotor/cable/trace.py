@@ -249,13 +249,22 @@ def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float)
     lo_u, hi_u = max(0, ox), min(pw, m.w + ox)
     lo_v, hi_v = max(0, oy), min(m.ph, m.h + oy)
     # every second pixel first (a gap of two pixels or more holds one of them): the
-    # common case, cable all along, costs half the reads
-    for k in range(2, n + 1, 2):
-        u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor on the padding
-        if not (lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]):
-            break
+    # common case, cable all along, costs half the reads; where both ends lie in the
+    # buffer, so does the path, and off the picture the buffer is off
+    if 0.0 <= bx < pw and 0.0 <= by < m.ph and 0.0 <= bx + n * ddx < pw \
+            and 0.0 <= by + n * ddy < m.ph:
+        for k in range(2, n + 1, 2):
+            if not buf[int(by + k * ddy) * pw + int(bx + k * ddx)]:
+                break
+        else:
+            return True
     else:
-        return True
+        for k in range(2, n + 1, 2):
+            u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor (padding)
+            if not (lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]):
+                break
+        else:
+            return True
     off = 0
     for k in range(1, n + 1):
         u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor on the padding
