@@ -9,11 +9,15 @@ outliers, the clutter's detections, dropped frames); a representative subset of 
 condition goes through rendered Bayer frames, demosaicing and the segmentation (rows
 "rendered"). Speed: the image analysis of one 640x480 stereo pair, full frame and ROI, and
 one filter step plus prediction, each beside a floor measured in the same run (one colour
-conversion, BGR to HSV, of the same two frames).
+conversion, BGR to HSV, of the same two frames), and the whole tracker step per frame.
+
+Environment variable: ``SENSORIMOTOR_TRACKING_SPEED_ONLY=1`` runs the speed part alone (about
+two minutes), for timing on a machine that is quiet only for a while.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -279,7 +283,8 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     n_render = 1 if quick else 40
     rows = []
     details = {}
-    for name, (nd, wob, clut) in CONDITIONS.items():
+    speed_only = os.environ.get("SENSORIMOTOR_TRACKING_SPEED_ONLY", "") == "1"
+    for name, (nd, wob, clut) in ({} if speed_only else CONDITIONS).items():
         seqs = list(_sequences(rng, n, nd, wob, clut, render=False))
         obs = [sd.analytic_observations(rng, s, outlier_probability=0.01, point_sigma_m=0.004)
                for s in seqs]
