@@ -328,7 +328,7 @@ def _table(rows: list[dict], speed: dict) -> str:
     head = ("| run | throws | last median cm | last p95 cm | 100 ms before: median cm | "
             "p95 cm | first within 2 cm, ms before impact (median) | tracked | "
             "no swaps | outlier rate |")
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * 10] if rows else ["(accuracy not run: speed only)"]
     for r in rows:
         lines.append(
             f"| {r['name']} | {r['throws']} | {_fmt(r['last_median_cm'], 2)} | "
