@@ -51,6 +51,7 @@ _EXPORTS = {
     "otsu_bimodality": "segment",
     "point_at_arc_length": "trace",
     "project_to_polyline": "trace",
+    "recentre_near_end": "grasp",
     "resample_polyline": "trace",
     "score_image": "segment",
     "segment_cable": "segment",

@@ -38,6 +38,7 @@ __all__ = [
     "angle_difference_deg",
     "find_connector",
     "grasp_tangent",
+    "recentre_near_end",
     "undirected_angle_deg",
     "world_pose",
 ]
@@ -54,6 +55,10 @@ class GraspOptions:
     curved_fit_radius_px: float = 20.0  # ... and where it bends (a longer stretch spans
     # the straight part behind a plug and the bend after it: no one ellipse), pixels
     sample_spacing_px: float = 2.0  # spacing of the re-centred samples, pixels
+    recentre_passes: int = 0  # passes that move the centerline from the tip to past the
+    # grasp window onto the cable's middle before the grasp point is measured along it (a
+    # trace's coarse chords cut the corner of a hooked end: its arc length came out short
+    # and its normals slanted); 0: none
     connector_search_px: float = 80.0  # a connector is looked for this far from each end
     connector_width_factor: float = 1.35  # wider than this many cable widths: connector
     connector_color_distance: float = 45.0  # colour change (largest channel, 0..255)
@@ -74,6 +79,9 @@ class GraspOptions:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite non-negative number, got {value!r}")
+        if not isinstance(self.recentre_passes, int) or self.recentre_passes < 0:
+            raise ValueError(f"recentre_passes: must be a non-negative int, "
+                             f"got {self.recentre_passes!r}")
         if self.fit_radius_px < 2 * self.sample_spacing_px or self.sample_spacing_px <= 0:
             raise ValueError("fit_radius_px: must be at least twice sample_spacing_px (> 0)")
 
@@ -379,7 +387,11 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         return None
     # the plug's far face where its contrast on the axis falls to half its plateau (the
     # low threshold above widens a blurred plug by a pixel or two)
-    profile = dist[centre]
+    # (read across a band half a cable wide each side of the axis, its upper quartile:
+    # a plug's highlight along its axis may match the table's colour, its flanks not)
+    band = max(1, round(0.5 * width))
+    rows = np.sort(dist[centre - band:centre + band + 1], axis=0)
+    profile = rows[(3 * (rows.shape[0] - 1)) // 4]
     plateau = float(median(profile[best - len(runs):best]))
     # a plug stands out from the table like a cable does; the grain of a wooden table
     # beyond a bare tip passes the low threshold above but stays faint beside the cable
@@ -694,9 +706,65 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
 
 
+def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
+                      cable_width_px: float, spacing_px: float, from_px: float = 0.0
+                      ) -> np.ndarray:
+    """The centerline from the tip to ``upto_px`` moved onto the middle of the cable.
+
+    The trace's vertices lie a cable width or more apart: where the cable hooks near its
+    end the chords cut the corner, so arc lengths along them come out short and their
+    normals slant. The stretch is resampled every ``spacing_px`` and each sample moved to
+    the middle of its cross-section (:func:`cross_sections`); samples whose run is wider
+    than the cable (a crossing, a plug), narrower than 0.7 of it (a sliver at the end
+    face), or whose middle lies more than a cable width off (another stretch of cable
+    beside a chord that left the mask) are dropped. The centerline up to ``from_px``
+    (the connector: a plug's stripes split its runs in two) and beyond the stretch is
+    kept.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    from_end : ndarray of shape (N, 2)
+        The centerline starting at the tip, ``uv``.
+    upto_px : float
+        Arc length from the tip re-centred, pixels.
+    cable_width_px : float
+    spacing_px : float
+        Spacing of the samples, pixels.
+    from_px : float
+        Arc length from the tip kept as it is, pixels.
+
+    Returns
+    -------
+    ndarray of shape (M, 2)
+        The centerline from the same tip.
+    """
+    cum = arc_length(from_end)
+    upto = min(float(upto_px), float(cum[-1]))
+    first = max(float(from_px), 0.0) + spacing_px
+    if upto < first + spacing_px:
+        return from_end
+    pts, s, tan = resample_polyline(from_end, spacing_px, (first, upto))
+    half = math.ceil(1.5 * cable_width_px) + 1
+    off, width = cross_sections(mask, pts, tan, half)
+    good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0) \
+        & (width >= 0.7 * cable_width_px) & (np.abs(off) <= cable_width_px)
+    if good.sum() < 3:
+        return from_end
+    if float(np.max(np.abs(off[good]))) < 0.25 * cable_width_px + 1.0:
+        return from_end  # the chords follow the cable: moving them adds only noise
+    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
+    centred = pts[good] + off[good][:, None] * normals[good]
+    if len(centred) >= 3:  # the runs' pixel steps smoothed over three samples
+        centred[1:-1] = (centred[:-2] + centred[1:-1] + centred[2:]) / 3.0
+    head = from_end[cum < first - 0.5 * spacing_px]
+    beyond = from_end[cum > s[-1] + 0.5 * spacing_px]
+    return np.vstack([head, centred, beyond])
+
+
 def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
                   cable_width_px: float, options: GraspOptions | None = None,
-                  tangent_options: TangentOptions | None = None
+                  tangent_options: TangentOptions | None = None, connector_px: float = 0.0
                   ) -> tuple[np.ndarray, Tangent, float] | None:
     """Stages 5 and 6: the grasp point ``s_grasp`` along the centerline, and the tangent.
 
@@ -713,6 +781,9 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         Arc length of the grasp point from the tip, pixels.
     cable_width_px : float
     options, tangent_options : optional
+    connector_px : float
+        Length of the connector at the tip, pixels: the centerline along it is not
+        re-centred (``GraspOptions.recentre_passes``).
 
     Returns
     -------
@@ -720,6 +791,9 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         or None where too few samples are left.
     """
     opts = options or GraspOptions()
+    for _ in range(opts.recentre_passes):
+        from_end = recentre_near_end(mask, from_end, s_grasp + opts.fit_radius_px,
+                                     cable_width_px, opts.sample_spacing_px, connector_px)
     total = float(arc_length(from_end)[-1])
     s_grasp = min(s_grasp, total)
     lo, hi = s_grasp - opts.fit_radius_px, s_grasp + opts.fit_radius_px

@@ -386,7 +386,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             con = replace(con, end_uv=tip)
         s_ref = 0.5 * con.length_px if con.found else 0.0
         got = grasp_tangent(seg.mask, line, s_ref + opts.grasp.grasp_distance_px, width,
-                            opts.grasp, opts.tangent)
+                            opts.grasp, opts.tangent, 2.0 * s_ref)
         if got is None:
             return NoCable(f"too few clean samples around the grasp point of end "
                            f"{'AB'[side]}", "grasp", timings)

@@ -1,0 +1,83 @@
+"""Hand-made cases for failures seen on simulated scenes (third set): a plug beyond the
+mask whose highlight along its axis matches the table's colour, and the centerline
+re-centred near a hooked end before the grasp point is measured along it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sensorimotor.cable import GraspOptions, find_connector, grasp_tangent, recentre_near_end
+
+
+@pytest.mark.parametrize("stripe", [False, True])
+def test_plug_beyond_the_mask_with_a_highlight_of_table_colour_along_its_axis(stripe):
+    # a light cable (9 px) on a grey table ends in a dark plug (19 px wide, u 420..445)
+    # the mask misses; with ``stripe`` the plug's middle 5 px (its highlight) are as grey
+    # as the table: the axis alone reads no plug there, its flanks do
+    image = np.full((480, 640, 3), 130, np.uint8)
+    image[236:245, 100:420] = (250, 250, 250)
+    image[231:250, 420:446] = (50, 50, 50)
+    if stripe:
+        image[238:243, 420:446] = (128, 128, 128)
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[236:245, 100:420] = True
+    from_end = np.stack([np.linspace(419.0, 100.0, 320), np.full(320, 240.0)], axis=1)
+    got = find_connector(mask, image, from_end, 9.0, np.array([250.0, 250.0, 250.0]),
+                         GraspOptions(), None, np.array([130.0, 130.0, 130.0]))
+    assert got.found
+    assert abs(got.end_uv[0] - 445.5) <= 1.5
+    assert abs(got.connector_uv[0] - 433.0) <= 2.0
+
+
+def _hook(radius: float = 30.0, width: float = 9.0):
+    """A cable bent through a quarter circle right at its end: mask, true centre line
+    from the tip (dense), and a coarse trace of it whose vertices lie 3 px inside the
+    bend, about 15 px apart (a trace's chords cutting the corner)."""
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float64)
+    cx, cy = 300.0, 200.0
+    r = np.hypot(xx - cx, yy - cy)
+    ang = np.arctan2(yy - cy, xx - cx)
+    mask = (np.abs(r - radius) <= width / 2) & (ang >= 0.0) & (ang <= np.pi / 2)
+    # the straight rest of the cable going left from the arc's end at angle pi/2
+    mask |= (np.abs(yy - (cy + radius)) <= width / 2) & (xx <= cx) & (xx >= 100)
+    a = np.linspace(0.0, np.pi / 2, 200)
+    arc = np.stack([cx + radius * np.cos(a), cy + radius * np.sin(a)], axis=1)
+    rest = np.stack([np.linspace(cx - 1.0, 100.0, 200), np.full(200, cy + radius)], axis=1)
+    truth = np.vstack([arc, rest])
+    coarse_a = np.linspace(0.0, np.pi / 2, 4)
+    coarse = np.stack([cx + (radius - 3.0) * np.cos(coarse_a),
+                       cy + (radius - 3.0) * np.sin(coarse_a)], axis=1)
+    coarse[0] = arc[0]
+    coarse = np.vstack([coarse, rest[::20]])
+    return mask, truth, coarse
+
+
+def test_recentring_moves_a_corner_cutting_trace_onto_the_cable_middle():
+    mask, truth, coarse = _hook()
+    got = recentre_near_end(mask, coarse, 60.0, 9.0, 2.0)
+    assert np.allclose(got[0], coarse[0])
+    # every re-centred point within the stretch lies on the true centre line, ~0.5 px
+    from_tip = got[1:][np.hypot(*(got[1:] - coarse[0]).T) < 40.0]
+    d = np.min(np.hypot(*(from_tip[:, None, :] - truth[None, :, :]).transpose(2, 0, 1)),
+               axis=1)
+    assert from_tip.shape[0] >= 10
+    assert np.max(d) <= 1.0
+
+
+@pytest.mark.parametrize("passes", [0, 1])
+def test_grasp_angle_on_a_hooked_end_needs_the_recentring(passes):
+    # the grasp point 40 px from the tip lies on the arc (its length is 47 px); the
+    # coarse trace runs 3 px inside it: along its chords the arc comes out short, the
+    # grasp point lands further on and its direction several degrees off
+    mask, _, coarse = _hook()
+    got = grasp_tangent(mask, coarse, 40.0, 9.0, GraspOptions(recentre_passes=passes))
+    assert got is not None
+    _, tangent, _ = got
+    a = 40.0 / 30.0  # the true grasp point's angle on the arc, radians
+    true_dir = np.array([np.sin(a), -np.cos(a)])  # towards the tip
+    err = np.degrees(np.arccos(min(1.0, abs(float(tangent.direction @ true_dir)))))
+    if passes:
+        assert err <= 3.0
+    else:
+        assert err > 3.0  # the case the re-centring is for
