@@ -173,7 +173,7 @@ def _sequences(rng, n: int, n_darts: int, wobble: bool, clutter: int, render: bo
         yield seq
 
 
-def _speed(rng, reps: int) -> dict:
+def _speed(rng, reps: int, gate_side: int = 49) -> dict:
     seq = sd.simulate_throws(rng, n_cameras=2, render=True)
     k = int(np.argmin(np.abs(np.nanmean(seq.times, axis=1) - seq.darts[0].throw.t0 - 0.15)))
     raws = [seq.frames[k][c] for c in range(2)]
@@ -185,6 +185,8 @@ def _speed(rng, reps: int) -> dict:
     opt_raw = SegmentOptions(bayer_pattern=seq.options.bayer_pattern)
     truth = [seq.scene.rig.project(c, seq.darts[0].tail[k:k + 1])[0] for c in range(2)]
     rois = [(int(u - 24), int(v - 24), int(u + 25), int(v + 25)) for u, v in truth]
+    g = gate_side // 2  # the tracker's own gate windows (their median side in a throw)
+    gates = [(int(u - g), int(v - g), int(u + g + 1), int(v + g + 1)) for u, v in truth]
 
     rec = SegmentOptions(search="recursive")
     found = [len(detect_darts(b, opt)) for b in bgrs]
@@ -211,12 +213,13 @@ def _speed(rng, reps: int) -> dict:
         "full_rec": lambda: [detect_darts(b, rec) for b in bgrs],
         "full_raw": lambda: [detect_darts(r, opt_raw) for r in raws],
         "roi": lambda: [detect_darts(b, opt, roi=w) for b, w in zip(bgrs, rois, strict=True)],
+        "gate": lambda: [detect_darts(b, opt, roi=w) for b, w in zip(bgrs, gates, strict=True)],
         "roi_raw": lambda: [detect_darts(r, opt_raw, roi=w)
                             for r, w in zip(raws, rois, strict=True)],
         "filt": step,
     }
     # each operation in a loop of its own: caches and allocator warm
-    floor, full, full_rec, full_raw, roi, roi_raw, filt = (
+    floor, full, full_rec, full_raw, roi, gate_t, roi_raw, filt = (
         median_seconds(fn, reps) for fn in fns.values())
     # ... and all of them in rotation, as they alternate in a tracker: each one then finds
     # the caches as the previous one left them
@@ -231,6 +234,7 @@ def _speed(rng, reps: int) -> dict:
             "full_frame_recursive_pair_ms": full_rec * 1e3, "recursive_ratio": full_rec / floor,
             "full_frame_bayer_pair_ms": full_raw * 1e3, "roi_pair_ms": roi * 1e3,
             "roi_bayer_pair_ms": roi_raw * 1e3, "filter_step_prediction_us": filt * 1e6,
+            "gate_pair_ms": gate_t * 1e3, "gate_px": 2 * g + 1, "gate_ratio": gate_t / floor,
             "full_ratio": full / floor, "roi_ratio": roi / floor, "filter_ratio": filt / floor,
             "darts_found_per_frame": found, "roi_px": 49,
             "rotation_ms": {name: v * 1e3 for name, v in rotation.items()}}
@@ -309,10 +313,11 @@ def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # a shared 2-core machine: OpenCV's thread pool only adds waits
     try:
-        speed = _speed(rng, 20 if quick else 300)
-        speed["end_to_end_ms"] = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3)
-        speed["end_to_end_bayer_ms"] = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3,
-                                                   raw=True)
+        e2e = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3)
+        e2e_raw = _end_to_end(rng, 1 if quick else 4, 1 if quick else 3, raw=True)
+        side = e2e["roi_window_side_px_median"]
+        speed = _speed(rng, 20 if quick else 300, int(side) if np.isfinite(side) else 49)
+        speed["end_to_end_ms"], speed["end_to_end_bayer_ms"] = e2e, e2e_raw
     finally:
         cv2.setNumThreads(threads)
     speed["opencv_threads"] = 1
@@ -356,6 +361,9 @@ def _table(rows: list[dict], speed: dict) -> str:
               f"{s['full_frame_bayer_pair_ms']:.3f} ms | - | {rot('full_raw')} |",
               f"| image analysis, ROI {s['roi_px']}x{s['roi_px']}, colour pair | "
               f"{s['roi_pair_ms']:.3f} ms | {s['roi_ratio']:.2f} | {rot('roi')} |",
+              f"| image analysis, ROI {s['gate_px']}x{s['gate_px']} (the tracker's median gate "
+              f"window), colour pair | {s['gate_pair_ms']:.3f} ms | {s['gate_ratio']:.2f} | "
+              f"{rot('gate')} |",
               f"| image analysis, ROI, raw Bayer pair | {s['roi_bayer_pair_ms']:.3f} ms | - | "
               f"{rot('roi_raw')} |",
               f"| filter step (2 cameras) + hit prediction | "
