@@ -81,3 +81,24 @@ def test_grasp_angle_on_a_hooked_end_needs_the_recentring(passes):
         assert err <= 3.0
     else:
         assert err > 3.0  # the case the re-centring is for
+
+
+def test_recentring_ignores_sections_the_picture_border_cuts_short():
+    # a straight cable (9 px) leaving the picture's left border at 60 degrees; the trace
+    # runs 3 px beside its middle (so the re-centring acts). Sections within reach of the
+    # border see part of the cable only: their middles would pull the line off the
+    # cable's, so they are dropped and the points kept there come from the sections
+    # further in
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float64)
+    d = np.array([np.cos(np.radians(60.0)), np.sin(np.radians(60.0))])
+    nrm = np.array([-d[1], d[0]])
+    p0 = np.array([0.0, 100.0])
+    across = (xx - p0[0]) * nrm[0] + (yy - p0[1]) * nrm[1]
+    mask = np.abs(across) <= 4.5
+    t = np.arange(0.0, 200.0, 15.0)
+    coarse = p0 + t[:, None] * d + 3.0 * nrm
+    got = recentre_near_end(mask, coarse, 80.0, 9.0, 2.0)
+    moved = got[1:][(got[1:] - p0) @ d < 80.0]
+    assert moved.shape[0] >= 10
+    off = (moved - p0) @ nrm
+    assert np.max(np.abs(off)) <= 0.75

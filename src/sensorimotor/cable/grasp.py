@@ -55,7 +55,7 @@ class GraspOptions:
     curved_fit_radius_px: float = 20.0  # ... and where it bends (a longer stretch spans
     # the straight part behind a plug and the bend after it: no one ellipse), pixels
     sample_spacing_px: float = 2.0  # spacing of the re-centred samples, pixels
-    recentre_passes: int = 0  # passes that move the centerline from the tip to past the
+    recentre_passes: int = 1  # passes that move the centerline from the tip to past the
     # grasp window onto the cable's middle before the grasp point is measured along it (a
     # trace's coarse chords cut the corner of a hooked end: its arc length came out short
     # and its normals slanted); 0: none
@@ -717,9 +717,12 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
     the middle of its cross-section (:func:`cross_sections`); samples whose run is wider
     than the cable (a crossing, a plug), narrower than 0.7 of it (a sliver at the end
     face), or whose middle lies more than a cable width off (another stretch of cable
-    beside a chord that left the mask) are dropped. The centerline up to ``from_px``
-    (the connector: a plug's stripes split its runs in two) and beyond the stretch is
-    kept.
+    beside a chord that left the mask) are dropped, and so are sections the picture's
+    border cuts short. The centerline up to ``from_px`` (the connector: a plug's stripes
+    split its runs in two) and beyond the stretch is kept; where no middle lies more
+    than a quarter of a width (plus a pixel) off the chords, the centerline comes back
+    unchanged (moving it would add only the runs' pixel steps), else the moved points
+    are smoothed over three samples.
 
     Parameters
     ----------
@@ -747,7 +750,11 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
     pts, s, tan = resample_polyline(from_end, spacing_px, (first, upto))
     half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
-    good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0) \
+    # (a section the picture's border cuts short has its middle off the cable's)
+    h, w = mask.shape
+    inside = (pts[:, 0] >= half) & (pts[:, 0] <= w - 1 - half) & (pts[:, 1] >= half) \
+        & (pts[:, 1] <= h - 1 - half)
+    good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0) & inside \
         & (width >= 0.7 * cable_width_px) & (np.abs(off) <= cable_width_px)
     if good.sum() < 3:
         return from_end
