@@ -102,3 +102,27 @@ def test_recentring_ignores_sections_the_picture_border_cuts_short():
     assert moved.shape[0] >= 10
     off = (moved - p0) @ nrm
     assert np.max(np.abs(off)) <= 0.75
+
+
+@pytest.mark.parametrize("with_mask", [False, True])
+def test_plug_beyond_the_mask_with_the_cables_own_loop_around_the_look_ahead(with_mask):
+    # a dark cable (9 px) ends at u = 420 in a light plug (u 421..444) the mask misses;
+    # its own loop runs round the look-ahead, above it (v 206..214) and across its far
+    # end (u 474..482): more than half of the patch's border, where the table is fitted,
+    # lies on cable. Fitted off the cable's mask, the table (and the plug) come out right
+    from sensorimotor.cable.grasp import _plug_beyond
+
+    image = np.full((480, 640, 3), 150, np.uint8)
+    mask = np.zeros((480, 640), dtype=bool)
+    for v0, v1, u0, u1 in ((236, 244, 100, 420), (206, 214, 380, 482), (206, 290, 474, 482)):
+        image[v0:v1 + 1, u0:u1 + 1] = 30
+        mask[v0:v1 + 1, u0:u1 + 1] = True
+    image[231:249, 421:445] = 200
+    plug = _plug_beyond(image, np.array([420.5, 240.0]), np.array([1.0, 0.0]), 9.0,
+                        GraspOptions(), np.array([30.0, 30.0, 30.0]),
+                        mask if with_mask else None)
+    if with_mask:
+        assert plug is not None
+        assert abs(plug.end_uv[0] - 444.5) <= 1.5
+    else:  # the case the mask is for: no plug, or one running on to the loop
+        assert plug is None or abs(plug.end_uv[0] - 444.5) > 1.5

@@ -264,7 +264,8 @@ def _plane_design(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return ii, jj, design
 
 
-def _table_residual(patch: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray, float]:
+def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, float]:
     """How far a patch's colours lie from the table's, a plane per channel fitted to
     the patch's border.
 
@@ -279,6 +280,11 @@ def _table_residual(patch: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray
     patch : ndarray of float32, shape (A, L, 3)
     row : int
         The row whose first pixel's table colour is returned.
+    cable : ndarray of bool, shape (A, L), optional
+        Pixels on (or next to) the cable's mask: other stretches of the cable crossing the
+        border are left out of the fit where at least a quarter of the border is left
+        (a loop beside a plug may cover more than half of it, beyond what the median
+        deviations reject).
 
     Returns
     -------
@@ -291,6 +297,10 @@ def _table_residual(patch: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray
     """
     n_a, n_l = patch.shape[:2]
     ii, jj, design = _plane_design(n_a, n_l)
+    if cable is not None:
+        table_px = ~cable[ii, jj]
+        if table_px.sum() >= 0.25 * ii.size and not table_px.all():
+            ii, jj, design = ii[table_px], jj[table_px], design[table_px]
     values = patch[ii, jj].astype(np.float64)
     keep = None
     for _ in range(2):  # least squares by the normal equations (3 unknowns per channel)
@@ -310,11 +320,12 @@ def _table_residual(patch: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
-                 opts: GraspOptions, cable_color: np.ndarray | None = None
-                 ) -> ConnectorEstimate | None:
+                 opts: GraspOptions, cable_color: np.ndarray | None = None,
+                 mask: np.ndarray | None = None) -> ConnectorEstimate | None:
     """A plug that the cable's mask missed (e.g. dark where the cable is light), just
     beyond the tip along the end's axis: a stretch, starting at the tip, of pixels that
     differ from the table around them and span at least the cable's width across.
+    The table around it is fitted off the cable's ``mask`` (dilated by 2 px) where given.
     """
     half = math.ceil(3.0 * width) + 2
     length = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
@@ -342,8 +353,13 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+    cable = None
+    if mask is not None:
+        on_cable = cv2.remap(mask.view(np.uint8) if mask.dtype == np.bool_ else
+                             (mask != 0).view(np.uint8), mx, my, cv2.INTER_NEAREST)
+        cable = cv2.dilate(on_cable, np.ones((5, 5), np.uint8)).astype(bool)
     centre = half  # the row on the end's axis
-    dist, table, noise = _table_residual(patch, centre)  # dist: (across, along)
+    dist, table, noise = _table_residual(patch, centre, cable)  # dist: (across, along)
     noise += 1.0
     level = 0.25 * opts.connector_color_distance
     contrast = 0.0
@@ -669,7 +685,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # beyond one the mask holds, wider than the cable (the table's texture would pass)
     in_mask = found and bool(wide[first:last].mean() > 0.5)
     plug = None if in_mask else _plug_beyond(image, end, axis, cable_width_px, opts,
-                                             cable_color)
+                                             cable_color, mask)
     if plug is not None and found:
         # the mask may hold the plug's inner part only (a plug whose colour stands out
         # from the table in few channels comes out ragged): a plug beyond of the same
