@@ -126,3 +126,22 @@ def test_plug_beyond_the_mask_with_the_cables_own_loop_around_the_look_ahead(wit
         assert abs(plug.end_uv[0] - 444.5) <= 1.5
     else:  # the case the mask is for: no plug, or one running on to the loop
         assert plug is None or abs(plug.end_uv[0] - 444.5) > 1.5
+
+
+def test_plug_whose_mask_is_split_by_its_highlight_is_measured_on_its_midline():
+    # a cable (9 px, v 236..244) ends in a plug 19 px wide (v 231..249, u 400..424)
+    # whose highlight along its axis (v 239..241, as light as the table) is no part of
+    # the mask: two prongs open at the far face. The trace runs up one prong
+    image = np.full((480, 640, 3), 150, np.uint8)
+    image[236:245, 100:400] = (40, 90, 40)
+    image[231:250, 400:425] = (200, 60, 60)
+    image[239:242, 402:425] = 150
+    mask = np.all(image != 150, axis=2)
+    from_end = np.stack([np.linspace(424.0, 100.0, 325), np.full(325, 240.0)], axis=1)
+    from_end[:30, 1] = 235.0  # along the upper prong
+    got = find_connector(mask, image, from_end, 9.0, np.array([40.0, 90.0, 40.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert got.found
+    assert abs(got.end_uv[1] - 240.0) <= 1.0  # across: on the plug's midline
+    assert abs(got.end_uv[0] - 424.5) <= 1.5
+    assert abs(got.connector_uv[1] - 240.0) <= 1.0

@@ -490,8 +490,62 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     -------
     ConnectorEstimate
     """
-    return _find_connector(mask, image, from_end, cable_width_px, cable_color,
-                           options or GraspOptions(), score, table_color, False)
+    opts = options or GraspOptions()
+    plain = _find_connector(mask, image, from_end, cable_width_px, cable_color, opts, score,
+                            table_color, False)
+    closed = _closed_near(mask, from_end, cable_width_px, opts)
+    if closed is mask:
+        return plain
+    # a plug split in two prongs reads as one where the gaps are closed; but closing also
+    # joins a strand lying close beside the cable, which then reads wide all along (no
+    # connector): a connector seen only in the plain mask is kept
+    joined = _find_connector(closed, image, from_end, cable_width_px, cable_color, opts,
+                             score, table_color, False)
+    return joined if joined.found or not plain.found else plain
+
+
+def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
+                 opts: GraspOptions) -> np.ndarray:
+    """The mask around an end's searched stretch with gaps up to ~0.4 cable widths
+    across the end's direction closed (a morphological closing with a line).
+
+    A plug's highlight along its axis, as light as the table, splits its mask into two
+    prongs open at the far face (no hole, which the segmentation fills), and each
+    prong's run read as the plug put its tip and centre half a plug width aside.
+    Elsewhere the mask is returned as it is (the same array where nothing changed).
+    """
+    near = from_end[arc_length(from_end) <= opts.connector_search_px + cable_width_px]
+    if len(near) < 2:
+        return mask
+    k = max(3, round(0.4 * cable_width_px) | 1)
+    pad = math.ceil(3.0 * cable_width_px) + k + 2
+    h, w = mask.shape
+    u0 = max(0, int(np.floor(near[:, 0].min())) - pad)
+    u1 = min(w, int(np.ceil(near[:, 0].max())) + pad + 1)
+    v0 = max(0, int(np.floor(near[:, 1].min())) - pad)
+    v1 = min(h, int(np.ceil(near[:, 1].max())) + pad + 1)
+    if u1 <= u0 or v1 <= v0:
+        return mask
+    # across the end's direction only: a stripe along the axis closes, the plug's ragged
+    # outline and its corners with the cable stay as they are
+    cum = arc_length(from_end)
+    ref = from_end[min(int(np.searchsorted(cum, 2.0 * cable_width_px)), len(cum) - 1)]
+    d = from_end[0] - ref
+    if not np.any(d):
+        return mask
+    d = d / math.hypot(d[0], d[1])
+    kernel = np.zeros((k, k), np.uint8)
+    r = 0.5 * (k - 1)
+    cv2.line(kernel, (round(r - r * d[1]), round(r + r * d[0])),
+             (round(r + r * d[1]), round(r - r * d[0])), 1)
+    crop = np.ascontiguousarray(mask[v0:v1, u0:u1]).astype(np.uint8)
+    closed = cv2.morphologyEx(crop, cv2.MORPH_CLOSE, kernel)
+    added = int(np.count_nonzero(closed)) - int(np.count_nonzero(crop))
+    if added < cable_width_px:  # only the outline's pixel steps: nothing split the mask
+        return mask
+    out = mask.astype(bool, copy=True)
+    out[v0:v1, u0:u1] |= closed.astype(bool)
+    return out
 
 
 def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
