@@ -145,3 +145,22 @@ def test_plug_whose_mask_is_split_by_its_highlight_is_measured_on_its_midline():
     assert abs(got.end_uv[1] - 240.0) <= 1.0  # across: on the plug's midline
     assert abs(got.end_uv[0] - 424.5) <= 1.5
     assert abs(got.connector_uv[1] - 240.0) <= 1.0
+
+
+@pytest.mark.parametrize("v", [240, 458])
+def test_plug_beyond_the_mask_near_the_pictures_border(v):
+    # a dark plug (19 px wide, u 421..444) the mask misses at the end of a light cable
+    # running along the picture's bottom border 21 px above it (v = 458): the look-ahead
+    # three widths to each side of the axis would leave the picture, two widths do not
+    from sensorimotor.cable.grasp import _plug_beyond
+
+    image = np.full((480, 640, 3), 150, np.uint8)
+    image[v - 4:v + 5, 100:421] = (40, 200, 230)
+    image[v - 9:v + 10, 421:445] = (30, 30, 30)
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[v - 4:v + 5, 100:421] = True
+    plug = _plug_beyond(image, np.array([420.5, float(v)]), np.array([1.0, 0.0]), 9.0,
+                        GraspOptions(), np.array([40.0, 200.0, 230.0]), mask)
+    assert plug is not None
+    assert abs(plug.end_uv[0] - 444.5) <= 1.5
+    assert abs(plug.end_uv[1] - v) <= 1.0

@@ -327,22 +327,37 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     differ from the table around them and span at least the cable's width across.
     The table around it is fitted off the cable's ``mask`` (dilated by 2 px) where given.
     """
-    half = math.ceil(3.0 * width) + 2
-    length = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
+    want = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
     h, w = image.shape[:2]
-    for _ in range(2):  # shorten the look-ahead to stay inside the picture
-        ends = [tip + length * axis + sgn * half * np.array([-axis[1], axis[0]])
-                for sgn in (-1, 1)]
-        if all(0 <= p[0] <= w - 1 and 0 <= p[1] <= h - 1 for p in ends):
+    half, length = -1, -1
+    # the look-ahead shortened to stay inside the picture; where that cuts it short, a
+    # narrower one (the table 2 widths beside the axis, not 3) may reach further: a plug
+    # lying slanted towards the border ran out of its look-ahead before its far face, one
+    # along the border within 3 widths of it had none
+    for half_try in (math.ceil(3.0 * width) + 2, math.ceil(2.0 * width) + 2):
+        length_try = want
+        for _ in range(2):
+            ends = [tip + length_try * axis + sgn * half_try * np.array([-axis[1], axis[0]])
+                    for sgn in (-1, 1)]
+            if all(0 <= p[0] <= w - 1 and 0 <= p[1] <= h - 1 for p in ends):
+                break
+            room = []
+            for p0 in (tip + sgn * half_try * np.array([-axis[1], axis[0]])
+                       for sgn in (-1, 1)):
+                for c, d, hi in ((p0[0], axis[0], w - 1), (p0[1], axis[1], h - 1)):
+                    if d > 1e-9:
+                        room.append((hi - c) / d)
+                    elif d < -1e-9:
+                        room.append(-c / d)
+            length_try = int(max(0.0, min(room) - 1.0)) if room else length_try
+        if not all(0 <= p[0] <= w - 1 and 0 <= p[1] <= h - 1
+                   for p in (tip + sgn * half_try * np.array([-axis[1], axis[0]])
+                             for sgn in (-1, 1))):
+            length_try = 0  # the tip itself lies too close to the border
+        if length_try > length:
+            half, length = half_try, length_try
+        if length >= want:
             break
-        room = []
-        for p0 in (tip + sgn * half * np.array([-axis[1], axis[0]]) for sgn in (-1, 1)):
-            for c, d, hi in ((p0[0], axis[0], w - 1), (p0[1], axis[1], h - 1)):
-                if d > 1e-9:
-                    room.append((hi - c) / d)
-                elif d < -1e-9:
-                    room.append(-c / d)
-        length = int(max(0.0, min(room) - 1.0)) if room else length
     if length < max(opts.min_connector_px, width) + 2:
         return None
     along = np.arange(0, length + 1, dtype=np.float32)
