@@ -175,7 +175,12 @@ def _sequences(rng, n: int, n_darts: int, wobble: bool, clutter: int, render: bo
 
 def _speed(rng, reps: int, gate_side: int = 49) -> dict:
     seq = sd.simulate_throws(rng, n_cameras=2, render=True)
-    k = int(np.argmin(np.abs(np.nanmean(seq.times, axis=1) - seq.darts[0].throw.t0 - 0.15)))
+    # the frame 150 ms into the flight; rows where every camera dropped its frame are skipped
+    # (argmin would pick their NaN)
+    seen = np.isfinite(seq.times).any(axis=1)
+    t_row = np.array([np.mean(r[np.isfinite(r)]) if ok else np.inf
+                      for r, ok in zip(seq.times, seen, strict=True)])
+    k = int(np.argmin(np.abs(t_row - seq.darts[0].throw.t0 - 0.15)))
     raws = [seq.frames[k][c] for c in range(2)]
     if any(r is None for r in raws):
         k += 1
