@@ -226,6 +226,14 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
         Metric("filter step + hit prediction", f"{filt:.0f} us", "a fraction of a ms",
                "<= 50 us", bool(filt <= 50)),
     ]
+    # the whole tracker step per frame of the rendered throw above (raw Bayer, 3 clutter
+    # objects), as the tracker ran it: ROI frames while tracking
+    steps_roi = [p.timing.total_s for p in preds if p.timing is not None and p.tracks
+                 and not p.timing.full_frame]
+    if steps_roi:
+        metrics.append(Metric(f"whole tracker step per frame pair, ROI mode ({len(steps_roi)} "
+                              "frames of the rendered throw with 3 clutter objects)",
+                              f"{np.median(steps_roi) * 1e3:.2f} ms", "", ""))
     notes += ["Friendly and wobbling figures use analytic detections (projected tail point, "
               "0.5 px noise, 4 mm body-point spread, 1 % outliers); the first two pictures "
               "run the whole chain on rendered Bayer frames. With the body-point noise model "
