@@ -453,8 +453,9 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
         # Only a local maximum of the box counts can be the best box of another blob, so
         # only those are tested for a valley (a plateau's boxes are all local maxima):
         # this keeps the test to a handful of boxes instead of every box near the dart.
-        peak = (dense >= cv2.dilate(dense, _KERNEL3))[gy, gx]
-        peak &= orig >= options.min_box_count
+        # ``alive``: such a peak, not yet taken by a dart
+        alive = (dense >= cv2.dilate(dense, _KERNEL3))[gy, gx]
+        alive &= orig >= options.min_box_count
         steps = _valley_steps(max(2, int(np.ceil(options.separation_px)) + 1))[:, None]
     while len(out_uv) < options.max_darts:
         k = int(counts.argmax())
@@ -465,8 +466,9 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
         dy = ty - ty[k]
         near = dx * dx + dy * dy <= r2
         if dense is not None and steps.size:
-            cand = (near & peak & (counts >= 0)).nonzero()[0]
-            cand = cand[cand != k]  # the best box is no valley to itself
+            test = near & alive
+            test[k] = False  # the best box is no valley to itself
+            cand = test.nonzero()[0]
             if cand.size:
                 # the line from the best box to each candidate, sampled at ``steps``
                 # (offsets rounded alone, so that the samples do not depend on the origin)
@@ -478,6 +480,8 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
         out_uv.append((tx[tied].sum() / tied.size + half, ty[tied].sum() / tied.size + half))
         out_n.append(best)
         counts[near] = -1
+        if dense is not None:
+            alive[near] = False
     if not out_uv:
         return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
     return np.array(out_uv, dtype=np.float64), np.array(out_n, dtype=np.int64)
