@@ -166,9 +166,9 @@ class Tracker:
     def _windows(self, t: float, camera: int) -> list[tuple[int, int, int, int]]:
         """The gate window (u0, v0, u1, v1) of every trajectory in one camera at time ``t``:
         the bounding box of its ``roi_sigma`` innovation ellipse (half widths ``roi_sigma
-        sqrt(S_uu)``, ``roi_sigma sqrt(S_vv)``) plus ``roi_margin_px``. The ellipse is long
-        along the dart's image (its body point wanders along it), so the box is about half
-        the area of the square around the ellipse's major axis."""
+        sqrt(S_uu)``, ``roi_sigma sqrt(S_vv)``) plus ``roi_margin_px``: it holds the ellipse,
+        and is smaller than the square around its major axis wherever the ellipse is
+        elongated (on the bench's throws by about a tenth of the area)."""
         opt = self.options
         out = []
         m = self.manager
