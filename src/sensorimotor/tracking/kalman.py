@@ -354,13 +354,24 @@ def plane_rows(cams: list[CameraGeometry], xy: NDArray[np.float64], x: NDArray[n
     zf = z / st.f
     if body_cov is None:
         return res, H, np.diag((sigma_px * zf) ** 2)
-    R = N.dot(body_cov).dot(N.T) * st.blocks
-    if cap_px is not None:  # rows are in metres at depth z: cap = cap_px z / f
-        s = np.sqrt(np.minimum(1.0, (cap_px * zf) ** 2 / np.maximum(R.diagonal(), 1e-30)))
-        R *= s
-        R *= s[:, None]
+    # rows are in metres at depth z: the cap is cap_px z / f
+    R = _body_noise(N, body_cov, st.blocks, None if cap_px is None else cap_px * zf)
     R.flat[::2 * C + 1] += (sigma_px * zf) ** 2
     return res, H, R
+
+
+def _body_noise(rows: NDArray[np.float64], body_cov: NDArray[np.float64],
+                blocks: NDArray[np.float64], cap: float | NDArray[np.float64] | None
+                ) -> NDArray[np.float64]:
+    """The body-point spread ``body_cov`` (3, 3) seen through measurement ``rows`` (2C, 3),
+    each camera's block only (``blocks``), every row's variance scaled down to at most
+    ``cap**2`` (scalar or per row; the correlations kept)."""
+    R = rows.dot(body_cov).dot(rows.T) * blocks
+    if cap is not None:
+        s = np.sqrt(np.minimum(1.0, cap ** 2 / np.maximum(R.diagonal(), 1e-30)))
+        R *= s
+        R *= s[:, None]
+    return R
 
 
 def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray[np.float64],
@@ -390,12 +401,7 @@ def pinhole_rows(cams: list[CameraGeometry], uv: NDArray[np.float64], x: NDArray
     if body_cov is None:
         R = np.zeros((2 * C, 2 * C))
     else:
-        J = H[:, :3]
-        R = J.dot(body_cov).dot(J.T) * st.blocks
-        if cap_px is not None:
-            s = np.sqrt(np.minimum(1.0, cap_px ** 2 / np.maximum(R.diagonal(), 1e-30)))
-            R *= s
-            R *= s[:, None]
+        R = _body_noise(H[:, :3], body_cov, st.blocks, cap_px)
     R.flat[::2 * C + 1] += sigma_px ** 2
     return res, H, R
 
