@@ -576,3 +576,26 @@ def test_joint_association_costs_match_a_per_choice_solve():
         assert [c for c, _ in scored] == sorted(c for c, _ in scored)
     assert _tuple_costs(np.eye(4), [np.zeros((20, 2))] * 2, [np.zeros(20)] * 2, 9.2,
                         limit=256) is None  # 21 x 21 choices: too many
+
+
+def test_association_falls_back_per_camera_when_one_trajectory_has_too_many_choices():
+    # two trajectories; the second has 20 detections in its gate in each of two cameras
+    # (441 camera tuples, over the joint search's limit): both must still get detections
+    rng = np.random.default_rng(33)
+    rig = sd.dart_rig(2, rng)
+    m = TrajectoryManager(rig, BOARD)
+    a, b = np.array([0.15, 0.3, 1.6]), np.array([-0.1, 0.35, 1.4])
+    for p in (a, b):
+        m._spawn(0.0, p, np.eye(3) * 1e-6)
+    for tr in m.tracks:
+        tr.confirmed = True
+    xy = []
+    for c in range(2):
+        uv = [rig.project(c, a[None])[0]]
+        uv += list(rig.project(c, b[None])[0] + rng.normal(0.0, 0.3, (20, 2)))
+        xy.append(m._normalize(c, np.array(uv)))
+    assigned, free = m._associate(xy)
+    ta, tb = (tr.id for tr in m.tracks)
+    assert assigned[ta] == {0: 0, 1: 0}
+    assert set(assigned[tb]) == {0, 1} and all(k >= 1 for k in assigned[tb].values())
+    assert [int((~f).sum()) for f in free] == [2, 2]

@@ -406,39 +406,36 @@ class TrajectoryManager:
                 break
             options_per_track.append(scored)
             n_combos *= len(scored)
-        if len(options_per_track) == 1 and options_per_track[0]:  # one trajectory: its best
-            for k, c in enumerate(options_per_track[0][0][1]):
-                if c >= 0:
-                    assigned[self.tracks[0].id][cams_seen[k]] = c
-                    free[cams_seen[k]][c] = False
-            return assigned, free
-        if n_combos <= 20000:
-            best_cost = np.inf
+        if n_combos <= 20000:  # every trajectory has its choices
             best: list[tuple[int, ...]] = []
-            used = [set() for _ in cams_seen]
-            chosen: list[tuple[int, ...]] = []
+            if len(options_per_track) == 1:  # one trajectory: its cheapest choice
+                best = [options_per_track[0][0][1]]
+            else:
+                best_cost = np.inf
+                used = [set() for _ in cams_seen]
+                chosen: list[tuple[int, ...]] = []
 
-            def search(r: int, acc: float) -> None:
-                nonlocal best_cost, best
-                if acc >= best_cost:
-                    return
-                if r == len(options_per_track):
-                    best_cost, best = acc, list(chosen)
-                    return
-                for cost, tup in options_per_track[r]:
-                    if any(c >= 0 and c in used[k] for k, c in enumerate(tup)):
-                        continue
-                    for k, c in enumerate(tup):
-                        if c >= 0:
-                            used[k].add(c)
-                    chosen.append(tup)
-                    search(r + 1, acc + cost)
-                    chosen.pop()
-                    for k, c in enumerate(tup):
-                        if c >= 0:
-                            used[k].discard(c)
+                def search(r: int, acc: float) -> None:
+                    nonlocal best_cost, best
+                    if acc >= best_cost:
+                        return
+                    if r == len(options_per_track):
+                        best_cost, best = acc, list(chosen)
+                        return
+                    for cost, tup in options_per_track[r]:
+                        if any(c >= 0 and c in used[k] for k, c in enumerate(tup)):
+                            continue
+                        for k, c in enumerate(tup):
+                            if c >= 0:
+                                used[k].add(c)
+                        chosen.append(tup)
+                        search(r + 1, acc + cost)
+                        chosen.pop()
+                        for k, c in enumerate(tup):
+                            if c >= 0:
+                                used[k].discard(c)
 
-            search(0, 0.0)
+                search(0, 0.0)
             for r, tup in enumerate(best):
                 for k, c in enumerate(tup):
                     if c >= 0:
