@@ -223,35 +223,57 @@ def test_fuzzed_board_and_timestamp_files(tmp_path, text):
             assert str(p) in str(exc)
 
 
-def test_gate_windows_hold_the_gate_and_steps_report_their_time(rendered):
+def test_gate_windows_find_what_the_whole_frame_finds_in_the_gate(rendered):
+    """The default window is the gate ellipse's bounding box plus the pixels a box count
+    needs: every whole-frame detection the per-camera gate accepts is found in the window
+    at the same pixel (raw Bayer frames: demosaicing has its own border)."""
     seq = rendered
-    tracker = Tracker(seq.scene.rig, seq.scene.board, TrackerOptions(
-        segment=SegmentOptions(bayer_pattern=seq.options.bayer_pattern)))
-    checked = 0
+    opt = TrackerOptions(segment=SegmentOptions(bayer_pattern=seq.options.bayer_pattern))
+    tracker = Tracker(seq.scene.rig, seq.scene.board, opt)
+    gate = kf.gate_threshold(2, opt.filter.gate_probability)
+    assert opt.window_sigma == pytest.approx(np.sqrt(gate))
+    checked = found = 0
     for k in range(len(seq.frames)):
         fs = FrameSet(seq.times[k], tuple(seq.frames[k]))
         if tracker.manager.tracks and np.isfinite(fs.times[0]):
             t = float(fs.times[0])
             boxes = tracker._windows(t, 0)
             m = tracker.manager
+            whole = detect_darts(fs.images[0], opt.segment)
             for tr, (u0, v0, u1, v1) in zip(m.tracks, boxes, strict=False):
                 x, P, _ = kf.predict(tr.x, tr.P, t - tr.t, m.g, m.fopt.accel_noise)
                 _, H, R = kf.pinhole_rows([m.geom[0]], np.zeros((1, 2)), x,
                                           m.fopt.pixel_sigma_px,
                                           kf.body_covariance(x, m.fopt), m.fopt.body_cap_px)
                 S = H @ P @ H.T + R
-                # the roi_sigma ellipse: its extreme points lie inside the window
                 uv = seq.scene.rig.cameras[0].project((m.geom[0].R @ x[:3] + m.geom[0].t)[None])[0]
                 w, h = seq.scene.rig.cameras[0].image_size
-                half = tracker.options.roi_sigma * np.sqrt(np.diag(S))
+                # the gate ellipse's extreme points lie a margin inside the window
+                half = opt.window_sigma * np.sqrt(np.diag(S)) + opt.window_margin_px
                 if np.all(half < (w / 4, h / 4)):
-                    assert u0 <= uv[0] - half[0] and uv[0] + half[0] <= u1
-                    assert v0 <= uv[1] - half[1] and uv[1] + half[1] <= v1
+                    assert u0 <= uv[0] - half[0] + 1 and uv[0] + half[0] <= u1
+                    assert v0 <= uv[1] - half[1] + 1 and uv[1] + half[1] <= v1
                     checked += 1
+                local = detect_darts(fs.images[0], opt.segment, roi=(u0, v0, u1, v1))
+                for d in whole.uv:
+                    r = d - uv
+                    if r @ np.linalg.solve(S, r) <= gate:
+                        assert np.min(np.linalg.norm(local.uv - d, axis=1)) < 1e-9
+                        found += 1
         pred = tracker.step(fs)
         if np.isfinite(fs.times).any():
             tm = pred.timing
             assert tm is not None and tm.segment_s > 0 and tm.manager_s > 0
             assert tm.total_s == pytest.approx(tm.segment_s + tm.manager_s)
             assert "timing_ms" in pred.to_dict()
-    assert checked > 10
+    assert checked > 10 and found > 10
+
+
+def test_gate_window_options_are_checked_and_none_derives_them():
+    assert TrackerOptions(roi_sigma=3.0, roi_margin_px=0.0).window_sigma == 3.0
+    assert TrackerOptions(segment=SegmentOptions(box_px=7)).window_margin_px == 5.0
+    no_gate = TrackerOptions(filter=kf.FilterOptions(gate_probability=1.0))
+    assert np.isinf(no_gate.window_sigma)
+    for bad in ({"roi_sigma": 0.0}, {"roi_margin_px": -1.0}, {"roi_sigma": float("nan")}):
+        with pytest.raises(ValueError, match="roi_sigma"):
+            TrackerOptions(**bad)

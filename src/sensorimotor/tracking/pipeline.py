@@ -12,9 +12,11 @@ manager one after another in time order. :func:`track_sequence` runs it over any
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -44,8 +46,12 @@ class TrackerOptions:
     filter: kalman.FilterOptions = field(default_factory=kalman.FilterOptions)
     manager: ManagerOptions = field(default_factory=ManagerOptions)
     roi: bool = True  # analyse only windows around predicted projections while tracking
-    roi_sigma: float = 4.0  # half window, per image axis, in innovation standard deviations
-    roi_margin_px: float = 16.0  # added to the half window [px]
+    roi_sigma: float | None = None  # half window, per image axis, in innovation standard
+    # deviations; None: the per-camera gate's, sqrt(chi2_2(filter.gate_probability)), so
+    # the window is the bounding box of the gate ellipse
+    roi_margin_px: float | None = None  # added to the half window [px]; None: what a
+    # detection at the gate's edge needs to be counted as in the whole frame (half a box,
+    # one pixel for the Bayer filter's 3x3 box, one for demosaicing's), segment.box_px // 2 + 2
     full_frame_every: int = 8  # while tracking in ROI mode, a full-frame search every n frames
     axis_radius_px: float = 40.0  # orientation: half window of pixels for the image axis
     sync_tolerance_s: float = 1e-4  # cameras within this are one synchronous instant [s]
@@ -53,8 +59,25 @@ class TrackerOptions:
     def __post_init__(self) -> None:
         if self.full_frame_every < 1:
             raise ValueError(f"full_frame_every: expected >= 1, got {self.full_frame_every}")
-        if not self.roi_sigma > 0 or self.roi_margin_px < 0:
-            raise ValueError("roi_sigma, roi_margin_px: expected > 0 and >= 0")
+        if (self.roi_sigma is not None and not self.roi_sigma > 0) or (
+                self.roi_margin_px is not None and not self.roi_margin_px >= 0):
+            raise ValueError(f"roi_sigma, roi_margin_px: expected > 0 and >= 0 (or None), "
+                             f"got {self.roi_sigma}, {self.roi_margin_px}")
+
+    @cached_property
+    def window_sigma(self) -> float:
+        """The gate window's half size in innovation standard deviations (computed once;
+        inf without a gate)."""
+        if self.roi_sigma is not None:
+            return self.roi_sigma
+        return math.sqrt(kalman.gate_threshold(2, self.filter.gate_probability))
+
+    @property
+    def window_margin_px(self) -> float:
+        """The pixels added to each side of the gate window."""
+        if self.roi_margin_px is not None:
+            return self.roi_margin_px
+        return self.segment.box_px // 2 + 2.0
 
 
 @dataclass(frozen=True)
@@ -165,11 +188,13 @@ class Tracker:
 
     def _windows(self, t: float, camera: int) -> list[tuple[int, int, int, int]]:
         """The gate window (u0, v0, u1, v1) of every trajectory in one camera at time ``t``:
-        the bounding box of its ``roi_sigma`` innovation ellipse (half widths ``roi_sigma
-        sqrt(S_uu)``, ``roi_sigma sqrt(S_vv)``) plus ``roi_margin_px``: it holds the ellipse,
-        and is smaller than the square around its major axis wherever the ellipse is
-        elongated (on the bench's throws by about a tenth of the area)."""
+        the bounding box of its ``window_sigma`` innovation ellipse (half widths ``sigma
+        sqrt(S_uu)``, ``sigma sqrt(S_vv)``) plus ``window_margin_px``. By default that
+        ellipse is the manager's per-camera gate, whose S this is, so every detection the
+        gate can accept lies in the window with the pixels its box count needs: the darts
+        found are those a whole-frame search finds inside the gate."""
         opt = self.options
+        sigma, margin = opt.window_sigma, opt.window_margin_px
         out = []
         m = self.manager
         geom = m.geom[camera]
@@ -193,8 +218,11 @@ class Tracker:
                                          m.fopt.body_cap_px)
             S = H.dot(P).dot(H.T)
             S += R
-            hu = min(opt.roi_sigma * np.sqrt(S[0, 0]) + opt.roi_margin_px, w)
-            hv = min(opt.roi_sigma * np.sqrt(S[1, 1]) + opt.roi_margin_px, h)
+            if math.isinf(sigma):  # no gate: the whole view
+                hu, hv = float(w), float(h)
+            else:
+                hu = min(sigma * math.sqrt(S[0, 0]) + margin, w)
+                hv = min(sigma * math.sqrt(S[1, 1]) + margin, h)
             out.append((int(uv[0] - hu), int(uv[1] - hv), int(uv[0] + hu) + 1,
                         int(uv[1] + hv) + 1))
         return out
