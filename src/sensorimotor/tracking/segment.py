@@ -216,12 +216,34 @@ def filter_bayer_artefacts(mask: NDArray[np.uint8], min_neighbours: int = 7
 def segment_mask(image: NDArray[np.uint8], options: SegmentOptions = SegmentOptions()
                  ) -> NDArray[np.uint8]:
     """Stages 1-2: the filtered 0/1 dart mask of a BGR (H, W, 3) or raw Bayer (H, W) frame."""
+    return _segment(image, options)[0]
+
+
+def _segment(image: NDArray[np.uint8], options: SegmentOptions
+             ) -> tuple[NDArray[np.uint8], tuple[int, int, int, int]]:
+    """:func:`segment_mask` and the bounding box (x, y, w, h) of its dart pixels (w = 0:
+    none).
+
+    The Bayer filter runs on the box of the classified pixels grown by one pixel only
+    (OpenCV's 3x3 box filter costs about as much as the HSV conversion on every pixel, and
+    a dart covers a few hundred of them): outside that box every pixel and all its
+    neighbours are background, so the mask is the one of the whole frame."""
     image = np.asarray(image)
     if image.ndim == 2:
         if options.bayer_pattern is None:
             raise ValueError("image: a single-channel frame needs options.bayer_pattern")
         image = demosaic(image, options.bayer_pattern)
-    return filter_bayer_artefacts(classify_hsv(image, options), options.min_neighbours)
+    mask = classify_hsv(image, options)
+    x, y, w, h = cv2.boundingRect(mask)
+    if not w:
+        return mask, (0, 0, 0, 0)
+    H, W = mask.shape
+    x0, y0, x1, y1 = max(x - 1, 0), max(y - 1, 0), min(x + w + 1, W), min(y + h + 1, H)
+    out = np.zeros_like(mask)
+    kept = filter_bayer_artefacts(mask[y0:y1, x0:x1], options.min_neighbours)
+    out[y0:y1, x0:x1] = kept
+    x, y, w, h = cv2.boundingRect(kept)
+    return out, ((x + x0, y + y0, w, h) if w else (0, 0, 0, 0))
 
 
 def integral_image(mask: NDArray[np.uint8]) -> NDArray[np.int32]:
@@ -532,14 +554,24 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
             return Detections(np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
                               np.zeros((0, 0), dtype=np.uint8), (x0, y0))
         image = image[y0:y1, x0:x1]
-    mask = segment_mask(image, options)
-    grid = None
-    if (exhaustive or options.search == "scan"
+    mask, (bx, by, bw, bh) = _segment(image, options)
+    b = options.box_px
+    ox, oy = x0, y0  # where the searched part of the mask starts in the frame
+    if not bw:
+        uv, n = np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    elif (exhaustive or options.search == "scan"
             or max(mask.shape) <= 2 * options.leaf_px + options.box_px):
-        tl, counts, grid = scan_candidates(mask, options)
+        # every box holding a dart pixel lies in the pixels' bounding box grown by a box
+        # less one (boxes are counted whole, so the grown box is clipped to the region)
+        sx, sy = max(bx - b + 1, 0), max(by - b + 1, 0)
+        sub = mask[sy:min(by + bh + b - 1, mask.shape[0]),
+                   sx:min(bx + bw + b - 1, mask.shape[1])]
+        tl, counts, grid = scan_candidates(sub, options)
+        uv, n = select_darts(tl, counts, options, grid)
+        ox, oy = x0 + sx, y0 + sy
     else:
         tl, counts = recursive_candidates(integral_image(mask), options)
-    uv, n = select_darts(tl, counts, options, grid)
+        uv, n = select_darts(tl, counts, options)
     if uv.shape[0]:
-        uv = uv + np.array([x0, y0], dtype=np.float64)
+        uv = uv + np.array([ox, oy], dtype=np.float64)
     return Detections(uv, n, mask, (x0, y0))
