@@ -167,3 +167,31 @@ def test_two_blobs_closer_than_the_separation_stay_two_darts():
     assert len(sg.select_darts(*sg.exhaustive_candidates(ii, opt), opt)[1]) == 1
     with pytest.raises(ValueError, match="valley_ratio"):
         sg.SegmentOptions(valley_ratio=1.5)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 4))
+def test_detections_on_the_pixels_box_equal_the_whole_region(seed, n):
+    """detect_darts filters and counts only the dart pixels' bounding box: the mask, the
+    counts and the darts equal the plain stages run on every pixel, blobs and speckle
+    touching the image's and the window's borders included."""
+    rng = np.random.default_rng(seed)
+    img = _frame(70, 90)
+    for _ in range(n):
+        x, y = int(rng.integers(-3, 88)), int(rng.integers(-3, 68))
+        cv2.circle(img, (x, y), int(rng.integers(2, 7)), ORANGE, -1)
+    speck = rng.random(img.shape[:2]) < 0.01 * (seed % 2)  # isolated dart-coloured pixels
+    img[speck] = ORANGE
+    opt = (sg.SegmentOptions(), sg.SegmentOptions(min_box_count=1, min_neighbours=2),
+           sg.SegmentOptions(box_px=3, min_box_count=1))[seed % 3]
+    for roi in (None, (int(rng.integers(-5, 40)), int(rng.integers(-5, 30)),
+                       int(rng.integers(45, 100)), int(rng.integers(35, 80)))):
+        det = sg.detect_darts(img, opt, roi=roi)
+        x0, y0 = det.offset
+        region = img if roi is None else img[y0:y0 + det.mask.shape[0], x0:x0 + det.mask.shape[1]]
+        mask = sg.filter_bayer_artefacts(sg.classify_hsv(region, opt), opt.min_neighbours)
+        np.testing.assert_array_equal(det.mask, mask)
+        tl, counts, grid = sg.scan_candidates(mask, opt)
+        uv, cnt = sg.select_darts(tl, counts, opt, grid)
+        np.testing.assert_allclose(det.uv, uv + np.array([x0, y0]), atol=1e-9, rtol=0)
+        np.testing.assert_array_equal(det.count, cnt)

@@ -224,24 +224,22 @@ def _segment(image: NDArray[np.uint8], options: SegmentOptions
     """:func:`segment_mask` and the bounding box (x, y, w, h) of its dart pixels (w = 0:
     none).
 
-    The Bayer filter runs on the box of the classified pixels grown by one pixel only
-    (OpenCV's 3x3 box filter costs about as much as the HSV conversion on every pixel, and
-    a dart covers a few hundred of them): outside that box every pixel and all its
-    neighbours are background, so the mask is the one of the whole frame."""
+    The Bayer filter runs on the box of the classified pixels only (OpenCV's 3x3 box
+    filter costs about as much as the HSV conversion on every pixel, and a dart covers a
+    few hundred of them): outside that box every pixel is background, which is what the
+    filter's constant border assumes, so the mask is the one of the whole region."""
     image = np.asarray(image)
     if image.ndim == 2:
         if options.bayer_pattern is None:
             raise ValueError("image: a single-channel frame needs options.bayer_pattern")
         image = demosaic(image, options.bayer_pattern)
     mask = classify_hsv(image, options)
-    x, y, w, h = cv2.boundingRect(mask)
+    x0, y0, w, h = cv2.boundingRect(mask)
     if not w:
         return mask, (0, 0, 0, 0)
-    H, W = mask.shape
-    x0, y0, x1, y1 = max(x - 1, 0), max(y - 1, 0), min(x + w + 1, W), min(y + h + 1, H)
+    kept = filter_bayer_artefacts(mask[y0:y0 + h, x0:x0 + w], options.min_neighbours)
     out = np.zeros_like(mask)
-    kept = filter_bayer_artefacts(mask[y0:y1, x0:x1], options.min_neighbours)
-    out[y0:y1, x0:x1] = kept
+    out[y0:y0 + h, x0:x0 + w] = kept
     x, y, w, h = cv2.boundingRect(kept)
     return out, ((x + x0, y + y0, w, h) if w else (0, 0, 0, 0))
 
