@@ -207,15 +207,35 @@ def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
     u0 = np.floor(u).astype(np.intp)
     v0 = np.floor(v).astype(np.intp)
     fu, fv = u - u0, v - v0
-    out = np.zeros(len(pts))
     ok = (u0 >= 0) & (v0 >= 0) & (u0 + 1 < w) & (v0 + 1 < h)
-    a, b, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
-    # the four neighbours as floats (only these pixels: never the whole image)
-    p00, p01 = image[b, a].astype(np.float64), image[b, a + 1].astype(np.float64)
-    p10, p11 = image[b + 1, a].astype(np.float64), image[b + 1, a + 1].astype(np.float64)
-    out[ok] = ((1 - fu) * (1 - fv) * p00 + fu * (1 - fv) * p01
-               + (1 - fu) * fv * p10 + fu * fv * p11)
+    every = bool(ok.all())  # the common case: no masking, no scatter
+    if not every:
+        u0, v0, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
+    # the four neighbours as floats (only these pixels: never the whole image), read
+    # from the flat image by one index each
+    flat = image.reshape(-1) if image.flags.c_contiguous else None
+    if flat is not None:
+        at = v0 * w + u0
+        p00, p01 = flat.take(at).astype(np.float64), flat.take(at + 1).astype(np.float64)
+        at += w
+        p10, p11 = flat.take(at).astype(np.float64), flat.take(at + 1).astype(np.float64)
+    else:
+        p00, p01 = image[v0, u0].astype(np.float64), image[v0, u0 + 1].astype(np.float64)
+        p10 = image[v0 + 1, u0].astype(np.float64)
+        p11 = image[v0 + 1, u0 + 1].astype(np.float64)
+    gu, gv = 1 - fu, 1 - fv
+    vals = gu * gv * p00 + fu * gv * p01 + gu * fv * p10 + fu * fv * p11
+    if every:
+        return vals
+    out = np.zeros(len(pts))
+    out[ok] = vals
     return out
+
+
+def _channel_max(values: np.ndarray) -> np.ndarray:
+    """The largest of three channels, (N, 3) -> (N,): two maxima of columns (``np.max``
+    over a 3-long last axis runs a strided reduction per row, several times slower)."""
+    return np.maximum(np.maximum(values[:, 0], values[:, 1]), values[:, 2])
 
 
 def _bilinear_colour(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -264,6 +284,15 @@ def _plane_design(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return ii, jj, design
 
 
+@functools.lru_cache(maxsize=16)
+def _plane_ramps(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray]:
+    """The plane's row and column coordinates, float32 ``i / A`` (A,) and ``j / L`` (L,)."""
+    ramps = (np.arange(n_a, dtype=np.float32) / n_a, np.arange(n_l, dtype=np.float32) / n_l)
+    for arr in ramps:
+        arr.setflags(write=False)
+    return ramps
+
+
 def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
                     ) -> tuple[np.ndarray, np.ndarray, float]:
     """How far a patch's colours lie from the table's, a plane per channel fitted to
@@ -277,7 +306,7 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
 
     Parameters
     ----------
-    patch : ndarray of float32, shape (A, L, 3)
+    patch : ndarray of uint8 or float32, shape (A, L, 3)
     row : int
         The row whose first pixel's table colour is returned.
     cable : ndarray of bool, shape (A, L), optional
@@ -307,14 +336,20 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
         d = design if keep is None else design[keep]
         v = values if keep is None else values[keep]
         coef = np.linalg.solve(d.T @ d, d.T @ v)
-        res = np.max(np.abs(values - design @ coef), axis=1)
+        res = _channel_max(np.abs(values - design @ coef))
         keep = res <= 3.0 * (float(median(res if keep is None else res[keep])) + 0.5)
     c = coef.astype(np.float32)
-    diff = patch - c[0]
-    diff -= (np.arange(n_a, dtype=np.float32) / n_a)[:, None, None] * c[1]
-    diff -= (np.arange(n_l, dtype=np.float32) / n_l)[None, :, None] * c[2]
-    np.abs(diff, out=diff)
-    dist = np.maximum(np.maximum(diff[..., 0], diff[..., 1]), diff[..., 2])
+    # per channel plane, float32 as (patch - c0) - (i/A) c1 - (j/L) c2: the broadcasts
+    # then run along the patch's rows, not over its 3-long colour axis
+    ramp_a, ramp_l = _plane_ramps(n_a, n_l)
+    dist = None
+    for k in range(3):
+        diff = patch[:, :, k].astype(np.float32)
+        diff -= c[0, k]
+        diff -= (ramp_a * c[1, k])[:, None]
+        diff -= (ramp_l * c[2, k])[None, :]
+        np.abs(diff, out=diff)
+        dist = diff if dist is None else np.maximum(dist, diff, out=dist)
     table = coef[0] + (row / n_a) * coef[1]
     return dist, table, float(median(dist[ii, jj]))
 
@@ -334,25 +369,30 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # narrower one (the table 2 widths beside the axis, not 3) may reach further: a plug
     # lying slanted towards the border ran out of its look-ahead before its far face, one
     # along the border within 3 widths of it had none
+    # (in Python floats, the same operations in the same order as on the 2-vectors: a
+    # NumPy call per 2-vector costs more than the arithmetic)
+    tx, ty, ax, ay = float(tip[0]), float(tip[1]), float(axis[0]), float(axis[1])
+
+    def inside(x: float, y: float) -> bool:
+        return 0 <= x <= w - 1 and 0 <= y <= h - 1
+
     for half_try in (math.ceil(3.0 * width) + 2, math.ceil(2.0 * width) + 2):
         length_try = want
         for _ in range(2):
-            ends = [tip + length_try * axis + sgn * half_try * np.array([-axis[1], axis[0]])
-                    for sgn in (-1, 1)]
-            if all(0 <= p[0] <= w - 1 and 0 <= p[1] <= h - 1 for p in ends):
+            if all(inside(tx + length_try * ax + sgn * half_try * -ay,
+                          ty + length_try * ay + sgn * half_try * ax) for sgn in (-1, 1)):
                 break
             room = []
-            for p0 in (tip + sgn * half_try * np.array([-axis[1], axis[0]])
-                       for sgn in (-1, 1)):
-                for c, d, hi in ((p0[0], axis[0], w - 1), (p0[1], axis[1], h - 1)):
+            for sgn in (-1, 1):
+                p0 = (tx + sgn * half_try * -ay, ty + sgn * half_try * ax)
+                for c, d, hi in ((p0[0], ax, w - 1), (p0[1], ay, h - 1)):
                     if d > 1e-9:
                         room.append((hi - c) / d)
                     elif d < -1e-9:
                         room.append(-c / d)
             length_try = int(max(0.0, min(room) - 1.0)) if room else length_try
-        if not all(0 <= p[0] <= w - 1 and 0 <= p[1] <= h - 1
-                   for p in (tip + sgn * half_try * np.array([-axis[1], axis[0]])
-                             for sgn in (-1, 1))):
+        if not all(inside(tx + sgn * half_try * -ay, ty + sgn * half_try * ax)
+                   for sgn in (-1, 1)):
             length_try = 0  # the tip itself lies too close to the border
         if length_try > length:
             half, length = half_try, length_try
@@ -367,7 +407,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     my = (tip[1] + along[None, :] * axis[1] + across[:, None] * nrm[1]).astype(np.float32)
     if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
         return None  # the tip itself is too close to the border
-    patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+    patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR)  # (uint8: the residual converts)
     cable = None
     if mask is not None:
         on_cable = cv2.remap(mask.view(np.uint8) if mask.dtype == np.bool_ else
@@ -506,8 +546,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     ConnectorEstimate
     """
     opts = options or GraspOptions()
+    sampled = _end_samples(from_end, opts)  # the same for every mask read below
     plain = _find_connector(mask, image, from_end, cable_width_px, cable_color, opts, score,
-                            table_color, False)
+                            table_color, False, sampled)
     closed = _closed_near(mask, from_end, cable_width_px, opts)
     if closed is mask:
         return plain
@@ -515,7 +556,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # joins a strand lying close beside the cable, which then reads wide all along (no
     # connector): a connector seen only in the plain mask is kept
     joined = _find_connector(closed, image, from_end, cable_width_px, cable_color, opts,
-                             score, table_color, False)
+                             score, table_color, False, sampled)
     return joined if joined.found or not plain.found else plain
 
 
@@ -529,7 +570,8 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
     prong's run read as the plug put its tip and centre half a plug width aside.
     Elsewhere the mask is returned as it is (the same array where nothing changed).
     """
-    near = from_end[arc_length(from_end) <= opts.connector_search_px + cable_width_px]
+    cum = arc_length(from_end)
+    near = from_end[cum <= opts.connector_search_px + cable_width_px]
     if len(near) < 2:
         return mask
     k = max(3, round(0.4 * cable_width_px) | 1)
@@ -543,7 +585,6 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
         return mask
     # across the end's direction only: a stripe along the axis closes, the plug's ragged
     # outline and its corners with the cable stay as they are
-    cum = arc_length(from_end)
     ref = from_end[min(int(np.searchsorted(cum, 2.0 * cable_width_px)), len(cum) - 1)]
     d = from_end[0] - ref
     if not np.any(d):
@@ -579,8 +620,8 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
         return end
     t = np.arange(0.0, max(4.0, width) + 0.5, 0.5)
     cols = _bilinear_colour(image, end + t[:, None] * axis)
-    d_plug = np.max(np.abs(cols - plug), axis=1)
-    d_table = np.max(np.abs(cols - table), axis=1)
+    d_plug = _channel_max(np.abs(cols - plug))
+    d_table = _channel_max(np.abs(cols - table))
     table_like = np.flatnonzero(d_plug >= d_table)
     k = int(table_like[0]) if table_like.size else 0  # all plug-like: beyond the reach
     if k <= 1:
@@ -602,7 +643,9 @@ def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
     A blip (on the tip's last sliver) shorter than ``shortest`` that ends inside the
     window is skipped: the next run within the window may be the plug.
     """
-    padded = np.concatenate([[flag[0]], flag, [flag[-1]]]).astype(np.int8)
+    padded = np.empty(len(flag) + 2, np.int8)  # the flags, their end values repeated
+    padded[1:-1] = flag
+    padded[0], padded[-1] = padded[1], padded[-2]
     smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
     start = 0
     while smooth[start:window].any():
@@ -621,14 +664,24 @@ def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
     return 0, 0, False
 
 
+def _end_samples(from_end: np.ndarray, opts: GraspOptions
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The searched stretch of an end resampled every pixel: (points, s, tangents)."""
+    total = float(arc_length(from_end)[-1])
+    search = min(opts.connector_search_px, 0.45 * total)
+    return resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
+
+
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
-                    bare: bool) -> ConnectorEstimate:
-    """:func:`find_connector`; ``bare``: take the end for one without a connector."""
-    total = float(arc_length(from_end)[-1])
-    search = min(opts.connector_search_px, 0.45 * total)
-    pts, s, tan = resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
+                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                    ) -> ConnectorEstimate:
+    """:func:`find_connector`; ``bare``: take the end for one without a connector;
+    ``sampled``: :func:`_end_samples` of ``from_end``, where already computed."""
+    if sampled is None:
+        sampled = _end_samples(from_end, opts)
+    pts, s, tan = sampled
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
     normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
@@ -642,8 +695,11 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
         normals, ok, centres = normals[lead:], ok[lead:], centres[lead:]
     wide = width > opts.connector_width_factor * cable_width_px
-    u = np.clip(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0, mask.shape[1] - 1)
-    v = np.clip(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0, mask.shape[0] - 1)
+    # (np.minimum/np.maximum: np.clip's wrapper costs more than both on these few ints)
+    u = np.minimum(np.maximum(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0),
+                   mask.shape[1] - 1)
+    v = np.minimum(np.maximum(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0),
+                   mask.shape[0] - 1)
     colour = image[v, u].astype(np.float64)
     # the cable's colour here: the inner half of the searched stretch (light varies over
     # the picture), or the whole cable's where the stretch is short
@@ -785,7 +841,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     length = float(np.dot(end - inner, axis))
     if length < max(opts.min_connector_px, cable_width_px):  # too short: a bare end
         return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
-                               score, table_color, True)
+                               score, table_color, True, sampled)
     idx = np.arange(first, last)
     cues = [name for name, f in (("width", wide), ("colour", coloured)) if f[idx].mean() > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
