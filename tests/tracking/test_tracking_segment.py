@@ -191,6 +191,9 @@ def test_detections_on_the_pixels_box_equal_the_whole_region(seed, n):
         region = img if roi is None else img[y0:y0 + det.mask.shape[0], x0:x0 + det.mask.shape[1]]
         mask = sg.filter_bayer_artefacts(sg.classify_hsv(region, opt), opt.min_neighbours)
         np.testing.assert_array_equal(det.mask, mask)
+        window_mask, offset = sg.segment_window(img, opt, roi)  # the segmentation alone
+        np.testing.assert_array_equal(window_mask, mask)
+        assert offset == det.offset
         tl, counts, grid = sg.scan_candidates(mask, opt)
         uv, cnt = sg.select_darts(tl, counts, opt, grid)
         np.testing.assert_allclose(det.uv, uv + np.array([x0, y0]), atol=1e-9, rtol=0)

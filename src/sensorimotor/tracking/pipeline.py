@@ -32,7 +32,12 @@ from sensorimotor.tracking.manager import (
     TrajectoryManager,
 )
 from sensorimotor.tracking.orientation import image_axis
-from sensorimotor.tracking.segment import Detections, SegmentOptions, detect_darts
+from sensorimotor.tracking.segment import (
+    Detections,
+    SegmentOptions,
+    detect_darts,
+    segment_window,
+)
 
 __all__ = ["FramePrediction", "FrameSet", "FrameSource", "StepTiming", "Tracker",
            "TrackerOptions", "track_sequence"]
@@ -252,9 +257,10 @@ class Tracker:
         for uv in det.uv:
             if roi_used:  # the mask of one window: redo the axis on a local segmentation
                 r = self.options.axis_radius_px
-                local = detect_darts(image, self.options.segment,
-                                     roi=(uv[0] - r, uv[1] - r, uv[0] + r + 1, uv[1] + r + 1))
-                axes.append(image_axis(local.mask, local.offset, uv, r))
+                mask, offset = segment_window(
+                    image, self.options.segment,
+                    roi=(uv[0] - r, uv[1] - r, uv[0] + r + 1, uv[1] + r + 1))
+                axes.append(image_axis(mask, offset, uv, r))
             else:
                 axes.append(image_axis(det.mask, det.offset, uv, self.options.axis_radius_px))
         return CameraObservation(det.uv, np.array(axes).reshape(-1, 2))

@@ -43,6 +43,7 @@ __all__ = [
     "recursive_search",
     "scan_candidates",
     "segment_mask",
+    "segment_window",
     "select_darts",
 ]
 
@@ -519,6 +520,33 @@ def _roi_slices(roi: tuple[int, int, int, int], shape: tuple[int, ...], even: bo
     return x0, y0, x1, y1
 
 
+def _window(image: NDArray[np.uint8], options: SegmentOptions,
+            roi: tuple[int, int, int, int] | None
+            ) -> tuple[tuple[int, int], NDArray[np.uint8] | None]:
+    """The top-left pixel and the pixels of ``roi`` clipped to the frame (None: too small
+    to hold a box)."""
+    if roi is None:
+        return (0, 0), image
+    x0, y0, x1, y1 = _roi_slices(roi, image.shape, image.ndim == 2)
+    if x1 - x0 < options.box_px + 2 or y1 - y0 < options.box_px + 2:
+        return (x0, y0), None
+    return (x0, y0), image[y0:y1, x0:x1]
+
+
+def segment_window(image: NDArray[np.uint8], options: SegmentOptions = SegmentOptions(),
+                   roi: tuple[int, int, int, int] | None = None
+                   ) -> tuple[NDArray[np.uint8], tuple[int, int]]:
+    """Stages 1-2 on a window: the filtered 0/1 mask of ``roi`` (as in :func:`detect_darts`,
+    the same mask it returns) and the window's top-left pixel (column, row)."""
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or image.ndim not in (2, 3):
+        raise ValueError(f"image: expected a uint8 frame, got {image.dtype} {image.shape}")
+    offset, window = _window(image, options, roi)
+    if window is None:
+        return np.zeros((0, 0), dtype=np.uint8), offset
+    return _segment(window, options)[0], offset
+
+
 def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOptions(),
                  roi: tuple[int, int, int, int] | None = None, *,
                  exhaustive: bool = False) -> Detections:
@@ -545,14 +573,11 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.ndim not in (2, 3):
         raise ValueError(f"image: expected a uint8 frame, got {image.dtype} {image.shape}")
-    x0 = y0 = 0
-    if roi is not None:
-        x0, y0, x1, y1 = _roi_slices(roi, image.shape, image.ndim == 2)
-        if x1 - x0 < options.box_px + 2 or y1 - y0 < options.box_px + 2:
-            return Detections(np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
-                              np.zeros((0, 0), dtype=np.uint8), (x0, y0))
-        image = image[y0:y1, x0:x1]
-    mask, (bx, by, bw, bh) = _segment(image, options)
+    (x0, y0), window = _window(image, options, roi)
+    if window is None:
+        return Detections(np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
+                          np.zeros((0, 0), dtype=np.uint8), (x0, y0))
+    mask, (bx, by, bw, bh) = _segment(window, options)
     b = options.box_px
     ox, oy = x0, y0  # where the searched part of the mask starts in the frame
     if not bw:
