@@ -204,11 +204,14 @@ def fit_ellipse_direct(points: np.ndarray) -> Ellipse | None:
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 5:
         raise ValueError(f"points: need shape (N>=5, 2), got {p.shape}")
-    mean = p.mean(axis=0)
-    scale = float(np.sqrt(((p - mean) ** 2).sum(axis=1).mean()))
+    # (sums over the short axes by hand, bit for bit what mean() and sum(axis=1) give:
+    # NumPy's reductions cost more than the arithmetic on these few points)
+    mean = p.sum(axis=0) / len(p)
+    q = p - mean
+    scale = math.sqrt(float((q[:, 0] ** 2 + q[:, 1] ** 2).sum()) / len(p))
     if scale <= 1e-12:
         return None
-    x, y = ((p - mean) / scale).T
+    x, y = (q / scale).T
     d1 = np.stack([x * x, x * y, y * y], axis=1)
     d2 = np.stack([x, y, np.ones_like(x)], axis=1)
     s1, s2, s3 = d1.T @ d1, d1.T @ d2, d2.T @ d2
@@ -380,6 +383,23 @@ def _closest_point_scalar(ellipse: Ellipse, p: np.ndarray,
     return np.array([u, v]), math.hypot(u - p[0], v - p[1])
 
 
+def _rms(values: np.ndarray) -> float:
+    """``sqrt(mean(values ** 2))`` of a 1-D array (bit for bit, without np.mean's wrapper)."""
+    return math.sqrt(float((values ** 2).sum()) / len(values))
+
+
+def _unwrapped_span(theta: np.ndarray) -> float:
+    """``abs(u[-1] - u[0])`` for ``u = np.unwrap(theta)``, bit for bit.
+
+    Where no step reaches pi, ``np.unwrap`` adds only zeros (``u[-1] = theta[-1] + 0.0``),
+    so the span is read off the angles directly; otherwise ``np.unwrap`` itself runs.
+    """
+    if not bool((np.abs(np.diff(theta)) >= math.pi).any()):
+        return abs(float(theta[-1]) - float(theta[0]))
+    unwrapped = np.unwrap(theta)
+    return abs(float(unwrapped[-1]) - float(unwrapped[0]))
+
+
 def _ellipse_tangent(ellipse: Ellipse, point: np.ndarray) -> np.ndarray:
     """Unit tangent of the ellipse at a point on it, shape (2,)."""
     local = (point - ellipse.center) @ ellipse.rotation
@@ -392,7 +412,7 @@ def _ellipse_tangent(ellipse: Ellipse, point: np.ndarray) -> np.ndarray:
 def fit_line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Total least-squares line: (centroid (2,), unit direction (2,), residuals (N,))."""
     p = np.asarray(points, dtype=np.float64)
-    c = p.mean(axis=0)
+    c = p.sum(axis=0) / len(p)  # (p.mean(axis=0) bit for bit, without its overhead)
     q = p - c
     d = principal_direction(q)
     return c, d, q @ np.array([-d[1], d[0]])
@@ -481,13 +501,13 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 5:
         raise ValueError(f"points: need shape (N>=5, 2), got {p.shape}")
     query = np.asarray(query, dtype=np.float64).reshape(2)
-    i = int(np.clip(np.searchsorted(s, s0), 1, len(p) - 1))
+    i = min(max(int(np.searchsorted(s, s0)), 1), len(p) - 1)
     forward = p[min(i + 1, len(p) - 1)] - p[max(i - 2, 0)]  # the local sense of s
     c, d_line, res_line = fit_line(p)
     if np.dot(d_line, forward) < 0:
         d_line = -d_line
     line = Tangent(point=c + np.dot(query - c, d_line) * d_line, direction=d_line,
-                   method="line", residual_px=float(np.sqrt(np.mean(res_line ** 2))))
+                   method="line", residual_px=_rms(res_line))
 
     def spline(note: str, ell: Ellipse | None = None, span: float = float("nan")) -> Tangent:
         try:
@@ -515,9 +535,9 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
     a2, b2 = ell.axes[0] ** 2, ell.axes[1] ** 2
     f = local[:, 0] ** 2 / a2 + local[:, 1] ** 2 / b2 - 1.0
     grad = 2.0 * np.hypot(local[:, 0] / a2, local[:, 1] / b2)
-    rms = float(np.sqrt(np.mean((f / np.maximum(grad, 1e-12)) ** 2)))
-    theta = np.unwrap(np.arctan2(local[:, 1] / ell.axes[1], local[:, 0] / ell.axes[0]))
-    span = float(np.degrees(abs(theta[-1] - theta[0])))
+    rms = _rms(f / np.maximum(grad, 1e-12))
+    theta = np.arctan2(local[:, 1] / ell.axes[1], local[:, 0] / ell.axes[0])
+    span = float(np.degrees(_unwrapped_span(theta)))
     extent = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
     if opts.mode == "auto":
         problems = []
