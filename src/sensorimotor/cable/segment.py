@@ -13,6 +13,7 @@ light, high light and gradients.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -396,8 +397,39 @@ def binarize(image: np.ndarray, method: str = "otsu",
 
 
 def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
-    side = max(3, round(min(shape[:2]) * per_px) | 1)
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
+    return _ellipse_element(max(3, round(min(shape[:2]) * per_px) | 1))
+
+
+@functools.lru_cache(maxsize=8)
+def _ellipse_element(side: int) -> np.ndarray:
+    """The elliptic structuring element of a side (read-only: shared between calls)."""
+    element = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
+    element.setflags(write=False)
+    return element
+
+
+def _clean(mask: np.ndarray, kernel: np.ndarray) -> tuple[int, int, int, int]:
+    """Open, then close ``mask`` in place; returns a box ``(u0, v0, width, height)``
+    outside which it is all zero.
+
+    Both run on the box around the mask's non-zero pixels widened by twice the
+    element's side, not on the whole picture: outside that box the mask is zero and
+    stays zero (an opening never adds pixels; a closing adds them only within the
+    element's reach of the pixels left), and a pixel within the element's reach of the
+    box's side is zero before and after, so the box's own border handling changes
+    nothing. The blobs of a thresholded score usually cover a fraction of the picture.
+    """
+    x0, y0, bw, bh = cv2.boundingRect(mask)
+    if bw == 0 or bh == 0:
+        return 0, 0, 0, 0
+    margin = 2 * max(kernel.shape)
+    h, w = mask.shape
+    u0, v0 = max(0, x0 - margin), max(0, y0 - margin)
+    u1, v1 = min(w, x0 + bw + margin), min(h, y0 + bh + margin)
+    roi = mask[v0:v1, u0:u1]
+    cv2.morphologyEx(roi, cv2.MORPH_OPEN, kernel, dst=roi)
+    cv2.morphologyEx(roi, cv2.MORPH_CLOSE, kernel, dst=roi)
+    return u0, v0, u1 - u0, v1 - v0
 
 
 def _is_outline(image: np.ndarray, blob: np.ndarray, holes: list, width: float) -> bool:
@@ -448,8 +480,8 @@ def _is_slit(blob: np.ndarray, hole: np.ndarray, offset: tuple[int, int]) -> boo
 
 
 def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
-                 method: str = "", image: np.ndarray | None = None
-                 ) -> Segmentation | NoCable:
+                 method: str = "", image: np.ndarray | None = None,
+                 roi: tuple[int, int, int, int] | None = None) -> Segmentation | NoCable:
     """Choose the cable among the blobs of a binary mask: the longest elongated one.
 
     Each of the largest blobs (outer contours with their holes, ``cv2.findContours``)
@@ -468,14 +500,22 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
     image : ndarray of uint8, shape (H, W, 3), optional
         Where given, ring-shaped blobs that outline a larger object (their holes are
         not of the table's colour) are refused.
+    roi : (u0, v0, width, height), optional
+        A box outside which ``mask`` is all zero (the contours are traced in it only:
+        the same contours, in the same order, as over the whole picture).
 
     Returns
     -------
     Segmentation or NoCable
     """
     opts = options or SegmentOptions()
-    binary = (mask > 0).view(np.uint8)
-    contours, hierarchy = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    h, w = mask.shape
+    ru, rv, rw, rh = (0, 0, w, h) if roi is None else roi
+    contours: tuple = ()
+    if rw > 0 and rh > 0:
+        binary = (mask[rv:rv + rh, ru:ru + rw] > 0).view(np.uint8)
+        contours, hierarchy = cv2.findContours(binary, cv2.RETR_CCOMP,
+                                               cv2.CHAIN_APPROX_NONE, offset=(ru, rv))
     if not contours:
         return NoCable("no foreground blob after binarisation")
     parent = hierarchy[0, :, 3]
@@ -492,7 +532,6 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
              - sum(max(0.0, polygon[j] - 0.5 * lengths[j]) for j in children.get(int(i), []))
              for i in outers}
     order = sorted(areas, key=lambda i: -areas[i])[: opts.max_candidates]
-    h, w = mask.shape
     found = []  # (length, width, outer index, bbox)
     for i in order:
         area = areas[i]
@@ -518,7 +557,7 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         if hole_list:  # a hole's boundary pixels belong to the hole, not the blob
             cv2.drawContours(blob, hole_list, -1, 0, cv2.FILLED, offset=offset)
             cv2.drawContours(blob, hole_list, -1, 1, 1, offset=offset)
-        blob &= binary[v0 - pv:v1, u0 - pu:u1]
+        blob &= (mask[v0 - pv:v1, u0 - pu:u1] > 0).view(np.uint8)
         if not np.any(mask[v0 - pv:v1, u0 - pu:u1][blob > 0] == 255):
             continue  # weak pixels only
         # an outline is a closed ring: its outer contour runs along its largest hole's;
@@ -596,9 +635,8 @@ def segment_cable(image: np.ndarray,
         if refusal is not None:
             reasons.append(refusal)
             continue
-        cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel, dst=mask)
-        cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel, dst=mask)
-        result = select_cable(mask, opts, method, bgr)
+        roi = _clean(mask, kernel)
+        result = select_cable(mask, opts, method, bgr, roi)
         if result and method == "background" and \
                 result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
             other_values = cv2.GaussianBlur(background_score(
@@ -606,9 +644,8 @@ def segment_cable(image: np.ndarray,
                 (3, 3), 0)
             other, refused = binarize(bgr, method, opts, other_values)
             if refused is None:
-                other = cv2.morphologyEx(other, cv2.MORPH_OPEN, kernel)
-                other = cv2.morphologyEx(other, cv2.MORPH_CLOSE, kernel)
-                alt = select_cable(other, opts, method, bgr)
+                other_roi = _clean(other, kernel)
+                alt = select_cable(other, opts, method, bgr, other_roi)
                 # clearly longer, not merely a fatter outline of the same cable
                 if alt and alt.length_px > 1.5 * result.length_px:
                     result, values = alt, other_values
