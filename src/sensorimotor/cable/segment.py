@@ -213,8 +213,9 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     mu_t = mu[-1]
     sigma_t = float(np.dot(p, (levels - mu_t) ** 2))
     denom = omega * (1.0 - omega)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sigma_b = np.where(denom > 1e-12, (mu_t * omega - mu) ** 2 / denom, 0.0)
+    # (divided only where the denominator is positive: no errstate context to enter)
+    sigma_b = np.divide((mu_t * omega - mu) ** 2, denom, out=np.zeros_like(denom),
+                        where=denom > 1e-12)
     k = int(np.argmax(sigma_b))
     if sigma_t <= 1e-12:
         return float(k), 0.0, 0.0
@@ -288,11 +289,16 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
     closed = cv2.morphologyEx(small, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
-    bright = cv2.subtract(small, opened)[::2, ::2].reshape(-1, 3)
-    dark = cv2.subtract(closed, small)[::2, ::2].reshape(-1, 3)
-    k = max(0, int(0.995 * len(bright)) - 1)  # the 99.5th percentile, by partition
-    is_bright = (np.partition(bright, k, axis=0)[k].astype(np.int16)
-                 >= np.partition(dark, k, axis=0)[k]) != flip
+    bright = cv2.subtract(small, opened)[::2, ::2]
+    dark = cv2.subtract(closed, small)[::2, ::2]
+    # the 99.5th percentile, by partition (per channel plane: a partition along the
+    # first axis of an (N, 3) array runs strided, about twice as slow)
+    k = max(0, int(0.995 * bright.shape[0] * bright.shape[1]) - 1)
+
+    def kth(residue: np.ndarray) -> np.ndarray:
+        return np.array([np.partition(residue[:, :, c].ravel(), k)[k] for c in range(3)])
+
+    is_bright = (kth(bright).astype(np.int16) >= kth(dark)) != flip
     model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all;
