@@ -283,8 +283,7 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     ndarray of uint8, shape (H, W)
     """
     h, w = image.shape[:2]
-    small = cv2.resize(image, (max(1, w // scale), max(1, h // scale)),
-                       interpolation=cv2.INTER_AREA)
+    small = _downsample_area(image, scale)
     side = max(3, round(min(h, w) * kernel_per_px) | 1)
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
@@ -313,6 +312,30 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     cv2.max(planes[0], planes[1], dst=planes[0])
     cv2.max(planes[0], planes[2], dst=planes[0])
     return planes[0]
+
+
+def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
+    """``cv2.resize(image, (w // scale, h // scale), interpolation=cv2.INTER_AREA)``, bit
+    for bit, in two passes where ``scale`` is 4 or 8 and divides both sides.
+
+    OpenCV's area mean has a SIMD path for halving only; for a factor of 4 its generic
+    loop takes about a third of a millisecond on a 640x480 colour image. Here the rows
+    of each block are summed by ``cv2.add`` of row-strided views into float32, the
+    columns by the area mean of that (one row per block: its own fast path), and the
+    result scaled by ``1 / scale`` and rounded by ``cv2.convertScaleAbs``: every
+    intermediate value is an integer or a multiple of ``1 / scale`` below 2^24, so all
+    of it is exact, and the one rounding (half to even, as OpenCV's ``saturate_cast``)
+    is the same as in the direct call.
+    """
+    h, w = image.shape[:2]
+    size = (max(1, w // scale), max(1, h // scale))
+    if scale not in (4, 8) or h % scale or w % scale:  # (halving: OpenCV rounds half up)
+        return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    rows = cv2.add(image[0::scale], image[1::scale], dtype=cv2.CV_32F)
+    for k in range(2, scale):
+        cv2.add(rows, image[k::scale], dst=rows, dtype=cv2.CV_32F)
+    mean = cv2.resize(rows, size, interpolation=cv2.INTER_AREA)  # (sum of the block) / scale
+    return cv2.convertScaleAbs(mean, alpha=1.0 / scale)
 
 
 def score_image(image: np.ndarray, method: str,
