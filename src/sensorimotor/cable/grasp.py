@@ -166,8 +166,11 @@ def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     u = np.floor(pts[:, 0] + 0.5).astype(np.intp)
     v = np.floor(pts[:, 1] + 0.5).astype(np.intp)
     inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
-    on = np.zeros(len(t), dtype=bool)
-    on[inside] = mask[v[inside], u[inside]]
+    if inside.all():  # the common case: no masking, no scatter
+        on = mask[v, u].astype(bool)
+    else:
+        on = np.zeros(len(t), dtype=bool)
+        on[inside] = mask[v[inside], u[inside]]
     off = np.flatnonzero(~on)
     return float(t[off[0] - 1]) + 0.25 if off.size and off[0] > 0 else (
         0.0 if off.size else float(t[-1]))
@@ -272,16 +275,19 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
 
 
 @functools.lru_cache(maxsize=16)
-def _plane_design(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The border pixels :func:`_table_residual` fits: (rows, columns, design (K, 3))."""
+def _plane_design(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray]:
+    """The border pixels :func:`_table_residual` fits: (flat indices ``i L + j``,
+    design (K, 3)) (flat: one ``take`` reads them, cheaper than indexing by rows and
+    columns)."""
     border = np.zeros((n_a, n_l), dtype=bool)
     border[:3] = border[-3:] = True
     border[:, -3:] = True
     ii, jj = np.nonzero(border)
     design = np.stack([np.ones(ii.size), ii / n_a, jj / n_l], axis=1)
-    for arr in (ii, jj, design):
+    flat = ii * n_l + jj
+    for arr in (flat, design):
         arr.setflags(write=False)
-    return ii, jj, design
+    return flat, design
 
 
 @functools.lru_cache(maxsize=16)
@@ -325,12 +331,13 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
         The median of ``dist`` over the border: how well the plane fits the table.
     """
     n_a, n_l = patch.shape[:2]
-    ii, jj, design = _plane_design(n_a, n_l)
+    flat, design = _plane_design(n_a, n_l)
     if cable is not None:
-        table_px = ~cable[ii, jj]
-        if table_px.sum() >= 0.25 * ii.size and not table_px.all():
-            ii, jj, design = ii[table_px], jj[table_px], design[table_px]
-    values = patch[ii, jj].astype(np.float64)
+        table_px = ~np.ascontiguousarray(cable).reshape(-1).take(flat)
+        if table_px.sum() >= 0.25 * flat.size and not table_px.all():
+            flat, design = flat[table_px], design[table_px]
+    values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
+    values = values.astype(np.float64)
     keep = None
     for _ in range(2):  # least squares by the normal equations (3 unknowns per channel)
         d = design if keep is None else design[keep]
@@ -351,7 +358,7 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
         np.abs(diff, out=diff)
         dist = diff if dist is None else np.maximum(dist, diff, out=dist)
     table = coef[0] + (row / n_a) * coef[1]
-    return dist, table, float(median(dist[ii, jj]))
+    return dist, table, float(median(dist.reshape(-1).take(flat)))
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
@@ -594,7 +601,8 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
     r = 0.5 * (k - 1)
     cv2.line(kernel, (round(r - r * d[1]), round(r + r * d[0])),
              (round(r + r * d[1]), round(r - r * d[0])), 1)
-    crop = np.ascontiguousarray(mask[v0:v1, u0:u1]).astype(np.uint8)
+    crop = mask[v0:v1, u0:u1]  # (a bool mask read as 0/1 bytes in place: no copy)
+    crop = crop.view(np.uint8) if crop.dtype == np.bool_ else crop.astype(np.uint8)
     closed = cv2.morphologyEx(crop, cv2.MORPH_CLOSE, kernel)
     added = int(np.count_nonzero(closed)) - int(np.count_nonzero(crop))
     if added < cable_width_px:  # only the outline's pixel steps: nothing split the mask

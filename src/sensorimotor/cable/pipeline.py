@@ -404,7 +404,8 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             end_uv=con.end_uv, connector_uv=con.connector_uv, truncated=truncated,
             grasp_uv=grasp_uv, direction=tangent.direction, cable_angle_deg=angle,
             closing_angle_deg=closing, tangent_method=tangent.method,
-            fit_residual_px=tangent.residual_px, confidence=float(np.clip(confidence, 0, 1)),
+            fit_residual_px=tangent.residual_px,
+            confidence=min(max(float(confidence), 0.0), 1.0),  # (np.clip's wrapper: ~10 us)
             ellipse=tangent.ellipse, note=tangent.note, world=pose))
     trace = replace(trace, centerline=line[::-1].copy(), widths=widths[::-1].copy(),
                     wide=wide[::-1].copy())
