@@ -25,6 +25,7 @@ from sensorimotor.cable.ellipse import (
     Tangent,
     TangentOptions,
     _half_turn,
+    _rms,
     fit_line,
     principal_direction,
     tangent_at,
@@ -233,6 +234,17 @@ def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
     out = np.zeros(len(pts))
     out[ok] = vals
     return out
+
+
+def _share(flags: np.ndarray) -> float:
+    """The share of true flags in a non-empty bool array (``flags.mean()`` bit for bit,
+    without np.mean's wrapper: a count over the size, both exact in float64)."""
+    return np.count_nonzero(flags) / flags.size
+
+
+def _centroid(points: np.ndarray) -> np.ndarray:
+    """``points.mean(axis=0)`` bit for bit (the same sum over the count) for (N, 2)."""
+    return points.sum(axis=0) / len(points)
 
 
 def _channel_max(values: np.ndarray) -> np.ndarray:
@@ -505,8 +517,8 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         cut = len(runs) // 5
         x = cols_at[cut:len(runs) - cut]
         y = mids[cut:len(runs) - cut]
-        x = x - x.mean()  # least-squares slope
-        slope = float(x @ (y - y.mean())) / float(x @ x)
+        x = x - x.sum() / x.size  # least-squares slope (sums: np.mean bit for bit)
+        slope = float(x @ (y - y.sum() / y.size)) / float(x @ x)
         mid_at = 0.5 * (cols_at[0] + cols_at[-1])
         far = lateral + float(slope) * (span - mid_at)
     end = tip + span * axis + far * nrm
@@ -719,7 +731,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         step = min(step, max(0.5 * contrast, 12.0))
     diff = np.abs(colour - local)
     coloured = np.maximum(np.maximum(diff[:, 0], diff[:, 1]), diff[:, 2]) > step
-    if ok.any() and coloured[ok].mean() > 0.8:  # no reference colour here (the stretch's
+    if ok.any() and _share(coloured[ok]) > 0.8:  # no reference colour here (the stretch's
         coloured[:] = False  # inner half lies on a plug or a crossing): width alone
     flag = (wide | coloured) & ok
     # the run starts at the tip, give or take the blurred end face (a slanted plug face
@@ -732,7 +744,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         # the colour cue runs on far past the wide run (or to the end of the stretch):
         # the cable's own colour drifts (shade, light), the wide run is the plug
         first, last = (w_first if last == first or reaches else min(first, w_first)), w_last
-    elif last > first and wide[first:last].mean() <= 0.5 and last < len(s):
+    elif last > first and _share(wide[first:last]) <= 0.5 and last < len(s):
         # a connector by colour alone must end in a seam, a step of colour within
         # max(4 px, 0.75 widths) (samples are 1 px apart); the cable's colour drifting
         # through a soft shade changes over many pixels
@@ -764,14 +776,14 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         behind = sel
     sel = sel[ok[sel]]
     if behind.size >= 3:
-        cb = centres[behind].mean(axis=0)
+        cb = _centroid(centres[behind])
         axis = principal_direction(centres[behind] - cb)
-        c = centres[sel].mean(axis=0) if sel.size else cb
+        c = _centroid(centres[sel]) if sel.size else cb
         if sel.size:  # the connector's samples fix the axis's position across
             nrm = np.array([-axis[1], axis[0]])
             c = cb + median((centres[sel] - cb) @ nrm) * nrm
     elif sel.size >= 3:
-        c = centres[sel].mean(axis=0)
+        c = _centroid(centres[sel])
         axis = principal_direction(centres[sel] - c)
     else:
         c = centres[int(np.argmax(ok))]
@@ -816,7 +828,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     end = base + reach * axis
     # a plug the mask missed beats a colour drift inside the mask; but no plug sits
     # beyond one the mask holds, wider than the cable (the table's texture would pass)
-    in_mask = found and bool(wide[first:last].mean() > 0.5)
+    in_mask = found and _share(wide[first:last]) > 0.5
     plug = None if in_mask else _plug_beyond(image, end, axis, cable_width_px, opts,
                                              cable_color, mask)
     if plug is not None and found:
@@ -851,7 +863,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
                                score, table_color, True, sampled)
     idx = np.arange(first, last)
-    cues = [name for name, f in (("width", wide), ("colour", coloured)) if f[idx].mean() > 0.5]
+    cues = [name for name, f in (("width", wide), ("colour", coloured)) if _share(f[idx]) > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
 
 
@@ -958,7 +970,7 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     off, width = cross_sections(mask, pts, tan, half)
     normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0)
-    clean = float(good.mean()) if good.size else 0.0
+    clean = _share(good) if good.size else 0.0
     if good.sum() < 5:
         good = np.isfinite(off)
     if good.sum() < 5:
@@ -971,7 +983,7 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     near = np.abs(sg - s_grasp) <= opts.curved_fit_radius_px
     if near.sum() >= 5 and near.sum() < len(sg):
         _, _, res = fit_line(centred)
-        if float(np.sqrt(np.mean(res ** 2))) >= t_opts.straight_tol_px:  # it bends
+        if _rms(res) >= t_opts.straight_tol_px:  # it bends
             centred, sg = centred[near], sg[near]
     tangent = tangent_at(centred, sg, s_grasp, grasp_uv, t_opts)
     # ``tangent_at`` points along increasing s (away from the tip): turn it round
