@@ -599,3 +599,32 @@ def test_association_falls_back_per_camera_when_one_trajectory_has_too_many_choi
     assert assigned[ta] == {0: 0, 1: 0}
     assert set(assigned[tb]) == {0, 1} and all(k >= 1 for k in assigned[tb].values())
     assert [int((~f).sum()) for f in free] == [2, 2]
+
+
+@pytest.mark.parametrize("seed", [0, 2, 3])
+def test_a_ghost_on_a_static_object_does_not_keep_the_dart_from_its_own_trajectory(seed):
+    """The dart's first detection in camera 0 pairs best with a static object in camera 1
+    (one lies on the other's viewline): the first trajectory is a slow ghost that takes the
+    dart's camera-0 detection every frame. The dart's own pair must still start its
+    trajectory within a few frames (it took 25-67 frames when slow trajectories kept their
+    detections from starting one)."""
+    rng = np.random.default_rng(seed)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    t_hit, hit = sd.impact_truth(th, BOARD)
+    times = th.t0 + np.arange(0.0, t_hit - th.t0 - 0.01, 0.005)
+    com, _, _ = sd.flight(th, times)
+    c0 = rig.cam2world[0][:3, 3]
+    clutter = rig.project(1, (c0 + 0.6 * (com[0] - c0))[None])  # on camera 0's first ray
+    m = TrajectoryManager(rig, BOARD, kf.FilterOptions(), ManagerOptions())
+    first = None
+    for k, t in enumerate(times):
+        uv0 = rig.project(0, com[k:k + 1])
+        uv1 = rig.project(1, com[k:k + 1]) + 1.5  # another body point in the second view
+        res = m.step(float(t), [CameraObservation(uv0),
+                                CameraObservation(np.vstack([uv1, clutter]))])
+        if first is None and any(tr.confirmed and np.linalg.norm(tr.x[:3] - com[k]) < 0.05
+                                 for tr in res.tracks):
+            first = k
+    assert first is not None and first <= 10
+    assert res.primary is not None and np.linalg.norm(res.primary.impact.hit_world - hit) < 0.005

@@ -318,6 +318,16 @@ class TrajectoryManager:
                     tr.together[other.id] = tr.together.get(other.id, 0) + 1
         self.tracks = self._drop_duplicates(keep)
         self._claim_bodies(xy, free, assigned, updated)
+        # A trajectory slower than any dart in flight (a ghost pairing one camera's dart
+        # with a static object in the other, or a dart still in the hand) does not keep its
+        # detections from starting trajectories: otherwise the ghost takes the dart's
+        # detection in one view every frame and the dart's own pair never forms. A new
+        # trajectory at the slow one's own point is refused by the separation test (with
+        # two or more cameras; one camera alone pairs nothing and has no such test).
+        for tr in self.tracks if len(self.geom) > 1 else ():
+            if tr.id in updated and float(np.linalg.norm(tr.x[3:])) < opt.min_speed:
+                for i, k in assigned[tr.id].items():
+                    free[i][k] = True
         # unsynchronised cameras: pair with another camera's recent left-over detections
         xy_sp, free_sp = list(xy), list(free)
         for i in range(len(xy)):
