@@ -586,8 +586,10 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         if hole_list:  # a hole's boundary pixels belong to the hole, not the blob
             cv2.drawContours(blob, hole_list, -1, 0, cv2.FILLED, offset=offset)
             cv2.drawContours(blob, hole_list, -1, 1, 1, offset=offset)
-        blob &= (mask[v0 - pv:v1, u0 - pu:u1] > 0).view(np.uint8)
-        if not np.any(mask[v0 - pv:v1, u0 - pu:u1][blob > 0] == 255):
+        crop = mask[v0 - pv:v1, u0 - pu:u1]
+        blob &= (crop > 0).view(np.uint8)
+        # (one pass over the box, no boolean gather of the blob's pixels)
+        if not ((crop == 255) & (blob > 0)).any():
             continue  # weak pixels only
         # an outline is a closed ring: its outer contour runs along its largest hole's;
         # a cable's loop is a small part of a contour that also runs along its tails
