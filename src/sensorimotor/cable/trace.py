@@ -527,7 +527,12 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     ... of its length: on a strip's outline these lie mid-way along a side, away from
     the ends), moved half a width inwards, re-centred across the cable and accepted
     where the cable's run there is as wide as the cable (not a crossing, not a
-    connector).
+    connector), and as wide two widths before and after along its direction. Of
+    those, the first where the cable two widths before and after lies within a quarter
+    width (+ 1 px) of the start's tangent is taken, else the straightest: a start in a
+    tight loop (whose bend may be tighter than the windows follow) must find its way
+    out through the loop's crossing from inside, while a trace from a straight stretch
+    meets the crossing from outside and may go straight through it.
 
     Parameters
     ----------
@@ -556,6 +561,8 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     fractions += [i / 32 for i in range(1, 32, 2)]
     c = contour.astype(np.float64)
     fallback = None  # the first candidate of plain width, if none is plain around too
+    straight = 0.25 * width_px + 1.0  # off the tangent two widths away: straight, px
+    best = None  # (deviation, start, direction) of the straightest plain candidate
     for f in fractions:
         i = int(f * n) % n
         t = c[(i + k) % n] - c[(i - k) % n]
@@ -579,15 +586,22 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
                     continue
                 # plain a little way both sides too: not on the edge of a crossing
                 plain = True
+                dev = 0.0  # how far the cable there lies off the start's tangent
                 for a in (-2.0 * width_px, 2.0 * width_px):
                     near = _window(m, sx + a * tx, sy + a * ty, tx, ty,
                                    max(opts.min_step_px, width_px), r, opts.rows)
                     if near is None or near[1] > 1.4 * width_px + 1.0:
                         plain = False
-                if plain:
+                    else:
+                        dev = max(dev, abs(near[0]))
+                if plain and dev <= straight:
                     return np.array([sx, sy]), np.array([tx, ty])
+                if plain and (best is None or dev < best[0]):
+                    best = (dev, np.array([sx, sy]), np.array([tx, ty]))
                 if fallback is None:
                     fallback = (np.array([sx, sy]), np.array([tx, ty]))
+    if best is not None:
+        return best[1], best[2]
     return fallback
 
 
