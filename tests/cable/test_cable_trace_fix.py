@@ -7,7 +7,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sensorimotor.cable import estimate_grasps, find_start, segment_cable
+from sensorimotor.cable import (
+    TraceOptions,
+    arc_length,
+    estimate_grasps,
+    find_start,
+    segment_cable,
+    trace_cable,
+)
 from sensorimotor.sim.cables import render_cable
 
 
@@ -47,3 +54,21 @@ def test_start_is_taken_on_a_straight_stretch_not_in_a_tight_loop(radius, theta0
     result = estimate_grasps(image)
     assert result, str(result)
     assert _end_error(np.array([e.end_uv for e in result.ends]), line) <= 3.0
+
+
+@pytest.mark.parametrize("theta0", [0.7, 1.4])
+def test_trace_through_a_tight_loop_retries_with_half_steps_where_it_left_the_cable(theta0):
+    # a 10 px cable whose loop bends down to 15 px radius, traced from the middle of the
+    # loop: full steps drift off the cable's outer side in the tight bend (the bounded
+    # turn lands beside the cable, slanted windows read it as a crossing) and the trace
+    # ends far off; the retry with half steps there follows the loop out to both ends
+    line, _ = _loop_curve(30.0, theta0, -1.0)
+    _, mask = render_cable(line, 10.0)
+    k = len(line) // 2
+    d = line[k + 5] - line[k - 5]
+    d = d / np.linalg.norm(d)
+    length = float(arc_length(line)[-1])
+    plain = trace_cable(mask, line[k], d, 10.0, TraceOptions(halve_off_mask=False), length)
+    assert _end_error(plain.centerline[[0, -1]], line) > 20.0  # the failure, kept in view
+    trace = trace_cable(mask, line[k], d, 10.0, TraceOptions(), length)
+    assert _end_error(trace.centerline[[0, -1]], line) <= 3.0

@@ -14,6 +14,14 @@ four steps, within 20 degrees of its direction) took a wrong way through the cro
 to where it entered the crossing and tries the other bends through it, and where none
 helps it ends before the retraced stretch.
 
+Windows a cable width long cannot follow a bend much tighter than that (the simulator's
+loops bend down to one and a half widths radius): the re-centred point needs more than
+the bounded turn, or the window cuts the cable at a slant and reads it as wide, and the
+trace drifts off the cable. Where a trace's points leave the mask, it is traced again
+with half steps in such bends (:func:`_shorter_in_bend`) and, only on that retry, with
+turns up to twice the bound where the bounded step would land off the mask; the retry is
+kept where fewer of its points lie off the mask and it is no more than a step shorter.
+
 The per-step loop is plain Python on a flat byte buffer of the mask (a window reads a
 few dozen pixels; NumPy's per-call overhead would dominate); the dense cross-sections
 used afterwards are vectorised (:func:`cross_sections`).
@@ -52,6 +60,9 @@ class TraceOptions:
     max_turn_deg: float = 35.0  # largest change of direction per step, degrees
     wide_factor: float = 1.6  # a run wider than this many cable widths is a crossing
     max_length_factor: float = 2.5  # the trace stops after this many cable lengths
+    halve_off_mask: bool = True  # where a trace has points off the mask, trace again
+    # with half steps in tight bends; that trace is kept where fewer of its points lie
+    # off the mask and it is no more than a step shorter
     slant_bends: bool = False  # a wide run where the trace bends hard is first tried as
     # the cable cut at a slant, not a crossing (for a retry where a trace came out short:
     # on plain traces it takes crossings in loops for bends as often as it helps)
@@ -327,9 +338,59 @@ def _border_exit(m: _Mask, x: float, y: float, dx: float, dy: float) -> float:
     return max(0.0, min(ts)) if ts else 0.0
 
 
+def _shorter_in_bend(m: _Mask, x: float, y: float, dx: float, dy: float, found: tuple,
+                     turns: list[float], ax: float, ay: float, step: float, r: int,
+                     width: float, rows: int, wide_thr: float, max_turn: float,
+                     edge_slack: float) -> tuple:
+    """Half a step instead of a full one where the cable bends tighter than a full step
+    follows.
+
+    A full step's window in a tight bend (a small loop, a hooked end) lies so far
+    outside the cable's curve that its re-centred point needs a turn beyond the bound
+    (the bounded step then lands beside the cable and the trace drifts off it), or it
+    cuts the cable at a slant and reads it as wide where the trace has been bending
+    (taken for a crossing, the trace goes straight on, off the cable). Half a step
+    ahead, straight on or turned the way the cable bends, the window needs half the
+    turn: it is taken where it reads a run of plain width within the bound. ``found``
+    is the full step's ``(qx, qy, ex, ey, offset, width, frac)``; returns it or the
+    half step's (``frac`` -0.5).
+    """
+    qx, qy, ex, ey, off, wid, _ = found
+    cos_max = math.cos(max_turn)
+    if wid > wide_thr:
+        if not turns:
+            return found
+        bend = sum(turns[-3:]) / len(turns[-3:])
+        if abs(bend) <= 0.25 * max_turn:
+            return found
+        sgn = 1.0 if bend > 0 else -1.0
+    else:
+        vx, vy = qx - off * ey - x, qy + off * ex - y
+        norm = math.hypot(vx, vy)
+        if norm < 1e-9 or (vx * dx + vy * dy) / norm >= cos_max:
+            return found
+        sgn = 1.0 if dx * vy - dy * vx > 0 else -1.0
+    for ang in (0.0, 0.5 * sgn * max_turn, sgn * max_turn):
+        c, s = math.cos(ang), math.sin(ang)
+        ex, ey = c * dx - s * dy, s * dx + c * dy
+        qx, qy = x + 0.5 * step * ex, y + 0.5 * step * ey
+        if not m.inside(qx, qy):
+            continue
+        sec = _window(m, qx, qy, ex, ey, 0.5 * step, r, rows)
+        if sec is None or not 0.6 * width <= sec[1] <= wide_thr:
+            continue
+        cx, cy = qx - sec[0] * ey, qy + sec[0] * ex
+        vx, vy = cx - x, cy - y
+        norm = math.hypot(vx, vy)
+        if norm > 1e-9 and (vx * dx + vy * dy) / norm >= cos_max \
+                and _joined(m, ax, ay, cx, cy, edge_slack):
+            return (qx, qy, ex, ey, sec[0], sec[1], -0.5)
+    return found
+
+
 def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
                 opts: TraceOptions, max_steps: int, visited: _Visited | None = None,
-                side: int = 0):
+                side: int = 0, halve: bool = False):
     step = max(opts.min_step_px, opts.step_per_width * width)
     r = math.ceil(opts.window_per_width * width) + 1
     wide_thr = opts.wide_factor * width
@@ -337,6 +398,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     edge_slack = 0.5 * width + 1.0  # off-mask pixels forgiven at a path's ends (_joined)
     max_turn = math.radians(opts.max_turn_deg)
     cos_max = math.cos(max_turn)
+    cos_max2 = math.cos(2.0 * max_turn)
     tries = [(0.0, 1.0), (0.0, 0.5)]
     for frac in (0.5, 1.0):
         tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
@@ -376,7 +438,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             # across a strip of table
             if sec is not None and sec[1] >= 0.6 * width and _joined(
                     m, ax, ay, qx - sec[0] * ey, qy + sec[0] * ex, edge_slack):
-                found = (qx, qy, ex, ey, sec[0], sec[1])
+                found = (qx, qy, ex, ey, sec[0], sec[1], frac)
                 break
         if opts.slant_bends and found is not None and found[5] > wide_thr \
                 and not in_crossing and override is None and len(turns) >= 2:
@@ -394,8 +456,12 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                         continue
                     sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
                     if sec is not None and 0.6 * width <= sec[1] <= 1.4 * width + 1.0:
-                        found = (qx, qy, ex, ey, sec[0], sec[1])
+                        found = (qx, qy, ex, ey, sec[0], sec[1], frac)
                         break
+        if halve and found is not None and not leaves and found[6] == 1.0 \
+                and not in_crossing and override is None:
+            found = _shorter_in_bend(m, x, y, dx, dy, found, turns, ax, ay, step, r,
+                                     width, opts.rows, wide_thr, max_turn, edge_slack)
         if leaves:
             t_exit = _border_exit(m, x, y, dx, dy)
             run = _march(m, x, y, dx, dy, t_exit + 1.0)
@@ -427,7 +493,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                 wide.append(False)
             truncated = not m.inside(tx + 1.5 * dx, ty + 1.5 * dy)
             return points, widths, wide, windows, truncated
-        qx, qy, ex, ey, off, wid = found
+        qx, qy, ex, ey, off, wid, frac = found
         windows.append((qx, qy, ex, ey))
         if wid > wide_thr:  # crossing or connector: on along the recent curvature (the
             # branch that bends least), re-centred only as far as needed to stay on the
@@ -482,8 +548,13 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
         if nx_ * dx + ny_ * dy < cos_max:  # bound the turn
             sgn = 1.0 if dx * ny_ - dy * nx_ > 0 else -1.0
             c, s = math.cos(sgn * max_turn), math.sin(sgn * max_turn)
-            nx_, ny_ = c * dx - s * dy, s * dx + c * dy
-            cx, cy = x + norm * nx_, y + norm * ny_
+            bx, by = c * dx - s * dy, s * dx + c * dy
+            # ... unless (on the retry with half steps) the bounded step lands off the
+            # cable and the re-centred point, on it, needs at most twice the bound
+            if not halve or m.at(x + norm * bx, y + norm * by) or not m.at(cx, cy) \
+                    or nx_ * dx + ny_ * dy < cos_max2:
+                nx_, ny_ = bx, by
+                cx, cy = x + norm * nx_, y + norm * ny_
         if visited is not None and visited.retraces(
                 cx, cy, nx_, ny_, side, len(points) - recent_gap, cos_parallel):
             retraced += 1
@@ -508,7 +579,9 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                 return points, widths, wide, windows, False
         else:
             retraced = 0
-        turns.append(math.atan2(dx * ny_ - dy * nx_, dx * nx_ + dy * ny_))
+        # (per full step: a half step in a tight bend turns half as far)
+        turns.append(math.atan2(dx * ny_ - dy * nx_, dx * nx_ + dy * ny_)
+                     * (2.0 if frac < 0.0 else 1.0))
         x, y, dx, dy = cx, cy, nx_, ny_
         if visited is not None:
             visited.add(x, y, dx, dy, side, len(points))
@@ -516,6 +589,36 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
         widths.append(wid)
         wide.append(False)
     return points, widths, wide, windows, truncated
+
+
+def _trace_both(m: _Mask, x0: float, y0: float, dx: float, dy: float, width: float,
+                opts: TraceOptions, max_steps: int, halve: bool) -> tuple:
+    """Both sides of a trace from (x0, y0): (forward, backward) :func:`_trace_side`."""
+    visited = _Visited(width)
+    fwd = _trace_side(m, x0, y0, dx, dy, width, opts, max_steps, visited, 0, halve)
+    bwd = _trace_side(m, x0, y0, -dx, -dy, width, opts, max_steps, visited, 1, halve)
+    return fwd, bwd
+
+
+def _side_length(points: list[tuple[float, float]], x0: float, y0: float) -> float:
+    """Length of a side's polyline from the start (x0, y0)."""
+    total, px, py = 0.0, x0, y0
+    for x, y in points:
+        total += math.hypot(x - px, y - py)
+        px, py = x, y
+    return total
+
+
+def _off_mask(m: _Mask, points: list[tuple[float, float]]) -> int:
+    """How many of a side's points lie off the mask (the last, the tip, which may lie a
+    fraction of a pixel past the end face, read a pixel back towards its neighbour)."""
+    off = sum(1 for x, y in points[:-1] if not m.at(x, y))
+    if len(points) >= 2:
+        (px, py), (x, y) = points[-2], points[-1]
+        d = math.hypot(x - px, y - py)
+        f = min(1.0, 1.0 / d) if d > 1e-9 else 0.0
+        off += not m.at(x + f * (px - x), y + f * (py - y))
+    return off
 
 
 def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
@@ -639,11 +742,20 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     length = float(length_px) if length_px else float(math.hypot(m.w, m.h))
     max_steps = int(opts.max_length_factor * length / step) + 10
     x0, y0 = float(start[0]), float(start[1])
-    visited = _Visited(width_px)
-    fwd = _trace_side(m, x0, y0, float(d[0]), float(d[1]), width_px, opts, max_steps,
-                      visited, 0)
-    bwd = _trace_side(m, x0, y0, -float(d[0]), -float(d[1]), width_px, opts, max_steps,
-                      visited, 1)
+    fwd, bwd = _trace_both(m, x0, y0, float(d[0]), float(d[1]), width_px, opts, max_steps,
+                           False)
+    if opts.halve_off_mask:
+        off = _off_mask(m, fwd[0]) + _off_mask(m, bwd[0])
+        if off:
+            # the windows left the cable somewhere (a bend tighter than they follow):
+            # again with half steps there, kept where fewer points lie off the mask and
+            # not shorter by more than a step (not cut short in a loop)
+            again = _trace_both(m, x0, y0, float(d[0]), float(d[1]), width_px, opts,
+                                max_steps, True)
+            if _off_mask(m, again[0][0]) + _off_mask(m, again[1][0]) < off \
+                    and _side_length(again[0][0], x0, y0) + _side_length(again[1][0], x0, y0) \
+                    >= _side_length(fwd[0], x0, y0) + _side_length(bwd[0], x0, y0) - step:
+                fwd, bwd = again
     pts = bwd[0][::-1] + [(x0, y0)] + fwd[0]
     wid = bwd[1][::-1] + [width_px] + fwd[1]
     wide = bwd[2][::-1] + [False] + fwd[2]
