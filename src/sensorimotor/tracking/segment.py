@@ -225,10 +225,11 @@ def _segment(image: NDArray[np.uint8], options: SegmentOptions
     """:func:`segment_mask` and the bounding box (x, y, w, h) of its dart pixels (w = 0:
     none).
 
-    The Bayer filter runs on the box of the classified pixels only (OpenCV's 3x3 box
-    filter costs about as much as the HSV conversion on every pixel, and a dart covers a
-    few hundred of them): outside that box every pixel is background, which is what the
-    filter's constant border assumes, so the mask is the one of the whole region."""
+    The Bayer filter runs on the box of the classified pixels only (on a whole 640x480
+    frame its 3x3 box filter and the 5x5 box scan after it took about half as long as the
+    HSV classification, where a dart covers a few hundred pixels): outside that box every
+    pixel is background, which is what the filter's constant border assumes, so the mask
+    is the one of the whole region."""
     image = np.asarray(image)
     if image.ndim == 2:
         if options.bayer_pattern is None:
