@@ -196,5 +196,5 @@ def test_detections_on_the_pixels_box_equal_the_whole_region(seed, n):
         assert offset == det.offset
         tl, counts, grid = sg.scan_candidates(mask, opt)
         uv, cnt = sg.select_darts(tl, counts, opt, grid)
-        np.testing.assert_allclose(det.uv, uv + np.array([x0, y0]), atol=1e-9, rtol=0)
+        np.testing.assert_array_equal(det.uv, uv + np.array([x0, y0]))  # bit for bit
         np.testing.assert_array_equal(det.count, cnt)

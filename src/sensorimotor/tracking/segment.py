@@ -425,7 +425,8 @@ def _valley_steps(n: int) -> NDArray[np.float64]:
 
 
 def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
-                 options: SegmentOptions, grid: NDArray | None = None
+                 options: SegmentOptions, grid: NDArray | None = None,
+                 grid_origin: tuple[int, int] = (0, 0)
                  ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The darts among candidate boxes (raster order), best first.
 
@@ -445,6 +446,9 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
     grid : ndarray of shape (H', W'), optional
         Every box's count by its top-left pixel (0 below ``options.min_box_count``), as
         :func:`scan_candidates` returns it; built from the candidates when not given.
+    grid_origin : tuple of int
+        (column, row) of the box whose count is ``grid[0, 0]``, in the coordinates of
+        ``top_left``.
 
     Returns
     -------
@@ -472,6 +476,8 @@ def select_darts(top_left: NDArray[np.int64], counts: NDArray[np.int64],
             dense[gy, gx] = counts
         else:
             dense, gx, gy = grid, tx, ty
+            if grid_origin != (0, 0):
+                gx, gy = tx - grid_origin[0], ty - grid_origin[1]
         # Only a local maximum of the box counts can be the best box of another blob, so
         # only those are tested for a valley (a plateau's boxes are all local maxima):
         # this keeps the test to a handful of boxes instead of every box near the dart.
@@ -580,7 +586,6 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
                           np.zeros((0, 0), dtype=np.uint8), (x0, y0))
     mask, (bx, by, bw, bh) = _segment(window, options)
     b = options.box_px
-    ox, oy = x0, y0  # where the searched part of the mask starts in the frame
     if not bw:
         uv, n = np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
     elif (exhaustive or options.search == "scan"
@@ -591,11 +596,13 @@ def detect_darts(image: NDArray[np.uint8], options: SegmentOptions = SegmentOpti
         sub = mask[sy:min(by + bh + b - 1, mask.shape[0]),
                    sx:min(bx + bw + b - 1, mask.shape[1])]
         tl, counts, grid = scan_candidates(sub, options)
-        uv, n = select_darts(tl, counts, options, grid)
-        ox, oy = x0 + sx, y0 + sy
+        # the boxes in the region's coordinates: the centroids then sum the same numbers as
+        # a scan of the whole region would (bit for bit)
+        tl += np.array([sx, sy], dtype=np.int64)
+        uv, n = select_darts(tl, counts, options, grid, (sx, sy))
     else:
         tl, counts = recursive_candidates(integral_image(mask), options)
         uv, n = select_darts(tl, counts, options)
     if uv.shape[0]:
-        uv = uv + np.array([ox, oy], dtype=np.float64)
+        uv = uv + np.array([x0, y0], dtype=np.float64)
     return Detections(uv, n, mask, (x0, y0))
