@@ -68,6 +68,10 @@ class SegmentOptions:
     background_scale: int = 4  # down-sampling factor of the background model
     background_kernel_per_px: float = 1 / 68  # its element side (down-sampled px) per
     # pixel of min(H, W): wider than any cable or plug
+    max_shade_gain: float = 3.0  # the background residue divided by the light falling
+    # there (relative to the picture's well-lit table), by at most this factor; 1: off
+    shade_knee: float = 0.6  # ... where the table is darker than this share (0..1) of
+    # its well-lit part (90th percentile of grey) only
     min_elongation: float = 5.0  # least length/width (P^2 / 4A) of a blob to be a cable
     min_length_px: float = 30.0  # least cable length (half the total perimeter), pixels
     several_ratio: float = 0.3  # another blob at least this share of the best's length
@@ -87,6 +91,10 @@ class SegmentOptions:
                      "recheck_length_per_px"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        if not 1.0 <= self.max_shade_gain <= 7.9:
+            raise ValueError(f"max_shade_gain: must lie in [1, 7.9], got {self.max_shade_gain}")
+        if not 0.0 < self.shade_knee <= 1.0:
+            raise ValueError(f"shade_knee: must lie in (0, 1], got {self.shade_knee}")
         if self.background_scale < 1 or not self.background_kernel_per_px > 0:
             raise ValueError("background_scale must be >= 1, background_kernel_per_px > 0")
         if not self.methods or any(m not in BINARIZE_METHODS for m in self.methods):
@@ -255,7 +263,8 @@ def colour_score(image: np.ndarray) -> np.ndarray:
 
 
 def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1 / 68,
-                     flip: bool = False) -> np.ndarray:
+                     flip: bool = False, max_shade_gain: float = 1.0,
+                     shade_knee: float = 0.6) -> np.ndarray:
     """How far each pixel stands out from a model of the background without the cable.
 
     Per colour channel, a morphological opening (for a cable brighter than the table in
@@ -277,6 +286,17 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
         Element side, in down-sampled pixels, per pixel of ``min(H, W)``.
     flip : bool
         Take every channel's other polarity.
+    max_shade_gain : float
+        Where above 1, the residue is divided by the light falling there: where the
+        model (the table without the cable) is darker than ``shade_knee`` times its
+        well-lit part (its 90th percentile of grey), the residue is multiplied by that
+        ratio, by at most ``max_shade_gain``. Light multiplies what the camera sees, so
+        a cable's residue in a shadow or the dark end of a gradient is a fraction of the
+        same cable's in full light, and one threshold for the whole picture cut the
+        shaded stretch off.
+    shade_knee : float
+        Share (0..1) of the well-lit table's brightness below which the residue is
+        lifted: the table's own clouding in even light stays below it, unchanged.
 
     Returns
     -------
@@ -299,6 +319,8 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
 
     is_bright = (kth(bright).astype(np.int16) >= kth(dark)) != flip
     model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
+    gain = _shade_gain(model, max_shade_gain, shade_knee, (w, h)) \
+        if max_shade_gain > 1.0 else None
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all;
     # in place where possible (fewer full-size buffers to allocate and fill)
@@ -311,7 +333,28 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     cv2.split(residue, planes)
     cv2.max(planes[0], planes[1], dst=planes[0])
     cv2.max(planes[0], planes[2], dst=planes[0])
+    if gain is not None:
+        cv2.multiply(planes[0], gain, dst=planes[0], scale=1.0 / 32.0)
     return planes[0]
+
+
+def _shade_gain(model: np.ndarray, most: float, knee: float, size: tuple[int, int]
+                ) -> np.ndarray | None:
+    """How much to lift a background residue where the light is dim, from the
+    down-sampled background model (h, w, 3): ``knee`` times the brightness (grey) of
+    the model's well-lit table (its 90th percentile) over the brightness at each pixel,
+    clipped to [1, ``most``], in 1/32 steps as uint8 (32 = 1), resized to ``size``
+    (W, H); None where no pixel lies below the knee (even light: every residue as it
+    is)."""
+    lum = cv2.cvtColor(model, cv2.COLOR_BGR2GRAY)
+    cum = np.cumsum(cv2.calcHist([lum], [0], None, [256], [0, 256]).ravel())
+    ref = float(np.searchsorted(cum, 0.9 * cum[-1]))
+    level = knee * ref  # below this, the light is dimmer than the table's well-lit part
+    if level < 1.0 or cum[math.ceil(level) - 1] == 0:
+        return None
+    ratio = level / np.maximum(np.arange(256, dtype=np.float64), 0.5)
+    table = np.rint(32.0 * np.minimum(np.maximum(ratio, 1.0), most)).astype(np.uint8)
+    return cv2.resize(cv2.LUT(lum, table), size, interpolation=cv2.INTER_LINEAR)
 
 
 def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
@@ -351,7 +394,9 @@ def score_image(image: np.ndarray, method: str,
     elif method == "colour":
         values = colour_score(image)
     elif method == "background":
-        values = background_score(image, opts.background_scale, opts.background_kernel_per_px)
+        values = background_score(image, opts.background_scale, opts.background_kernel_per_px,
+                                  max_shade_gain=opts.max_shade_gain,
+                                  shade_knee=opts.shade_knee)
     else:
         raise ValueError(f"method: must be one of {BINARIZE_METHODS}, got {method!r}")
     # against sensor noise in low light (in place: the scores are fresh arrays)
@@ -671,8 +716,8 @@ def segment_cable(image: np.ndarray,
         if result and method == "background" and \
                 result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
             other_values = cv2.GaussianBlur(background_score(
-                bgr, opts.background_scale, opts.background_kernel_per_px, flip=True),
-                (3, 3), 0)
+                bgr, opts.background_scale, opts.background_kernel_per_px, flip=True,
+                max_shade_gain=opts.max_shade_gain, shade_knee=opts.shade_knee), (3, 3), 0)
             other, refused = binarize(bgr, method, opts, other_values)
             if refused is None:
                 other_roi = _clean(other, kernel)

@@ -1,0 +1,88 @@
+"""Accuracy fixes of the cable pipeline, each on a hand-made image that failed before."""
+
+import cv2
+import numpy as np
+
+from sensorimotor.cable import (
+    CableOptions,
+    SegmentOptions,
+    background_score,
+    estimate_grasps,
+    segment_cable,
+)
+from sensorimotor.sim.cables import render_cable
+
+
+def _s_curve() -> np.ndarray:
+    u = np.linspace(60.0, 580.0, 300)
+    return np.stack([u, 240.0 + 80.0 * np.sin((u - 60.0) / 520.0 * 2.0 * np.pi)], axis=1)
+
+
+def _shaded(image: np.ndarray, from_u: int, factor: float, rng: np.random.Generator
+            ) -> np.ndarray:
+    """The picture with a soft-edged shadow (light times ``factor``) right of ``from_u``."""
+    shade = np.ones(image.shape[:2])
+    shade[:, from_u:] = factor
+    shade = cv2.GaussianBlur(shade, (0, 0), 6.0)
+    noisy = image * shade[:, :, None] + rng.normal(0.0, 2.0, image.shape)
+    return np.clip(noisy, 0, 255).astype(np.uint8)
+
+
+def test_a_cable_running_into_a_shadow_is_segmented_to_its_end():
+    # a yellow cable on a blue-grey table, its right half under a shadow of 0.35: the
+    # background residue there is a third of the lit half's, and one threshold for the
+    # whole picture cut the cable at the shadow's edge (60 % of the mask, the end 200 px
+    # off); lifted by the light's inverse, the whole cable comes out
+    centerline = _s_curve()
+    image, mask = render_cable(centerline, 8.0, cable_colour=(200, 200, 60),
+                               table_colour=(120, 140, 160))
+    shaded = _shaded(image, 330, 0.35, np.random.default_rng(0))
+    seg = segment_cable(shaded)
+    assert seg and seg.method == "background"
+    assert (seg.mask & mask).sum() / mask.sum() > 0.97
+    result = estimate_grasps(shaded)
+    assert result
+    ends = sorted((e.end_uv for e in result.ends), key=lambda p: p[0])
+    assert np.hypot(*(ends[0] - centerline[0])) < 3.0
+    assert np.hypot(*(ends[1] - centerline[-1])) < 3.0
+    # without the lift, the shaded half is lost
+    plain = segment_cable(shaded, SegmentOptions(max_shade_gain=1.0))
+    assert (plain.mask & mask).sum() / mask.sum() < 0.8
+    lost = estimate_grasps(shaded, CableOptions(segment=SegmentOptions(max_shade_gain=1.0)))
+    assert min(np.hypot(*(e.end_uv - centerline[-1])) for e in lost.ends) > 50.0
+
+
+def test_evenly_lit_pictures_are_not_lifted():
+    # the table's own clouding stays above the knee: the score is the plain residue, bit
+    # for bit
+    rng = np.random.default_rng(3)
+    image, mask = render_cable(_s_curve(), 7.0, cable_colour=(40, 40, 200),
+                            table_colour=(150, 150, 150))
+    cloud = cv2.resize(rng.normal(0.0, 1.0, (6, 8)), (640, 480), interpolation=cv2.INTER_CUBIC)
+    image = np.clip(image + 10.0 * cloud[:, :, None] + rng.normal(0, 2.0, image.shape),
+                    0, 255).astype(np.uint8)
+    np.testing.assert_array_equal(background_score(image, max_shade_gain=3.0),
+                                  background_score(image, max_shade_gain=1.0))
+    # ... while a shadow of 0.4 is, to the knee's 0.6 of the lit table (1.5 times)
+    shaded = _shaded(image, 330, 0.4, rng)
+    lifted = background_score(shaded, max_shade_gain=3.0)
+    plain = background_score(shaded, max_shade_gain=1.0)
+    assert np.all(lifted >= plain)
+    cable = mask.copy()
+    cable[:, :400] = False
+    ratio = np.median(lifted[cable].astype(float)) / np.median(plain[cable].astype(float))
+    assert 1.35 < ratio < 1.65
+    lit = mask.copy()
+    lit[:, 300:] = False
+    np.testing.assert_array_equal(lifted[lit], plain[lit])
+
+
+def test_segment_options_check_the_shade_lift():
+    for bad in ({"max_shade_gain": 0.5}, {"max_shade_gain": 9.0}, {"shade_knee": 0.0},
+                {"shade_knee": 1.5}):
+        try:
+            SegmentOptions(**bad)
+        except ValueError as err:
+            assert next(iter(bad)) in str(err)
+        else:
+            raise AssertionError(f"accepted {bad}")
