@@ -5,9 +5,11 @@ import numpy as np
 
 from sensorimotor.cable import (
     CableOptions,
+    GraspOptions,
     SegmentOptions,
     background_score,
     estimate_grasps,
+    find_connector,
     segment_cable,
 )
 from sensorimotor.sim.cables import render_cable
@@ -86,3 +88,26 @@ def test_segment_options_check_the_shade_lift():
             assert next(iter(bad)) in str(err)
         else:
             raise AssertionError(f"accepted {bad}")
+
+
+def test_a_plug_with_a_narrow_band_is_measured_to_its_inner_face():
+    # a dark plug 24 px long, 18 px wide, whose mask narrows to the cable's 8 px over 5 px
+    # 9 px from its face (a lighter ridge, a hole): its width cue split in two, and the
+    # first part alone (10 px) was taken for the plug, its centre 7.5 px off; the
+    # narrow band is still of the plug's colour, so it is the plug
+    mask = np.zeros((200, 300), bool)
+    mask[96:104, 40:281] = True
+    mask[91:109, 40:64] = True
+    mask[91:96, 49:54] = False
+    mask[104:109, 49:54] = False
+    image = np.full((200, 300, 3), 150, np.uint8)
+    image[mask] = (40, 40, 200)
+    plug = np.zeros_like(mask)
+    plug[91:109, 40:64] = True
+    image[plug & mask] = (30, 30, 30)
+    line = np.stack([np.linspace(40.0, 280.0, 25), np.full(25, 99.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([40.0, 40.0, 200.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert con.found
+    assert np.hypot(*(con.connector_uv - [51.5, 99.5])) < 1.0
+    assert abs(con.length_px - 24.0) < 1.5

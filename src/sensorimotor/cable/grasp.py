@@ -684,6 +684,23 @@ def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
     return 0, 0, False
 
 
+def _bridge_gaps(flags: np.ndarray, through: np.ndarray, longest: int) -> np.ndarray:
+    """``flags`` with each gap of at most ``longest`` unflagged samples between two
+    flagged ones set where every sample of the gap is ``through``."""
+    on = np.flatnonzero(flags)
+    if on.size < 2:
+        return flags
+    jumps = np.flatnonzero((np.diff(on) > 1) & (np.diff(on) <= longest + 1))
+    if jumps.size == 0:
+        return flags
+    out = flags.copy()
+    for j in jumps.tolist():
+        lo, hi = int(on[j]) + 1, int(on[j + 1])
+        if through[lo:hi].all():
+            out[lo:hi] = True
+    return out
+
+
 def _end_samples(from_end: np.ndarray, opts: GraspOptions
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The searched stretch of an end resampled every pixel: (points, s, tangents)."""
@@ -739,7 +756,10 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
     shortest = max(opts.min_connector_px, cable_width_px)
     first, last, reaches = _tip_run(flag, s, window, shortest, opts.max_connector_px)
-    w_first, w_last, _ = _tip_run(wide & ok, s, window, shortest, opts.max_connector_px)
+    # (a plug's lighter ridge or a hole in its mask splits its run across: a few narrow
+    # samples between wide ones, still of the plug's colour, are the plug)
+    bridged = _bridge_gaps(wide & ok, coloured, max(3, round(0.75 * cable_width_px)))
+    w_first, w_last, _ = _tip_run(bridged, s, window, shortest, opts.max_connector_px)
     if w_last > w_first and (last == first or last > w_last + cable_width_px):
         # the colour cue runs on far past the wide run (or to the end of the stretch):
         # the cable's own colour drifts (shade, light), the wide run is the plug
