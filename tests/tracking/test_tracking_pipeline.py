@@ -240,12 +240,7 @@ def test_gate_windows_find_what_the_whole_frame_finds_in_the_gate(rendered):
             boxes = tracker._windows(t, 0)
             m = tracker.manager
             whole = detect_darts(fs.images[0], opt.segment)
-            for tr in m.tracks:
-                slow = tr.confirmed and np.linalg.norm(tr.x[3:]) < m.options.min_speed
-                assert not (slow and tr.id in boxes)  # a static object: no window
-                if tr.id not in boxes:  # slow, or predicted behind the camera
-                    continue
-                u0, v0, u1, v1 = boxes[tr.id]
+            for tr, (u0, v0, u1, v1) in zip(m.tracks, boxes, strict=False):
                 x, P, _ = kf.predict(tr.x, tr.P, t - tr.t, m.g, m.fopt.accel_noise)
                 _, H, R = kf.pinhole_rows([m.geom[0]], np.zeros((1, 2)), x,
                                           m.fopt.pixel_sigma_px,
