@@ -240,7 +240,10 @@ def test_gate_windows_find_what_the_whole_frame_finds_in_the_gate(rendered):
             boxes = tracker._windows(t, 0)
             m = tracker.manager
             whole = detect_darts(fs.images[0], opt.segment)
-            for tr, (u0, v0, u1, v1) in zip(m.tracks, boxes, strict=False):
+            for tr in m.tracks:
+                if tr.id not in boxes:  # predicted behind the camera
+                    continue
+                u0, v0, u1, v1 = boxes[tr.id]
                 x, P, _ = kf.predict(tr.x, tr.P, t - tr.t, m.g, m.fopt.accel_noise)
                 _, H, R = kf.pinhole_rows([m.geom[0]], np.zeros((1, 2)), x,
                                           m.fopt.pixel_sigma_px,

@@ -191,16 +191,17 @@ class Tracker:
         self._predicted: dict[tuple[int, float], tuple[NDArray[np.float64],
                                                        NDArray[np.float64]]] = {}
 
-    def _windows(self, t: float, camera: int) -> list[tuple[int, int, int, int]]:
+    def _windows(self, t: float, camera: int) -> dict[int, tuple[int, int, int, int]]:
         """The gate window (u0, v0, u1, v1) of every trajectory in one camera at time ``t``:
         the bounding box of its ``window_sigma`` innovation ellipse (half widths ``sigma
         sqrt(S_uu)``, ``sigma sqrt(S_vv)``) plus ``window_margin_px``. By default that
         ellipse is the manager's per-camera gate, whose S this is, so every detection the
         gate can accept lies in the window with the pixels its box count needs: the darts
-        found are those a whole-frame search finds inside the gate."""
+        found are those a whole-frame search finds inside the gate. Returns ``{trajectory
+        id: window}`` (none for a trajectory predicted behind the camera)."""
         opt = self.options
         sigma, margin = opt.window_sigma, opt.window_margin_px
-        out = []
+        out = {}
         m = self.manager
         geom = m.geom[camera]
         cam = self.rig.cameras[camera]
@@ -228,8 +229,8 @@ class Tracker:
             else:
                 hu = min(sigma * math.sqrt(S[0, 0]) + margin, w)
                 hv = min(sigma * math.sqrt(S[1, 1]) + margin, h)
-            out.append((int(uv[0] - hu), int(uv[1] - hv), int(uv[0] + hu) + 1,
-                        int(uv[1] + hv) + 1))
+            out[tr.id] = (int(uv[0] - hu), int(uv[1] - hv), int(uv[0] + hu) + 1,
+                          int(uv[1] + hv) + 1)
         return out
 
     def _detect(self, image: NDArray[np.uint8], t: float, camera: int, full: bool
@@ -237,7 +238,7 @@ class Tracker:
         sopt = self.options.segment
         if full:
             return detect_darts(image, sopt)
-        dets = [detect_darts(image, sopt, roi=w) for w in self._windows(t, camera)]
+        dets = [detect_darts(image, sopt, roi=w) for w in self._windows(t, camera).values()]
         if len(dets) == 1:
             return dets[0]
         uv = np.concatenate([d.uv for d in dets]) if dets else np.zeros((0, 2))
