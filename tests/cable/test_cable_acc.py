@@ -10,7 +10,9 @@ from sensorimotor.cable import (
     background_score,
     estimate_grasps,
     find_connector,
+    grasp_tangent,
     segment_cable,
+    undirected_angle_deg,
 )
 from sensorimotor.sim.cables import render_cable
 
@@ -111,3 +113,26 @@ def test_a_plug_with_a_narrow_band_is_measured_to_its_inner_face():
     assert con.found
     assert np.hypot(*(con.connector_uv - [51.5, 99.5])) < 1.0
     assert abs(con.length_px - 24.0) < 1.5
+
+
+def test_a_mask_split_along_the_cable_does_not_bend_the_tangent():
+    # a straight cable 11 px wide at 30 degrees whose mask is split along its length
+    # over 14 px at the grasp point (a highlight or a dark core as light as the table):
+    # the cross-sections there held one strip 6 px wide, whose middle lies 2.5 px aside;
+    # re-centred on it the grasp point moved aside and the spline through the step tilted
+    # the tangent by 3.4 degrees. Those sections are dropped like a crossing's.
+    h, w = 300, 400
+    ang = np.radians(30.0)
+    d = np.array([np.cos(ang), np.sin(ang)])
+    n = np.array([-d[1], d[0]])
+    tip = np.array([60.0, 60.0])
+    vv, uu = np.mgrid[0:h, 0:w]
+    rel = np.stack([uu - tip[0], vv - tip[1]], axis=-1)
+    along, across = rel @ d, rel @ n
+    mask = (along >= 0) & (along <= 300) & (np.abs(across) <= 5.0)
+    mask &= ~((along >= 35) & (along <= 49) & (across >= 0.5) & (across <= 3.5))
+    line = tip + np.arange(0.0, 301.0, 10.0)[:, None] * d
+    grasp_uv, tangent, _ = grasp_tangent(mask, line, 40.0, 10.0, GraspOptions())
+    assert np.hypot(*(grasp_uv - (tip + 40.0 * d))) < 0.5
+    assert abs(undirected_angle_deg(tangent.direction) - 30.0) < 0.5
+    assert abs(float(np.dot(grasp_uv - tip, n))) < 0.5

@@ -990,6 +990,13 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     off, width = cross_sections(mask, pts, tan, half)
     normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0)
+    # a run narrower than 0.7 widths whose middle lies more than 0.15 widths aside from
+    # the others' is one strip of a mask split along the cable (by a highlight or a dark
+    # core as light as the table): its middle lies about a quarter width off the cable's
+    strip = good & (width < 0.7 * cable_width_px)
+    if strip.any() and (good & ~strip).sum() >= 5:
+        ref = float(median(off[good & ~strip]))
+        good &= ~(strip & (np.abs(off - ref) > 0.15 * cable_width_px))
     clean = _share(good) if good.size else 0.0
     if good.sum() < 5:
         good = np.isfinite(off)
