@@ -136,3 +136,22 @@ def test_a_mask_split_along_the_cable_does_not_bend_the_tangent():
     assert np.hypot(*(grasp_uv - (tip + 40.0 * d))) < 0.5
     assert abs(undirected_angle_deg(tangent.direction) - 30.0) < 0.5
     assert abs(float(np.dot(grasp_uv - tip, n))) < 0.5
+
+
+def test_a_plug_colour_bleeding_past_its_shoulder_is_not_the_plug():
+    # a dark plug 24 px long and 18 px wide on an 8 px red cable, its colour running on
+    # 7 px into the cable behind its shoulder (blur and JPEG's halved chroma smear it):
+    # the colour run (31 px) was taken over the width run (24 px) as it ended within a
+    # cable width of it, and the centre came out 3.6 px too far in
+    mask = np.zeros((200, 300), bool)
+    mask[96:104, 40:281] = True
+    mask[91:109, 40:64] = True
+    image = np.full((200, 300, 3), 150, np.uint8)
+    image[mask] = (40, 40, 200)
+    image[91:109, 40:64] = (30, 30, 30)
+    image[96:104, 64:71] = (35, 35, 60)
+    line = np.stack([np.linspace(40.0, 280.0, 25), np.full(25, 99.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([40.0, 40.0, 200.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert con.found
+    assert np.hypot(*(con.connector_uv - [51.5, 99.5])) < 1.0

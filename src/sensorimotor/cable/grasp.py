@@ -760,7 +760,10 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # samples between wide ones, still of the plug's colour, are the plug)
     bridged = _bridge_gaps(wide & ok, coloured, max(3, round(0.75 * cable_width_px)))
     w_first, w_last, _ = _tip_run(bridged, s, window, shortest, opts.max_connector_px)
-    if w_last > w_first and (last == first or last > w_last + cable_width_px):
+    # (past a plug's shoulder its colour bleeds into the cable for a few pixels: blur,
+    # JPEG's halved chroma; where the two runs differ by more than half a width, the
+    # shoulder is where the plug ends)
+    if w_last > w_first and (last == first or last > w_last + 0.5 * cable_width_px):
         # the colour cue runs on far past the wide run (or to the end of the stretch):
         # the cable's own colour drifts (shade, light), the wide run is the plug
         first, last = (w_first if last == first or reaches else min(first, w_first)), w_last
