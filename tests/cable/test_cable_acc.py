@@ -155,3 +155,20 @@ def test_a_plug_colour_bleeding_past_its_shoulder_is_not_the_plug():
                          GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
     assert con.found
     assert np.hypot(*(con.connector_uv - [51.5, 99.5])) < 1.0
+
+
+def test_the_centerline_starts_at_the_tip_of_its_own_end():
+    # a trace whose end curls back under its tip: the refined tip (1 px beyond and 3 px
+    # aside) lies nearer the returning stretch than the end's first chord, and projected
+    # onto the whole line it cut the centerline down to its last 40 px (on the bench the
+    # other end's grasp then found no cable and the whole result was lost)
+    from sensorimotor.cable.pipeline import _start_at_tip
+
+    line = np.array([[100.0, 100.0], [150.0, 100.0], [150.0, 120.0], [98.0, 104.0],
+                     [60.0, 104.0]])
+    widths = np.array([8.0, 8.0, 8.0, 8.0, 8.0])
+    wide = np.zeros(5, bool)
+    out, w, f = _start_at_tip(line, widths, wide, np.array([99.0, 103.0]), 16.0)
+    np.testing.assert_array_equal(out[0], [99.0, 103.0])
+    np.testing.assert_array_equal(out[1:], line[1:])
+    assert len(w) == len(f) == len(out)

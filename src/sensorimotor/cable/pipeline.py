@@ -269,6 +269,27 @@ def _border_crossing(mask: np.ndarray, end_uv: np.ndarray, width: float) -> np.n
     return np.array([edge, c]) if side < 2 else np.array([c, edge])
 
 
+def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
+                  tip: np.ndarray, reach: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The centerline (N, 2) with its per-vertex widths and wide flags (N,) started at
+    the refined ``tip``: the vertices up to the tip's projection onto the end's own
+    stretch (the first ``2 reach`` px) dropped and the tip put first.
+
+    A cable curling back near its end (or a trace that did) passes close to the tip
+    further along; a projection onto the whole line cut everything up to there off.
+    """
+    cum = arc_length(line)
+    head = line[:min(len(line), int(np.searchsorted(cum, 2.0 * reach)) + 2)]
+    s_tip, _ = project_to_polyline(head, tip)
+    keep = cum > s_tip + 0.5
+    if keep.sum() < 1:
+        return line, widths, wide
+    first = int(np.argmax(keep))
+    return (np.vstack([tip, line[keep]]), np.concatenate([[widths[first]], widths[keep]]),
+            np.concatenate([[False], wide[keep]]))
+
+
 def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
                     camera: Any = None, table_z: float | None = None,
                     cam2world: np.ndarray | None = None) -> CableGrasps | NoCable:
@@ -367,14 +388,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         if np.hypot(*(con.end_uv - line[0])) > reach:  # a refinement gone astray
             con = replace(con, end_uv=line[0].copy(), connector_uv=np.full(2, np.nan),
                           length_px=0.0, cue="")
-        # start the centerline at the refined tip
-        s_tip, _ = project_to_polyline(line, con.end_uv)
-        keep = arc_length(line) > s_tip + 0.5
-        if keep.sum() >= 1:
-            first = int(np.argmax(keep))
-            line = np.vstack([con.end_uv, line[keep]])
-            widths = np.concatenate([[widths[first]], widths[keep]])
-            wide = np.concatenate([[False], wide[keep]])
+        line, widths, wide = _start_at_tip(line, widths, wide, con.end_uv, reach)
         h, w = seg.mask.shape
         cut = bool(trace.truncated[side]) or not (
             0.5 <= con.end_uv[0] <= w - 1.5 and 0.5 <= con.end_uv[1] <= h - 1.5)
