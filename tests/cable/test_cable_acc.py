@@ -172,3 +172,25 @@ def test_the_centerline_starts_at_the_tip_of_its_own_end():
     np.testing.assert_array_equal(out[0], [99.0, 103.0])
     np.testing.assert_array_equal(out[1:], line[1:])
     assert len(w) == len(f) == len(out)
+
+
+def test_a_plug_found_beyond_the_plain_mask_beats_a_shorter_one_in_the_closed_mask():
+    # a dark plug 24 x 18 px whose mask holds its inner 12 px only, split by two slits
+    # beside a core as wide as the cable: in the plain mask the split runs read narrow,
+    # and the rest of the plug was found beyond the mask's end, at its true face; the
+    # closed mask joins the slits, reads the inner part as the whole plug and ends there
+    # (12 px short, its centre 6 px off), and it was preferred
+    mask = np.zeros((200, 300), bool)
+    mask[96:104, 64:281] = True
+    image = np.full((200, 300, 3), 150, np.uint8)
+    image[mask] = (40, 40, 200)
+    image[91:109, 40:64] = (30, 30, 30)
+    mask[91:109, 52:64] = True
+    mask[94:96, 52:64] = False
+    mask[104:106, 52:64] = False
+    line = np.stack([np.linspace(52.0, 280.0, 25), np.full(25, 99.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([40.0, 40.0, 200.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert con.found
+    assert abs(con.end_uv[0] - 39.5) < 1.0
+    assert np.hypot(*(con.connector_uv - [51.5, 99.5])) < 1.0

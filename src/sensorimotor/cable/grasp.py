@@ -576,6 +576,18 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # connector): a connector seen only in the plain mask is kept
     joined = _find_connector(closed, image, from_end, cable_width_px, cable_color, opts,
                              score, table_color, False, sampled)
+    if joined.found and plain.found:
+        # a plug whose rest the plain mask missed was found beyond its end, at a tip
+        # further out than the closed mask's: there the closing joined the plug's inner
+        # part to the cable beside it, and the look beyond never ran
+        # (outwards: from two widths in to the tip; the tangent at the tip follows the
+        # trace's last, shortest step)
+        pts = sampled[0]
+        outward = pts[0] - pts[min(len(pts) - 1, max(1, round(2.0 * cable_width_px)))]
+        norm = math.hypot(float(outward[0]), float(outward[1]))
+        if norm > 0 and float(np.dot(plain.end_uv - joined.end_uv, outward)) > \
+                0.5 * cable_width_px * norm:
+            return plain
     return joined if joined.found or not plain.found else plain
 
 
