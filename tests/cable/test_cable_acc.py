@@ -194,3 +194,26 @@ def test_a_plug_found_beyond_the_plain_mask_beats_a_shorter_one_in_the_closed_ma
     assert con.found
     assert abs(con.end_uv[0] - 39.5) < 1.0
     assert np.hypot(*(con.connector_uv - [51.5, 99.5])) < 1.0
+
+
+def test_a_colour_drift_with_a_short_gap_is_no_plug():
+    # a cable whose colour strays from its own for its last 12 px, comes back for 3 px
+    # and strays again for 20 px (a highlight wandering across it): the first stretch
+    # ended in a sharp step, so it passed for a plug of the cable's width
+    mask = np.zeros((200, 300), bool)
+    mask[96:104, 40:281] = True
+    image = np.full((200, 300, 3), 150, np.uint8)
+    image[mask] = (200, 90, 30)
+    image[96:104, 40:52] = (255, 150, 30)
+    image[96:104, 55:75] = (255, 150, 30)
+    line = np.stack([np.linspace(40.0, 280.0, 25), np.full(25, 99.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([200.0, 90.0, 30.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert not con.found
+    assert abs(con.end_uv[0] - 39.5) < 1.0
+    # a plug of colour alone, the cable plain behind it, is still one
+    image[96:104, 55:75] = (200, 90, 30)
+    con = find_connector(mask, image, line, 8.0, np.array([200.0, 90.0, 30.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert con.found and con.cue == "colour"
+    assert np.hypot(*(con.connector_uv - [45.5, 99.5])) < 1.0

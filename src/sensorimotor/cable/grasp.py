@@ -791,7 +791,12 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         f = k + 1
         while f < len(dcol) and dcol[f] >= 0.25 * plateau:
             f += 1
-        if f - k > max(4.0, 0.75 * cable_width_px):
+        # ... and the cable behind it must be of the cable's colour: where the colour cue
+        # comes back within two widths after a short gap (most of those samples), it is
+        # the cable's own colour drifting (a highlight wandering across it)
+        after = coloured[last:last + round(2.0 * cable_width_px)]
+        if f - k > max(4.0, 0.75 * cable_width_px) or (
+                after.size >= 3 and _share(after) > 0.5):
             first = last = 0
     if bare:
         first = last = 0
