@@ -628,3 +628,49 @@ def test_a_ghost_on_a_static_object_does_not_keep_the_dart_from_its_own_trajecto
             first = k
     assert first is not None and first <= 10
     assert res.primary is not None and np.linalg.norm(res.primary.impact.hit_world - hit) < 0.005
+
+
+def test_static_pixels_are_learned_and_dropped_moving_ones_never():
+    from sensorimotor.tracking.manager import _StaticPixels
+    rng = np.random.default_rng(4)
+    sp = _StaticPixels(sightings=5, radius_px=1.5, gap_s=0.1)
+    kept = []
+    for k in range(10):
+        t = 0.005 * k
+        still = np.array([100.0, 200.0]) + rng.normal(0, 0.3, 2)
+        moving = np.array([300.0 + 4.0 * k, 50.0 + 2.0 * k])  # a dart: pixels a frame
+        kept.append(sp.keep(np.array([still, moving]), t).tolist())
+    assert kept[:5] == [[True, True]] * 5  # five sightings make it static ...
+    assert kept[5:] == [[False, True]] * 5  # ... and from then on it is dropped
+    # sightings further apart than gap_s start over
+    sp = _StaticPixels(sightings=3, radius_px=1.5, gap_s=0.1)
+    out = [sp.keep(np.array([[10.0, 10.0]]), t)[0] for t in (0.0, 0.2, 0.4, 0.6)]
+    assert all(out) and not sp.static
+    assert sp.keep(np.zeros((0, 2)), 0.7).shape == (0,)
+
+
+def test_a_static_object_seen_by_both_cameras_keeps_no_trajectory():
+    """A dart-coloured object lying still in front of both cameras triangulates to a
+    static point: its trajectory (slow, its gates growing) is dropped once the object's
+    pixels are known static, no new one starts there, and the dart thrown past it is
+    tracked."""
+    rng = np.random.default_rng(2)
+    rig = sd.dart_rig(2, rng)
+    th = _throw(rng)
+    t_hit, hit = sd.impact_truth(th, BOARD)
+    times = th.t0 + np.arange(-0.1, t_hit - th.t0 - 0.01, 0.005)  # 20 frames before it
+    com, _, _ = sd.flight(th, np.maximum(times, th.t0))
+    still = np.array([0.15, 0.25, 1.2])  # in front of the board, seen by both cameras
+    px = [rig.project(c, still[None]) for c in range(2)]
+    assert all(np.all(np.isfinite(p)) for p in px)
+    m = TrajectoryManager(rig, BOARD, kf.FilterOptions(), ManagerOptions())
+    on_still = []
+    for k, t in enumerate(times):
+        row = [CameraObservation(px[c] if t < th.t0 else
+                                 np.vstack([px[c], rig.project(c, com[k:k + 1])]))
+               for c in range(2)]
+        res = m.step(float(t), row)
+        on_still.append(any(np.linalg.norm(tr.x[:3] - still) < 0.05 for tr in res.tracks))
+    assert any(on_still[:5])  # a trajectory starts on it at first ...
+    assert not any(on_still[10:])  # ... and is gone once its pixels are known static
+    assert res.primary is not None and np.linalg.norm(res.primary.impact.hit_world - hit) < 0.005

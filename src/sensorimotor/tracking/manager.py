@@ -19,6 +19,7 @@ Systems", 1999, ch. 6-7):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from itertools import product
 
@@ -71,6 +72,10 @@ class ManagerOptions:
     unresolved_px: float = 12.0  # two trajectories predicted this close in a view with one
     # detection between them take nothing from it (the darts overlap there: one blob) [px]
     keep_history: bool = False  # store every posterior (for smoothing and plots)
+    static_sightings: int = 5  # a detection seen this often on one pixel is a static
+    # dart-coloured object in that view and is dropped from then on (0: never)
+    static_radius_px: float = 1.5  # ... within this of the pixel [px]
+    static_gap_s: float = 0.1  # ... with sightings at most this far apart [s]
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -84,6 +89,60 @@ class ManagerOptions:
             raise ValueError(f"max_tracks: expected >= 1, got {self.max_tracks}")
         if not self.init_depth_m > 0 or not self.init_depth_sigma_m > 0:
             raise ValueError("init_depth_m, init_depth_sigma_m: expected > 0")
+        if self.static_sightings < 0 or not self.static_radius_px > 0 \
+                or not self.static_gap_s > 0:
+            raise ValueError("static_sightings, static_radius_px, static_gap_s: expected "
+                             ">= 0, > 0 and > 0")
+
+
+class _StaticPixels:
+    """One view's static dart-coloured objects, learned from the detections.
+
+    A dart in flight moves several pixels a frame in every view (the cameras stand beside
+    the board, not on its line of flight); a detection that stays within ``radius_px`` of
+    one pixel for ``sightings`` sightings, each within ``gap_s`` of the last, is an object
+    lying still (or a dart not yet thrown, or one already in the board) and is dropped
+    from then on. Such objects otherwise keep trajectories of their own, whose gates grow
+    as the ballistic model fails to fit them, and pair with a dart's detection in the
+    other view into ghosts.
+    """
+
+    def __init__(self, sightings: int, radius_px: float, gap_s: float) -> None:
+        self.sightings, self.r2, self.gap_s = sightings, radius_px ** 2, gap_s
+        self.static: list[tuple[float, float]] = []  # pixels of known static objects
+        # pixels seen recently, not yet static: [u, v, sightings, last sighting (s)]
+        self._cand: list[list[float]] = []
+
+    def keep(self, uv: NDArray[np.float64], t: float) -> NDArray[np.bool_]:
+        """Learn from this frame's detections ``uv`` (K, 2); True where one is not static.
+
+        Plain Python lists: a view holds one or a few detections and a few dozen recent
+        pixels, where each NumPy call would cost more than the loop."""
+        keep = np.ones(uv.shape[0], dtype=bool)
+        if not self.sightings or not uv.shape[0]:
+            return keep
+        r2 = self.r2
+        cand = [c for c in self._cand if t - c[3] <= self.gap_s]
+        fresh = []
+        for k, (u, v) in enumerate(uv.tolist()):
+            if any((u - a) ** 2 + (v - b) ** 2 <= r2 for a, b in self.static):
+                keep[k] = False
+                continue
+            best, j = r2, -1
+            for i, c in enumerate(cand):
+                d2 = (u - c[0]) ** 2 + (v - c[1]) ** 2
+                if d2 <= best and c[3] != t:
+                    best, j = d2, i
+            if j < 0:
+                fresh.append([u, v, 1, t])
+                continue
+            c = cand[j]
+            c[2] += 1
+            c[3] = t
+            if c[2] >= self.sightings:
+                self.static.append((c[0], c[1]))
+        self._cand = [c for c in cand if c[2] < self.sightings] + fresh
+        return keep
 
 
 @dataclass(frozen=True)
@@ -192,6 +251,8 @@ class TrajectoryManager:
         self._gate_v = kalman.gate_threshold(3, filter_options.gate_probability)
         self.deleted: list[Track] = []
         self._recent: dict[int, tuple[float, NDArray[np.float64]]] = {}
+        self._static = [_StaticPixels(options.static_sightings, options.static_radius_px,
+                                      options.static_gap_s) for _ in self.geom]
 
     # -- helpers ----------------------------------------------------------------------
     def _normalize(self, i: int, uv: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -254,12 +315,14 @@ class TrajectoryManager:
                 axes.append(None)
                 continue
             finite = np.all(np.isfinite(ob.uv), axis=1)
+            finite[finite] = self._static[i].keep(ob.uv[finite], t)
             uv = ob.uv[finite]
             xy.append(self._normalize(i, uv) if uv.shape[0] else None)
             if ob.axis_uv is not None and uv.shape[0]:
                 axes.append(self._normalize(i, uv + 5.0 * ob.axis_uv[finite]))
             else:
                 axes.append(None)
+        self._drop_static_tracks()
         # association: per camera gates, then the jointly best detections of all cameras
         assigned, free = self._associate(xy)
         # updates
@@ -525,6 +588,28 @@ class TrajectoryManager:
         if up.accepted:
             tr.x, tr.P = up.x, up.P
         return up.accepted
+
+    def _drop_static_tracks(self) -> None:
+        """Delete slow confirmed trajectories predicted on a static object's pixel in some
+        view: a static object's own trajectory, or a ghost pairing it with a dart seen in
+        another view. Once the object's detections are dropped (:class:`_StaticPixels`),
+        such a trajectory would take whatever else its wide gate holds."""
+        r2 = (2.0 * self.options.static_radius_px) ** 2
+        keep = []
+        for tr in self.tracks:
+            if tr.confirmed and math.hypot(*tr.x[3:]) < self.options.min_speed:
+                on_static = False
+                for i, sp in enumerate(self._static):
+                    if sp.static:
+                        u, v = self.rig.project(i, tr.x[None, :3])[0].tolist()
+                        if any((u - a) ** 2 + (v - b) ** 2 <= r2 for a, b in sp.static):
+                            on_static = True
+                            break
+                if on_static:
+                    self.deleted.append(tr)
+                    continue
+            keep.append(tr)
+        self.tracks = keep
 
     def _spawn_from(self, t: float, xy: list[NDArray[np.float64] | None],
                     free: list[NDArray[np.bool_]]) -> int:
