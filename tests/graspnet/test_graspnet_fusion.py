@@ -192,5 +192,12 @@ def test_int8_of_the_rewritten_model_keeps_the_first_conv_float(tmp_path):
         ref = model(torch.from_numpy(calib)).numpy()
     got = det.predict(calib)
     assert got.shape == ref.shape
-    # 8-bit activations: close, not equal (a wrong graph would be off by the output scale)
-    assert np.abs(got - ref).max() < 0.2 * np.abs(ref).max()
+    # 8-bit activations: close, not equal. A wrong graph would be off by the output scale
+    # nearly everywhere; a right one is off by a few quantization steps, with rare pixels
+    # further out (the maximum depends on the runtime's rounding, so it is not asserted:
+    # onnxruntime 1.32 put one pixel of 4096 at 0.21 x the output's peak).
+    err = np.abs(got - ref)
+    assert np.percentile(err, 99) < 0.05 * np.abs(ref).max()
+    # and the float first convolution is what makes it closer than the all-int8 model
+    err_all = np.abs(GraspDetector(q8_all, threads=1).predict(calib) - ref)
+    assert err.mean() < 0.75 * err_all.mean()
