@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -32,6 +33,7 @@ __all__ = [
     "score_image",
     "segment_cable",
     "select_cable",
+    "table_gaps",
 ]
 
 #: The methods :func:`binarize` knows.
@@ -81,9 +83,15 @@ class SegmentOptions:
     recheck_length_per_px: float = 0.5  # a background-model cable shorter than this
     # times min(H, W) is compared with the best blob of the other polarity (a dark
     # distractor can outvote a thin bright cable); one 1.5 times longer is taken
+    gap_share: float = 0.5  # a background-model mask pixel is table seen between
+    # strands where its residue against the model freed of the other polarity's narrow
+    # structures too is below this share (0..1) of its plain residue (0: off; see
+    # :func:`table_gaps`)
+    gap_element_factor: float = 1.5  # that second model's element side, times the
+    # first's: a gap and the two strands beside it are wider than the first element
 
     def __post_init__(self) -> None:
-        for name in ("min_eta", "max_foreground", "several_ratio"):
+        for name in ("min_eta", "max_foreground", "several_ratio", "gap_share"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}: must lie in [0, 1], got {value}")
@@ -100,6 +108,8 @@ class SegmentOptions:
         if not self.methods or any(m not in BINARIZE_METHODS for m in self.methods):
             raise ValueError(f"methods: must be a non-empty tuple of {BINARIZE_METHODS}, "
                              f"got {self.methods!r}")
+        if not self.gap_element_factor >= 1.0:
+            raise ValueError(f"gap_element_factor: must be >= 1, got {self.gap_element_factor}")
         if self.max_candidates < 1:
             raise ValueError(f"max_candidates: must be >= 1, got {self.max_candidates}")
 
@@ -302,6 +312,23 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     -------
     ndarray of uint8, shape (H, W)
     """
+    parts = _background_model(image, scale, kernel_per_px, flip)
+    return _background_residue(image, parts, max_shade_gain, shade_knee)
+
+
+class _BackgroundModel(NamedTuple):
+    """The down-sampled parts of :func:`background_score`."""
+
+    small: np.ndarray  # the image down-sampled, (h, w, 3) uint8
+    model: np.ndarray  # the table without the cable, down-sampled, (h, w, 3) uint8
+    is_bright: np.ndarray  # (3,) bool: the channel's cable is brighter than the table
+    side: int  # the element's side, down-sampled pixels
+
+
+def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
+                      flip: bool) -> _BackgroundModel:
+    """The down-sampled image, background model and channel polarities of
+    :func:`background_score`."""
     h, w = image.shape[:2]
     small = _downsample_area(image, scale)
     side = max(3, round(min(h, w) * kernel_per_px) | 1)
@@ -319,6 +346,14 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
 
     is_bright = (kth(bright).astype(np.int16) >= kth(dark)) != flip
     model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
+    return _BackgroundModel(small, model, is_bright, side)
+
+
+def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_gain: float,
+                        shade_knee: float) -> np.ndarray:
+    """:func:`background_score` from its down-sampled parts."""
+    h, w = image.shape[:2]
+    model, is_bright = parts.model, parts.is_bright
     gain = _shade_gain(model, max_shade_gain, shade_knee, (w, h)) \
         if max_shade_gain > 1.0 else None
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
@@ -336,6 +371,92 @@ def background_score(image: np.ndarray, scale: int = 4, kernel_per_px: float = 1
     if gain is not None:
         cv2.multiply(planes[0], gain, dst=planes[0], scale=1.0 / 32.0)
     return planes[0]
+
+
+def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
+               share: float = 0.5, element_factor: float = 1.5,
+               min_side: int = 5) -> tuple[tuple[int, int, int, int], np.ndarray] | None:
+    """The pixels of a background-model mask that are table seen between strands.
+
+    A channel takes one polarity (:func:`background_score`), but a cable can be the
+    other one in it: a dark cable where a bright plug or distractor won the channel.
+    Where two such strands (or a strand and its plug) lie closer than the element, no
+    element fits between them, the opening takes their level there, and the table
+    between them stands out as bright as the cable: loops, the bend of a hairpin and
+    the corner beside a plug fill in. Closing the model with a larger element (an
+    alternating sequential filter, Serra 1988, section 10.3) lifts it back to the
+    table there and leaves it as it was elsewhere. A mask pixel is table where its
+    colour lies within ``share`` of its residue (against the first model) of that
+    lifted model in every channel, both ways: a plug of the other polarity in some
+    channel, seen only because its cable pulled the model down beside it, differs from
+    the table in another and stays. Only regions that an elliptic element of
+    ``min_side`` px fits in are returned: the strands' own rims, where the two models
+    differ a little, stay. The down-sampled picture is tested first; the full one only
+    in the box around what that finds (most pictures have no such gap).
+
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (H, W, 3)
+    mask : ndarray of uint8, shape (H, W)
+        Non-zero on the thresholded background residue of ``parts``.
+    parts : _BackgroundModel
+        From :func:`_background_model` of ``image``.
+    share, element_factor, min_side
+        As ``SegmentOptions.gap_share``, ``gap_element_factor``; the opening's side, px.
+
+    Returns
+    -------
+    ((u0, v0, width, height), ndarray of bool of shape (height, width)) or None
+        A box and the gap pixels in it; None where there are none.
+    """
+    if share <= 0.0:
+        return None
+    h, w = mask.shape
+    sh, sw = parts.small.shape[:2]
+    scale_v, scale_u = h / sh, w / sw
+    flip = (*tuple(0.0 if b else 255.0 for b in parts.is_bright), 0.0)
+    # every channel as a bright one: the second pass is a closing
+    small = cv2.bitwise_xor(parts.small, flip)
+    model = cv2.bitwise_xor(parts.model, flip)
+    side = round(parts.side * element_factor) | 1
+    element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
+    lifted = cv2.morphologyEx(model, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
+
+    def largest(planes: np.ndarray) -> np.ndarray:  # over the channels (NumPy's max
+        b, g, r = cv2.split(planes)                  # along the last axis is slow)
+        return cv2.max(cv2.max(b, g, dst=b), r, dst=b)
+
+    def is_table(img: np.ndarray, mod: np.ndarray, lift: np.ndarray) -> np.ndarray:
+        # the colour is the lifted model's in every channel, both ways, within
+        # ``share`` of the residue against the first model
+        plain = cv2.multiply(largest(cv2.subtract(img, mod)), share)
+        return cv2.compare(largest(cv2.absdiff(img, lift)), plain, cv2.CMP_LT) > 0
+
+    # first in the down-sampled picture, at the centres of its pixels
+    step_v, step_u = round(scale_v), round(scale_u)
+    covered = mask[step_v // 2::step_v, step_u // 2::step_u][:sh, :sw] > 0
+    found = covered & is_table(small, model, lifted)
+    if not found.any():
+        return None
+    # then at full resolution, in the box around those pixels
+    c0, r0, cw, ch = cv2.boundingRect(found.view(np.uint8))
+    c0, r0 = max(0, c0 - 2), max(0, r0 - 2)
+    c1, r1 = min(sw, c0 + cw + 4), min(sh, r0 + ch + 4)
+    u0, v0 = round(c0 * scale_u), round(r0 * scale_v)
+    size = (round((c1 - c0) * scale_u), round((r1 - r0) * scale_v))
+    u1, v1 = min(w, u0 + size[0]), min(h, v0 + size[1])
+
+    def up(low: np.ndarray) -> np.ndarray:
+        return cv2.resize(low[r0:r1, c0:c1], size, interpolation=cv2.INTER_LINEAR)[
+            : v1 - v0, : u1 - u0]
+
+    img = cv2.bitwise_xor(image[v0:v1, u0:u1], flip)
+    gaps = (mask[v0:v1, u0:u1] > 0) & is_table(img, up(model), up(lifted))
+    gaps = cv2.morphologyEx(gaps.view(np.uint8), cv2.MORPH_OPEN,
+                            _ellipse_element(max(3, min_side | 1))) > 0
+    if not gaps.any():
+        return None
+    return (u0, v0, u1 - u0, v1 - v0), gaps
 
 
 def _shade_gain(model: np.ndarray, most: float, knee: float, size: tuple[int, int]
@@ -706,11 +827,25 @@ def segment_cable(image: np.ndarray,
     kernel = _kernel(bgr.shape, opts.morph_per_px)
     reasons = []
     for method in opts.methods:
-        values = score_image(bgr, method, opts)
+        parts = None
+        if method == "background":
+            parts = _background_model(bgr, opts.background_scale,
+                                      opts.background_kernel_per_px, False)
+            values = _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee)
+            cv2.GaussianBlur(values, (3, 3), 0, dst=values)
+        else:
+            values = score_image(bgr, method, opts)
         mask, refusal = binarize(bgr, method, opts, values)
         if refusal is not None:
             reasons.append(refusal)
             continue
+        if parts is not None:
+            # (gaps at least twice the cleaning element across: a thinner one closes)
+            gaps = table_gaps(bgr, mask, parts, opts.gap_share, opts.gap_element_factor,
+                              _kernel(bgr.shape, 2.0 * opts.morph_per_px).shape[0])
+            if gaps is not None:
+                (u0, v0, gw, gh), where = gaps
+                mask[v0:v0 + gh, u0:u0 + gw][where] = 0
         roi = _clean(mask, kernel)
         result = select_cable(mask, opts, method, bgr, roi)
         if result and method == "background" and \
