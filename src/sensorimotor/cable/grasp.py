@@ -67,6 +67,9 @@ class GraspOptions:
     min_connector_px: float = 4.0  # shortest connector, pixels (and never shorter than
     # the cable is wide)
     max_connector_px: float = 60.0  # longest connector, pixels
+    single_width_factor: float = 1.15  # samples around the grasp point whose run is wider
+    # than this many of the cable's widths there (+ 1 px) hold a strand beside it and are
+    # left out of the tangent fit, where enough stay either side; 0: kept
     min_plug_contrast: float = 0.12  # a plug beyond the mask must differ from the table
     # by at least this share of the cable's own contrast (0..1; simulated plugs show 0.16
     # and more, a wooden table's grain beyond a bare tip 0.04 to 0.10)
@@ -76,7 +79,7 @@ class GraspOptions:
                      "sample_spacing_px",
                      "connector_search_px", "connector_width_factor",
                      "connector_color_distance", "min_connector_px", "max_connector_px",
-                     "min_plug_contrast"):
+                     "min_plug_contrast", "single_width_factor"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be a finite non-negative number, got {value!r}")
@@ -1018,6 +1021,19 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         ref = float(median(off[good & ~strip]))
         good &= ~(strip & (np.abs(off - ref) > 0.15 * cable_width_px))
     clean = _share(good) if good.size else 0.0
+    if opts.single_width_factor > 0 and good.sum() >= 5:
+        # where another strand touches the cable or crosses it at a shallow angle, the
+        # run holds both and its middle lies off the cable's, yet it may be under 1.3
+        # widths: runs wider than the cable's own width here (the lower quartile of the
+        # runs: a strand beside only adds) are left out where enough samples stay on both
+        # sides of the grasp point (else the fit would be extrapolated)
+        own = max(cable_width_px, float(np.sort(width[good])[int(good.sum()) // 4]))
+        single = good & (width <= opts.single_width_factor * own + 1.0)
+        before, after = s < s_grasp, s > s_grasp
+        if single.sum() >= max(5, 0.5 * good.sum()) and all(
+                (single & side).sum() >= min(3, (good & side).sum())
+                for side in (before, after)):
+            good = single
     if good.sum() < 5:
         good = np.isfinite(off)
     if good.sum() < 5:
