@@ -500,7 +500,9 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     f = k + 1  # ... and the first after it below 1/4
     while f < len(profile) and profile[f] >= 0.25 * plateau:
         f += 1
-    if f - k > max(4.0, 0.75 * width):
+    # (where the contrast never falls within the look-ahead, no face was seen: a shade
+    # of the table running on along the axis past where its runs stop looking plug-like)
+    if f - k > max(4.0, 0.75 * width) or f >= len(profile):
         return None
     j = best - 1
     while j + 1 < len(profile) and profile[j + 1] >= 0.5 * plateau:
