@@ -1,13 +1,14 @@
 """Hand-made cases for failures seen on simulated scenes (fifth set): the grasp tangent
-where another strand lies against the cable, and a plug beyond a bare tip that is a
-shade of the table."""
+where another strand lies against the cable, a plug beyond a bare tip that is a shade of
+the table, and a bare end lying against another strand."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
-from sensorimotor.cable import GraspOptions, find_connector, grasp_tangent
+from sensorimotor.cable import GraspOptions, estimate_grasps, find_connector, grasp_tangent
 
 
 @pytest.mark.parametrize("factor", [0.0, GraspOptions().single_width_factor])
@@ -52,3 +53,32 @@ def test_no_plug_beyond_a_bare_tip_where_a_shade_of_the_table_runs_on_past_the_l
                          GraspOptions(), None, np.array([200.0, 200.0, 200.0]))
     assert not got.found
     assert abs(got.end_uv[0] - 300.5) <= 1.0
+
+
+def _hook_against_strand(gap_px: float) -> np.ndarray:
+    """A light cable (9 px) on a darker table: a straight stretch along v = 240, a half
+    turn, back along v = 400 and up again at u = 340 to end ``gap_px`` short of the
+    first stretch's lower edge (v = 244.5): its tip at v = 245 + gap_px."""
+    image = np.full((480, 640, 3), (90, 110, 130), np.uint8)
+    a = np.linspace(-np.pi / 2, np.pi / 2, 60)
+    b = np.linspace(np.pi / 2, np.pi, 40)
+    path = np.vstack([np.stack([np.linspace(100, 480, 100), np.full(100, 240.0)], 1),
+                      np.stack([480 + 80 * np.cos(a), 320 + 80 * np.sin(a)], 1),
+                      np.stack([np.linspace(480, 400, 20), np.full(20, 400.0)], 1),
+                      np.stack([400 + 60 * np.cos(b), 340 + 60 * np.sin(b)], 1),
+                      np.stack([np.full(30, 340.0), np.linspace(340, 245 + gap_px, 30)], 1)])
+    cv2.polylines(image, [np.round(path * 16).astype(np.int32)], False, (235, 235, 235), 9,
+                  cv2.LINE_AA, shift=4)
+    return cv2.GaussianBlur(image, (0, 0), 1.0)
+
+
+def test_a_bare_end_lying_against_another_strand_ends_where_it_meets_it():
+    # the mask joins the tip to the strand across its end; the trace runs on through
+    # the strand (a crossing) and finds nothing beyond: its end lay on the strand's far
+    # side (v 234, 14 px off); the tip is where the runs widen into the strand
+    result = estimate_grasps(_hook_against_strand(3.0))
+    assert result
+    tips = np.array([e.end_uv for e in result.ends])
+    k = int(np.argmin(np.abs(tips[:, 0] - 340.0)))
+    assert np.hypot(*(tips[k] - (340.0, 248.0))) <= 2.5
+    assert not result.ends[k].has_connector

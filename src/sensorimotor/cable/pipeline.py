@@ -39,6 +39,7 @@ from sensorimotor.cable.trace import (
     TraceOptions,
     _at_arc_length,
     arc_length,
+    cross_sections,
     find_start,
     median,
     project_to_polyline,
@@ -269,6 +270,56 @@ def _border_crossing(mask: np.ndarray, end_uv: np.ndarray, width: float) -> np.n
     return np.array([edge, c]) if side < 2 else np.array([c, edge])
 
 
+def _against_strand(mask: np.ndarray, line: np.ndarray, wide: np.ndarray, width: float,
+                    wide_factor: float) -> np.ndarray | None:
+    """The tip of a bare end lying against another strand, or None.
+
+    The trace runs from the cable into the strand (the vertices next to its tip wide,
+    as in a crossing), finds nothing beyond and ends on the strand's far side. Marching
+    from the last plain vertex towards the tip, the cable ends where the runs across it
+    first widen past a crossing's width, or before that where they fall below half the
+    cable's width (the end face blurred into the gap to the strand).
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (H, W)
+    line : ndarray of shape (N, 2)
+        The centerline from this end's tip, ``uv``.
+    wide : ndarray of bool, shape (N,)
+        The trace's wide flags along ``line``.
+    width : float
+        The cable's width, pixels.
+    wide_factor : float
+        Runs wider than this many cable widths are a crossing (TraceOptions).
+
+    Returns
+    -------
+    ndarray of shape (2,) or None
+        None where the trace does not end in a wide run.
+    """
+    if len(line) < 4 or not wide[1]:
+        return None
+    plain = np.flatnonzero(~wide[1:5])
+    if plain.size == 0:
+        return None
+    j = int(plain[0]) + 1
+    d = line[j - 1] - line[j]
+    norm = float(np.hypot(d[0], d[1]))
+    if norm < 1e-9:
+        return None
+    d = d / norm
+    reach = float(np.sum(np.hypot(*np.diff(line[:j + 1], axis=0).T)))
+    t = np.arange(0.0, reach + 0.25, 0.5)
+    pts = line[j] + t[:, None] * d
+    _, widths = cross_sections(mask, pts, np.tile(d, (len(t), 1)),
+                               math.ceil(2.0 * width) + 1)
+    over = np.flatnonzero(widths > wide_factor * width)
+    if over.size == 0:
+        return None
+    neck = np.flatnonzero(widths[:int(over[0])] < 0.5 * width)
+    return pts[int(neck[0])] if neck.size else pts[max(0, int(over[0]) - 1)]
+
+
 def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
                   tip: np.ndarray, reach: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -384,6 +435,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             line, widths, wide = line[::-1], widths[::-1], wide[::-1]
         con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score,
                              table)
+        if not con.found:
+            tip = _against_strand(seg.mask, line, wide, width, opts.trace.wide_factor)
+            if tip is not None:
+                con = replace(con, end_uv=tip)
         reach = 2.0 * width + (con.length_px if con.found else 0.0)
         if np.hypot(*(con.end_uv - line[0])) > reach:  # a refinement gone astray
             con = replace(con, end_uv=line[0].copy(), connector_uv=np.full(2, np.nan),
