@@ -314,7 +314,7 @@ def _against_strand(mask: np.ndarray, line: np.ndarray, wide: np.ndarray, width:
     _, widths = cross_sections(mask, pts, np.tile(d, (len(t), 1)),
                                math.ceil(2.0 * width) + 1)
     over = np.flatnonzero(widths > wide_factor * width)
-    if over.size == 0:
+    if over.size == 0 or over[0] == 0:  # (no plain cable to march from)
         return None
     neck = np.flatnonzero(widths[:int(over[0])] < 0.5 * width)
     return pts[int(neck[0])] if neck.size else pts[max(0, int(over[0]) - 1)]
