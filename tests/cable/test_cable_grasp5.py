@@ -1,6 +1,7 @@
 """Hand-made cases for failures seen on simulated scenes (fifth set): the grasp tangent
 where another strand lies against the cable, a plug beyond a bare tip that is a shade of
-the table, and a bare end lying against another strand."""
+the table, a bare end lying against another strand, and the cable's colour near an end
+read off plain cable."""
 
 from __future__ import annotations
 
@@ -82,3 +83,27 @@ def test_a_bare_end_lying_against_another_strand_ends_where_it_meets_it():
     k = int(np.argmin(np.abs(tips[:, 0] - 340.0)))
     assert np.hypot(*(tips[k] - (340.0, 248.0))) <= 2.5
     assert not result.ends[k].has_connector
+
+
+def test_the_cable_colour_near_an_end_is_read_off_plain_cable():
+    # a white cable (9 px) with a blue plug (15 px wide, u 100..117) whose mask is split
+    # across at four columns; the inner half of the searched stretch (u 140..180) holds a
+    # blue thing lying across the cable for 26 px (another end's plug, a crossing): read
+    # as the cable's colour there, it hid the plug's, the split runs were not bridged and
+    # no connector was found
+    image = np.full((480, 640, 3), (190, 160, 125), np.uint8)
+    image[236:245, 100:400] = (252, 252, 252)
+    image[233:248, 100:118] = (200, 130, 60)
+    image[230:251, 140:166] = (200, 130, 60)
+    mask = np.zeros((480, 640), dtype=bool)
+    mask[236:245, 100:400] = True
+    mask[233:248, 100:118] = True
+    for u in (104, 105, 110, 112):
+        mask[233:236, u] = mask[245:248, u] = False
+    mask[230:251, 140:166] = True
+    from_end = np.stack([np.linspace(100.0, 399.0, 300), np.full(300, 240.0)], axis=1)
+    got = find_connector(mask, image, from_end, 9.0, np.array([252.0, 252.0, 252.0]),
+                         GraspOptions(), None, np.array([190.0, 160.0, 125.0]))
+    assert got.found
+    assert abs(got.end_uv[0] - 99.5) <= 1.0
+    assert abs(got.connector_uv[0] - 108.5) <= 1.0

@@ -756,8 +756,12 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    mask.shape[0] - 1)
     colour = image[v, u].astype(np.float64)
     # the cable's colour here: the inner half of the searched stretch (light varies over
-    # the picture), or the whole cable's where the stretch is short
+    # the picture), or the whole cable's where the stretch is short; its runs as wide as
+    # the cable only, where there are enough (on a short end stretch the inner half may
+    # hold the other end's plug or a crossing, whose colour then hid this plug's)
     inner_half = (s > 0.5 * s[-1]) & ok
+    if (inner_half & ~wide).sum() >= 5:
+        inner_half &= ~wide
     local = median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
     step = opts.connector_color_distance
     if table_color is not None:
