@@ -1,7 +1,7 @@
 """Hand-made cases for failures seen on simulated scenes (fifth set): the grasp tangent
 where another strand lies against the cable, a plug beyond a bare tip that is a shade of
-the table, a bare end lying against another strand, and the cable's colour near an end
-read off plain cable."""
+the table, a bare end lying against another strand, the cable's colour near an end read
+off plain cable, and a plug whose mask runs on to the border."""
 
 from __future__ import annotations
 
@@ -107,3 +107,34 @@ def test_the_cable_colour_near_an_end_is_read_off_plain_cable():
     assert got.found
     assert abs(got.end_uv[0] - 99.5) <= 1.0
     assert abs(got.connector_uv[0] - 108.5) <= 1.0
+
+
+def test_a_plug_whose_mask_runs_on_to_the_border_in_a_strip_is_no_cut_end(monkeypatch):
+    # a red cable (9 px) on a dark table ends in a white plug whose far face lies 19 px
+    # from the right border; a strip of mask 5 px wide runs on from the face to the border
+    # (as segmentation can leave): the trace follows it there and called the end cut,
+    # which dropped the plug the connector search had found at its face
+    from dataclasses import replace
+
+    from sensorimotor.cable import pipeline
+    from sensorimotor.cable.segment import segment_cable
+
+    image = np.full((480, 640, 3), (60, 57, 70), np.uint8)
+    image[236:245, 200:600] = (60, 60, 220)
+    image[233:248, 600:620] = (250, 250, 250)
+    image = cv2.GaussianBlur(image, (0, 0), 0.8)
+
+    def with_strip(bgr, options=None):
+        seg = segment_cable(bgr, options)
+        mask = seg.mask.copy()
+        mask[238:243, 620:640] = True
+        return replace(seg, mask=mask)
+
+    monkeypatch.setattr(pipeline, "segment_cable", with_strip)
+    result = estimate_grasps(image)
+    assert result
+    end = min(result.ends, key=lambda e: abs(e.end_uv[0] - 619.5))
+    assert abs(end.end_uv[0] - 619.5) <= 1.0
+    assert not end.truncated
+    assert end.has_connector
+    assert abs(end.connector_uv[0] - 609.5) <= 1.5

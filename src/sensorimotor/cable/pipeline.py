@@ -445,8 +445,12 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
                           length_px=0.0, cue="")
         line, widths, wide = _start_at_tip(line, widths, wide, con.end_uv, reach)
         h, w = seg.mask.shape
-        cut = bool(trace.truncated[side]) or not (
-            0.5 <= con.end_uv[0] <= w - 1.5 and 0.5 <= con.end_uv[1] <= h - 1.5)
+        # (a trace that ran past a plug's far face to the border, along a strip of mask
+        # beyond it, is not cut: the face found lies over a cable width inside)
+        inside = min(con.end_uv[0] + 0.5, w - 0.5 - con.end_uv[0], con.end_uv[1] + 0.5,
+                     h - 0.5 - con.end_uv[1])
+        cut = (bool(trace.truncated[side]) and not (con.found and inside > width)) \
+            or not (0.5 <= con.end_uv[0] <= w - 1.5 and 0.5 <= con.end_uv[1] <= h - 1.5)
         if cut and con.found:  # a cut end shows no whole connector
             con = replace(con, connector_uv=np.full(2, np.nan), length_px=0.0, cue="")
         if cut:
