@@ -221,8 +221,7 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
         The distance between the two class means, grey levels.
     """
     step = 2 if values.size > 40000 else 1  # a quarter of the pixels is plenty
-    sample = values[::step, ::step] if values.ndim == 2 else values[::step]
-    hist = _histogram(sample)
+    hist = _histogram(values, step)
     total = hist.sum()
     p = hist / total
     levels = np.arange(256, dtype=np.float64)
@@ -243,12 +242,24 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     return float(k), float(sigma_b[k] / sigma_t), float(mean1 - mean0)
 
 
-def _histogram(values: np.ndarray) -> np.ndarray:
-    """The 256-bin histogram of 8-bit values, float64 (OpenCV's: bincount casts to int64)."""
-    if values.ndim == 2 and values.dtype == np.uint8 and values.size:
-        return cv2.calcHist([np.ascontiguousarray(values)], [0], None, [256],
-                            [0, 256]).ravel().astype(np.float64)
-    return np.bincount(values.ravel(), minlength=256).astype(np.float64)
+def _histogram(values: np.ndarray, step: int = 1) -> np.ndarray:
+    """The 256-bin histogram of 8-bit values, every ``step``-th row and column (every
+    ``step``-th value of a 1-D array), float64 (OpenCV's: bincount casts to int64).
+
+    Where ``step`` divides both sides, the sample is read in place: the rows of
+    ``step`` pixels, seen as pixels of ``step`` channels, of every ``step``-th row,
+    channel 0 counted (no strided copy to make first).
+    """
+    if values.ndim != 2:
+        return np.bincount(values[::step], minlength=256).astype(np.float64)
+    h, w = values.shape
+    if values.dtype == np.uint8 and values.size:
+        if step > 1 and h % step == 0 and w % step == 0 and values.flags.c_contiguous:
+            sample = values.reshape(h // step, step, w // step, step)[:, 0]
+        else:
+            sample = np.ascontiguousarray(values[::step, ::step])
+        return cv2.calcHist([sample], [0], None, [256], [0, 256]).ravel().astype(np.float64)
+    return np.bincount(values[::step, ::step].ravel(), minlength=256).astype(np.float64)
 
 
 def colour_score(image: np.ndarray) -> np.ndarray:
@@ -335,14 +346,20 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
     closed = cv2.morphologyEx(small, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
-    bright = cv2.subtract(small, opened)[::2, ::2]
-    dark = cv2.subtract(closed, small)[::2, ::2]
-    # the 99.5th percentile, by partition (per channel plane: a partition along the
-    # first axis of an (N, 3) array runs strided, about twice as slow)
-    k = max(0, int(0.995 * bright.shape[0] * bright.shape[1]) - 1)
+    bright = cv2.subtract(small, opened)
+    dark = cv2.subtract(closed, small)
+    # the 99.5th percentile of every second row and column, by histogram (the k-th
+    # smallest value is the first level whose cumulative count exceeds k)
+    sh, sw = small.shape[:2]
+    k = max(0, int(0.995 * ((sh + 1) // 2) * ((sw + 1) // 2)) - 1)
 
     def kth(residue: np.ndarray) -> np.ndarray:
-        return np.array([np.partition(residue[:, :, c].ravel(), k)[k] for c in range(3)])
+        if sh % 2 == 0 and sw % 2 == 0:  # (in place: pixel pairs as 6 channels)
+            sample = residue.reshape(sh // 2, 2, sw // 2, 6)[:, 0]
+        else:
+            sample = np.ascontiguousarray(residue[::2, ::2])
+        return np.array([np.searchsorted(np.cumsum(cv2.calcHist(
+            [sample], [c], None, [256], [0, 256]).ravel()), k + 1) for c in range(3)])
 
     is_bright = (kth(bright).astype(np.int16) >= kth(dark)) != flip
     model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
@@ -556,7 +573,7 @@ def binarize(image: np.ndarray, method: str = "otsu",
     if method != "otsu":  # hysteresis: a weaker threshold, above the table's noise
         # the table's class (values up to Otsu's threshold) in every fourth pixel, by
         # its histogram
-        hist = _histogram(values[::4, ::4])[: int(threshold) + 1]
+        hist = _histogram(values, 4)[: int(threshold) + 1]
         count = float(hist.sum())
         levels = np.arange(hist.size, dtype=np.float64)
         mean0 = float(hist @ levels) / count if count else 0.0
