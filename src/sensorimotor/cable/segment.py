@@ -376,10 +376,16 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all;
     # in place where possible (fewer full-size buffers to allocate and fill)
-    flip = (*tuple(0.0 if b else 255.0 for b in is_bright), 0.0)
-    residue = cv2.bitwise_xor(image, flip)
-    cv2.bitwise_xor(model, flip, dst=model)
-    cv2.subtract(residue, model, dst=residue)
+    # (one polarity in every channel, as in about half the pictures: no flip)
+    if is_bright.all():
+        residue = cv2.subtract(image, model)
+    elif not is_bright.any():
+        residue = cv2.subtract(model, image)
+    else:
+        flip = (*tuple(0.0 if b else 255.0 for b in is_bright), 0.0)
+        residue = cv2.bitwise_xor(image, flip)
+        cv2.bitwise_xor(model, flip, dst=model)
+        cv2.subtract(residue, model, dst=residue)
     # the largest residue over the channels, the channels split into the model's buffer
     planes = list(model.reshape(3, h, w))
     cv2.split(residue, planes)
