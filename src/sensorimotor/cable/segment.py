@@ -386,8 +386,9 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
         residue = cv2.bitwise_xor(image, flip)
         cv2.bitwise_xor(model, flip, dst=model)
         cv2.subtract(residue, model, dst=residue)
-    # the largest residue over the channels, the channels split into the model's buffer
-    planes = list(model.reshape(3, h, w))
+    # the largest residue over the channels; split into three buffers of their own (into
+    # the model's, planes a multiple of 4096 bytes apart, it ran four times as slow)
+    planes = [np.empty((h, w), np.uint8) for _ in range(3)]
     cv2.split(residue, planes)
     cv2.max(planes[0], planes[1], dst=planes[0])
     cv2.max(planes[0], planes[2], dst=planes[0])
