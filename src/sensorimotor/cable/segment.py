@@ -590,11 +590,8 @@ def binarize(image: np.ndarray, method: str = "otsu",
         threshold = max(threshold, mean0 + 0.5 * gap)
         floor = mean0 + opts.noise_sigmas * std0 if count else 0.0
         low = max(opts.hysteresis * threshold, floor)
-        if low < threshold:
-            _, strong = cv2.threshold(values, threshold, 255, cv2.THRESH_BINARY)
-            threshold = low
-        else:
-            strong = None
+        strong = threshold if low < threshold else None
+        threshold = min(low, threshold)
     else:
         strong = None
     empty = np.zeros(values.shape, np.uint8)
@@ -602,16 +599,17 @@ def binarize(image: np.ndarray, method: str = "otsu",
         return empty, f"{method}: no contrast (class means {gap:.1f} grey levels apart)"
     if eta < opts.min_eta:
         return empty, f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})"
-    _, mask = cv2.threshold(values, threshold, 255, cv2.THRESH_BINARY)
+    # weak pixels 128, strong ones 128 + 127 (see select_cable; strong ones are weak too)
+    _, mask = cv2.threshold(values, threshold, 255 if strong is None else 128,
+                            cv2.THRESH_BINARY)
     upper = cv2.countNonZero(mask) / mask.size
     if method == "otsu" and upper > 0.5:  # the cable is the minority class
         mask = cv2.bitwise_not(mask)
         upper = 1.0 - upper
     if upper > opts.max_foreground:
         return empty, f"{method}: foreground covers {upper:.0%} of the image"
-    if strong is not None:  # weak pixels 128, strong ones 255 (see select_cable)
-        cv2.min(mask, 128, dst=mask)
-        cv2.max(mask, strong, dst=mask)
+    if strong is not None:
+        cv2.add(mask, cv2.threshold(values, strong, 127, cv2.THRESH_BINARY)[1], dst=mask)
     return mask, None
 
 
@@ -732,8 +730,8 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
     ru, rv, rw, rh = (0, 0, w, h) if roi is None else roi
     contours: tuple = ()
     if rw > 0 and rh > 0:
-        binary = (mask[rv:rv + rh, ru:ru + rw] > 0).view(np.uint8)
-        contours, hierarchy = cv2.findContours(binary, cv2.RETR_CCOMP,
+        # (any non-zero pixel is foreground to findContours, which leaves its input be)
+        contours, hierarchy = cv2.findContours(mask[rv:rv + rh, ru:ru + rw], cv2.RETR_CCOMP,
                                                cv2.CHAIN_APPROX_NONE, offset=(ru, rv))
     if not contours:
         return NoCable("no foreground blob after binarisation")
