@@ -362,7 +362,10 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
             [sample], [c], None, [256], [0, 256]).ravel()), k + 1) for c in range(3)])
 
     is_bright = (kth(bright).astype(np.int16) >= kth(dark)) != flip
-    model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
+    if is_bright.all() or not is_bright.any():  # (no caller writes into the model)
+        model = opened if is_bright[0] else closed
+    else:
+        model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
     return _BackgroundModel(small, model, is_bright, side)
 
 
@@ -440,27 +443,38 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
     scale_v, scale_u = h / sh, w / sw
     flip = (*tuple(0.0 if b else 255.0 for b in parts.is_bright), 0.0)
     # every channel as a bright one: the second pass is a closing
-    small = cv2.bitwise_xor(parts.small, flip)
-    model = cv2.bitwise_xor(parts.model, flip)
+    small, model = parts.small, parts.model
+    if not parts.is_bright.all():
+        small, model = cv2.bitwise_xor(small, flip), cv2.bitwise_xor(model, flip)
     side = round(parts.side * element_factor) | 1
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     lifted = cv2.morphologyEx(model, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
 
     def largest(planes: np.ndarray) -> np.ndarray:  # over the channels (NumPy's max
-        b, g, r = cv2.split(planes)                  # along the last axis is slow)
+        # along the last axis is slow; cv2.split into fresh buffers of its own is faster
+        # than into those it allocates)
+        b, g, r = cv2.split(planes, [np.empty(planes.shape[:2], np.uint8) for _ in range(3)])
         return cv2.max(cv2.max(b, g, dst=b), r, dst=b)
+
+    # x -> cv2.multiply(x, share), as a table (a multiplication by a float runs slowly)
+    times = cv2.multiply(np.arange(256, dtype=np.uint8)[None], share)
 
     def is_table(img: np.ndarray, mod: np.ndarray, lift: np.ndarray) -> np.ndarray:
         # the colour is the lifted model's in every channel, both ways, within
-        # ``share`` of the residue against the first model
-        plain = cv2.multiply(largest(cv2.subtract(img, mod)), share)
-        return cv2.compare(largest(cv2.absdiff(img, lift)), plain, cv2.CMP_LT) > 0
+        # ``share`` of the residue against the first model (255 there, else 0)
+        plain = cv2.LUT(largest(cv2.subtract(img, mod)), times)
+        return cv2.compare(largest(cv2.absdiff(img, lift)), plain, cv2.CMP_LT)
 
     # first in the down-sampled picture, at the centres of its pixels
     step_v, step_u = round(scale_v), round(scale_u)
-    covered = mask[step_v // 2::step_v, step_u // 2::step_u][:sh, :sw] > 0
-    found = covered & is_table(small, model, lifted)
-    if not found.any():
+    if (sh * step_v, sw * step_u) == (h, w) and mask.flags.c_contiguous:
+        # (read in place: the centre rows, their pixels as step_u channels)
+        covered = cv2.extractChannel(mask.reshape(sh, step_v, sw, step_u)[:, step_v // 2],
+                                     step_u // 2)
+    else:
+        covered = np.ascontiguousarray(mask[step_v // 2::step_v, step_u // 2::step_u][:sh, :sw])
+    found = cv2.bitwise_and(covered, is_table(small, model, lifted))
+    if not cv2.countNonZero(found):
         return None
     # then at full resolution, in the box around those pixels
     c0, r0, cw, ch = cv2.boundingRect(found.view(np.uint8))
@@ -475,7 +489,7 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
             : v1 - v0, : u1 - u0]
 
     img = cv2.bitwise_xor(image[v0:v1, u0:u1], flip)
-    gaps = (mask[v0:v1, u0:u1] > 0) & is_table(img, up(model), up(lifted))
+    gaps = (mask[v0:v1, u0:u1] > 0) & (is_table(img, up(model), up(lifted)) > 0)
     gaps = cv2.morphologyEx(gaps.view(np.uint8), cv2.MORPH_OPEN,
                             _ellipse_element(max(3, min_side | 1))) > 0
     if not gaps.any():
