@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import cv2
@@ -749,17 +749,18 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
                                                cv2.CHAIN_APPROX_NONE, offset=(ru, rv))
     if not contours:
         return NoCable("no foreground blob after binarisation")
-    parent = hierarchy[0, :, 3]
     children: dict[int, list[int]] = {}
-    for i, p in enumerate(parent):
+    outers = []
+    for i, p in enumerate(hierarchy[0, :, 3].tolist()):
         if p >= 0:
-            children.setdefault(int(p), []).append(i)
-    outers = np.flatnonzero(parent < 0)
+            children.setdefault(p, []).append(i)
+        else:
+            outers.append(i)
     # pixel area of a blob: the polygon through the boundary pixels' centres misses
     # about half a pixel along the boundary
     polygon = np.array([cv2.contourArea(contours[i]) for i in range(len(contours))])
     lengths = np.array([cv2.arcLength(contours[i], True) for i in range(len(contours))])
-    areas = {int(i): polygon[i] + 0.5 * lengths[i] + 1.0
+    areas = {i: polygon[i] + 0.5 * lengths[i] + 1.0
              - sum(max(0.0, polygon[j] - 0.5 * lengths[j]) for j in children.get(int(i), []))
              for i in outers}
     order = sorted(areas, key=lambda i: -areas[i])[: opts.max_candidates]
@@ -789,9 +790,9 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
             cv2.drawContours(blob, hole_list, -1, 0, cv2.FILLED, offset=offset)
             cv2.drawContours(blob, hole_list, -1, 1, 1, offset=offset)
         crop = mask[v0 - pv:v1, u0 - pu:u1]
-        blob &= (crop > 0).view(np.uint8)
+        cv2.min(blob, crop, dst=blob)  # (0 or 1: the crop is 0, 128 or 255)
         # (one pass over the box, no boolean gather of the blob's pixels)
-        if not ((crop == 255) & (blob > 0)).any():
+        if cv2.minMaxLoc(crop, blob)[1] < 255:
             continue  # weak pixels only
         # an outline is a closed ring: its outer contour runs along its largest hole's;
         # a cable's loop is a small part of a contour that also runs along its tails
@@ -826,7 +827,7 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
         perimeter = float(lengths[best[2]] + sum(lengths[j] for j in kept))
         length_px, width_px = perimeter / 2.0, 2.0 * area / perimeter
     full = np.zeros((h, w), dtype=bool)
-    full[bv:bv + blob.shape[0], bu:bu + blob.shape[1]] = blob > 0
+    full[bv:bv + blob.shape[0], bu:bu + blob.shape[1]] = blob.view(np.bool_)  # (0 or 1)
     return Segmentation(mask=full, contour=contours[best[2]][:, 0, :].astype(np.int32),
                         width_px=width_px, length_px=length_px, method=method,
                         n_cables=n_cables, bbox=best[3])
@@ -900,6 +901,9 @@ def segment_cable(image: np.ndarray,
             if method == "otsu":  # the cable's contrast, whatever its polarity
                 level = float(np.median(values[::4, ::4]))
                 values = cv2.absdiff(values, level)
-            return replace(result, score=values)
+            # (the fields as they are, not through dataclasses.replace's introspection)
+            return Segmentation(result.mask, result.contour, result.width_px,
+                                result.length_px, result.method, result.n_cables,
+                                result.bbox, values)
         reasons.append(result.reason)
     return NoCable("; ".join(reasons))
