@@ -522,8 +522,8 @@ def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
 
     OpenCV's area mean has a SIMD path for halving only; for a factor of 4 its generic
     loop takes about a third of a millisecond on a 640x480 colour image. Here the rows
-    of each block are summed by ``cv2.add`` of row-strided views into float32, the
-    columns by the area mean of that (one row per block: its own fast path), and the
+    of each block are summed by NumPy in uint16 and converted to float32, the columns by
+    the area mean of that (one row per block: its own fast path), and the
     result scaled by ``1 / scale`` and rounded by ``cv2.convertScaleAbs``: every
     intermediate value is an integer or a multiple of ``1 / scale`` below 2^24, so all
     of it is exact, and the one rounding (half to even, as OpenCV's ``saturate_cast``)
@@ -533,9 +533,10 @@ def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
     size = (max(1, w // scale), max(1, h // scale))
     if scale not in (4, 8) or h % scale or w % scale:  # (halving: OpenCV rounds half up)
         return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
-    rows = cv2.add(image[0::scale], image[1::scale], dtype=cv2.CV_32F)
-    for k in range(2, scale):
-        cv2.add(rows, image[k::scale], dst=rows, dtype=cv2.CV_32F)
+    # (NumPy's sum over the middle axis, in uint16, then float32: faster than cv2.add's
+    # mixed-type passes)
+    rows = image.reshape(h // scale, scale, -1).sum(axis=1, dtype=np.uint16).reshape(
+        h // scale, *image.shape[1:]).astype(np.float32)
     mean = cv2.resize(rows, size, interpolation=cv2.INTER_AREA)  # (sum of the block) / scale
     return cv2.convertScaleAbs(mean, alpha=1.0 / scale)
 
