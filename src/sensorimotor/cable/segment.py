@@ -353,15 +353,17 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
     sh, sw = small.shape[:2]
     k = max(0, int(0.995 * ((sh + 1) // 2) * ((sw + 1) // 2)) - 1)
 
-    def kth(residue: np.ndarray) -> np.ndarray:
+    def histograms(residue: np.ndarray) -> list[np.ndarray]:  # 256 counts per channel
         if sh % 2 == 0 and sw % 2 == 0:  # (in place: pixel pairs as 6 channels)
             sample = residue.reshape(sh // 2, 2, sw // 2, 6)[:, 0]
         else:
             sample = np.ascontiguousarray(residue[::2, ::2])
-        return np.array([np.searchsorted(np.cumsum(cv2.calcHist(
-            [sample], [c], None, [256], [0, 256]).ravel()), k + 1) for c in range(3)])
+        return [cv2.calcHist([sample], [c], None, [256], [0, 256]) for c in range(3)]
 
-    is_bright = (kth(bright).astype(np.int16) >= kth(dark)) != flip
+    # (the six counts in one array: one cumulative sum, not six small NumPy calls)
+    counts = np.cumsum(np.column_stack(histograms(bright) + histograms(dark)), axis=0)
+    kth = np.argmax(counts > k, axis=0)
+    is_bright = (kth[:3] >= kth[3:]) != flip
     if is_bright.all() or not is_bright.any():  # (no caller writes into the model)
         model = opened if is_bright[0] else closed
     else:
