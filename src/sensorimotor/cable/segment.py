@@ -39,6 +39,9 @@ __all__ = [
 #: The methods :func:`binarize` knows.
 BINARIZE_METHODS = ("colour", "background", "otsu")
 
+_LEVELS = np.arange(256, dtype=np.float64)  # the grey levels, for histogram moments
+_LEVELS.setflags(write=False)
+
 
 @dataclass(frozen=True)
 class NoCable:
@@ -224,7 +227,7 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     hist = _histogram(values, step)
     total = hist.sum()
     p = hist / total
-    levels = np.arange(256, dtype=np.float64)
+    levels = _LEVELS
     omega = np.cumsum(p)
     mu = np.cumsum(p * levels)
     mu_t = mu[-1]
@@ -458,8 +461,7 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
         b, g, r = cv2.split(planes, [np.empty(planes.shape[:2], np.uint8) for _ in range(3)])
         return cv2.max(cv2.max(b, g, dst=b), r, dst=b)
 
-    # x -> cv2.multiply(x, share), as a table (a multiplication by a float runs slowly)
-    times = cv2.multiply(np.arange(256, dtype=np.uint8)[None], share)
+    times = _times_table(share)
 
     def is_table(img: np.ndarray, mod: np.ndarray, lift: np.ndarray) -> np.ndarray:
         # the colour is the lifted model's in every channel, both ways, within
@@ -497,6 +499,15 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
     if not gaps.any():
         return None
     return (u0, v0, u1 - u0, v1 - v0), gaps
+
+
+@functools.lru_cache(maxsize=8)
+def _times_table(share: float) -> np.ndarray:
+    """x -> ``cv2.multiply(x, share)`` for 8-bit x, as a (1, 256) table for ``cv2.LUT``
+    (a multiplication by a float runs slowly; read-only: shared between calls)."""
+    table = cv2.multiply(np.arange(256, dtype=np.uint8)[None], share)
+    table.setflags(write=False)
+    return table
 
 
 def _shade_gain(model: np.ndarray, most: float, knee: float, size: tuple[int, int]
@@ -599,7 +610,7 @@ def binarize(image: np.ndarray, method: str = "otsu",
         # its histogram
         hist = _histogram(values, 4)[: int(threshold) + 1]
         count = float(hist.sum())
-        levels = np.arange(hist.size, dtype=np.float64)
+        levels = _LEVELS[: hist.size]
         mean0 = float(hist @ levels) / count if count else 0.0
         std0 = math.sqrt(float(hist @ (levels - mean0) ** 2) / count) if count else 0.0
         # the cable's edge lies half way between the two classes' means; Otsu's split
@@ -611,11 +622,12 @@ def binarize(image: np.ndarray, method: str = "otsu",
         threshold = min(low, threshold)
     else:
         strong = None
-    empty = np.zeros(values.shape, np.uint8)
     if gap < opts.min_contrast:
-        return empty, f"{method}: no contrast (class means {gap:.1f} grey levels apart)"
+        return (np.zeros(values.shape, np.uint8),
+                f"{method}: no contrast (class means {gap:.1f} grey levels apart)")
     if eta < opts.min_eta:
-        return empty, f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})"
+        return (np.zeros(values.shape, np.uint8),
+                f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})")
     # weak pixels 128, strong ones 128 + 127 (see select_cable; strong ones are weak too)
     _, mask = cv2.threshold(values, threshold, 255 if strong is None else 128,
                             cv2.THRESH_BINARY)
@@ -624,7 +636,8 @@ def binarize(image: np.ndarray, method: str = "otsu",
         mask = cv2.bitwise_not(mask)
         upper = 1.0 - upper
     if upper > opts.max_foreground:
-        return empty, f"{method}: foreground covers {upper:.0%} of the image"
+        return (np.zeros(values.shape, np.uint8),
+                f"{method}: foreground covers {upper:.0%} of the image")
     if strong is not None:
         cv2.add(mask, cv2.threshold(values, strong, 127, cv2.THRESH_BINARY)[1], dst=mask)
     return mask, None
