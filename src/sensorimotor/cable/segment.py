@@ -379,12 +379,11 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
     """:func:`background_score` from its down-sampled parts."""
     h, w = image.shape[:2]
     model, is_bright = parts.model, parts.is_bright
-    gain = _shade_gain(model, max_shade_gain, shade_knee, (w, h)) \
-        if max_shade_gain > 1.0 else None
+    gain = _shade_gain(model, max_shade_gain, shade_knee) if max_shade_gain > 1.0 else None
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
-    # flip the dark channels (x -> 255 - x) so that one saturating subtraction serves all;
-    # in place where possible (fewer full-size buffers to allocate and fill)
-    # (one polarity in every channel, as in about half the pictures: no flip)
+    # one saturating subtraction where every channel has the same polarity (about half
+    # the pictures); otherwise the dark channels flipped (x -> 255 - x) so that one
+    # serves all, in place where possible (fewer full-size buffers to allocate and fill)
     if is_bright.all():
         residue = cv2.subtract(image, model)
     elif not is_bright.any():
@@ -401,7 +400,7 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
     cv2.max(planes[0], planes[1], dst=planes[0])
     cv2.max(planes[0], planes[2], dst=planes[0])
     if gain is not None:
-        cv2.multiply(planes[0], gain, dst=planes[0], scale=1.0 / 32.0)
+        _lift(planes[0], gain)
     return planes[0]
 
 
@@ -510,14 +509,13 @@ def _times_table(share: float) -> np.ndarray:
     return table
 
 
-def _shade_gain(model: np.ndarray, most: float, knee: float, size: tuple[int, int]
-                ) -> np.ndarray | None:
+def _shade_gain(model: np.ndarray, most: float, knee: float) -> np.ndarray | None:
     """How much to lift a background residue where the light is dim, from the
     down-sampled background model (h, w, 3): ``knee`` times the brightness (grey) of
     the model's well-lit table (its 90th percentile) over the brightness at each pixel,
-    clipped to [1, ``most``], in 1/32 steps as uint8 (32 = 1), resized to ``size``
-    (W, H); None where no pixel lies below the knee (even light: every residue as it
-    is)."""
+    clipped to [1, ``most``], in 1/32 steps as uint8 (32 = 1), shape (h, w) (see
+    :func:`_lift`); None where no pixel lies below the knee (even light: every residue
+    as it is)."""
     lum = cv2.cvtColor(model, cv2.COLOR_BGR2GRAY)
     cum = np.cumsum(cv2.calcHist([lum], [0], None, [256], [0, 256]).ravel())
     ref = float(np.searchsorted(cum, 0.9 * cum[-1]))
@@ -526,7 +524,40 @@ def _shade_gain(model: np.ndarray, most: float, knee: float, size: tuple[int, in
         return None
     ratio = level / np.maximum(np.arange(256, dtype=np.float64), 0.5)
     table = np.rint(32.0 * np.minimum(np.maximum(ratio, 1.0), most)).astype(np.uint8)
-    return cv2.resize(cv2.LUT(lum, table), size, interpolation=cv2.INTER_LINEAR)
+    return cv2.LUT(lum, table)
+
+
+def _lift(values: np.ndarray, gain: np.ndarray) -> None:
+    """``cv2.multiply(values, up, dst=values, scale=1 / 32)``, ``up`` the down-sampled
+    ``gain`` (uint8, 32 = 1) resized to the size of ``values`` (INTER_LINEAR), in the
+    rows where ``up`` is not 1 only.
+
+    The gain is above 1 in a fraction of the picture (dim corners, a shadow), and a
+    product with 32/32 is the value itself. Where the sides are a power-of-two multiple
+    ``s`` of the gain's, the rows of the gain from two above its first row above 1 to
+    two below its last are resized alone: a full-size row interpolates two gain rows at
+    the same weights in both (the same fractions, the same full-width horizontal pass),
+    and those more than ``s / 2`` rows inside that band take both their rows from it; the
+    full-size rows outside interpolate gain rows that are all 32, which gives 32.
+    """
+    h, w = values.shape
+    sh, sw = gain.shape
+    rows = np.flatnonzero((gain > 32).any(axis=1))
+    if not rows.size:  # 1 everywhere
+        return
+    s = h // sh
+    if s not in (2, 4, 8) or (h, w) != (s * sh, s * sw):
+        cv2.multiply(values, cv2.resize(gain, (w, h), interpolation=cv2.INTER_LINEAR),
+                     dst=values, scale=1.0 / 32.0)
+        return
+    a, b = max(0, int(rows[0]) - 2), min(sh, int(rows[-1]) + 3)
+    # full-size rows whose two gain rows both lie in [a, b) (the band's own border
+    # rows replicate, as the whole picture's do at its sides)
+    v0 = 0 if a == 0 else s * a + s // 2
+    v1 = h if b == sh else s * b - s // 2
+    band = cv2.resize(gain[a:b], (w, s * (b - a)), interpolation=cv2.INTER_LINEAR)
+    lifted = values[v0:v1]
+    cv2.multiply(lifted, band[v0 - s * a:v1 - s * a], dst=lifted, scale=1.0 / 32.0)
 
 
 def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
