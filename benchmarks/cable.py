@@ -4,6 +4,9 @@
    light, high light, a light gradient, a hard shadow, clutter. An end succeeds when its
    tip is within 5 px of the truth, its connector (where the truth has one, and only
    then) within 5 px, and the cable direction at the grasp point within 5 degrees.
+   ``results/cable.json`` lists every failed end (``failed_ends``: the image's index in
+   its condition's draw, ``np.random.default_rng([seed, condition index])``, the truth
+   end, why), so that one can be drawn again and looked at.
 2. The real photos in ``../shared/data/cables-real``: the truth comes from the masks
    (the skeleton's two ends after pruning spurs, and its direction over the last 40 px).
    Both ends within 15 px; direction error at 20 px from the end (the middle of those
@@ -187,8 +190,9 @@ def _simulated(quick: bool, seed: int) -> dict:
         ok, ok_noconn, base_ok, base_noconn, errs, base_errs = [], [], [], [], [], []
         methods: dict[str, int] = {}
         misses: dict[str, int] = {}
+        failed: list[dict] = []  # every failed end, to find it again (image index, end)
         nocable = 0
-        for _ in range(n):
+        for i in range(n):
             scene = simulate_cable_scene(rng, scene_opts)
             truth = true_grasps(scene, opts.grasp.grasp_distance_px)
             result = estimate_grasps(scene.image, opts)
@@ -197,6 +201,7 @@ def _simulated(quick: bool, seed: int) -> dict:
                 ok += [False, False]
                 ok_noconn += [False, False]
                 misses["no cable"] = misses.get("no cable", 0) + 2
+                failed.append({"image": i, "why": "no cable", "reason": str(result)})
             else:
                 pred = np.array([e.end_uv for e in result.ends])
                 for j, k in enumerate(_match(pred, scene.ends_uv)):
@@ -220,6 +225,10 @@ def _simulated(quick: bool, seed: int) -> dict:
                            else "angle" if not good_angle else None)
                     if why:
                         misses[why] = misses.get(why, 0) + 1
+                        failed.append({"image": i, "end": k, "why": why,
+                                       "end_err_px": round(end_err, 2),
+                                       "angle_err_deg": round(angle, 2),
+                                       "tangent": e.tangent_method})
             b_ends, b_angles = baseline(scene.image, opts.grasp.grasp_distance_px)
             if b_ends is None:
                 base_ok += [False, False]
@@ -242,7 +251,7 @@ def _simulated(quick: bool, seed: int) -> dict:
             "angle_median_deg": float(np.median(errs)) if errs else None,
             "angle_p95_deg": float(np.percentile(errs, 95)) if errs else None,
             "tangent_share": {m: c / total for m, c in sorted(methods.items())} if total else {},
-            "misses": misses,
+            "misses": misses, "failed_ends": failed,
             "baseline_success": float(np.mean(base_ok)),
             "baseline_success_without_connector": float(np.mean(base_noconn)),
             "baseline_angle_median_deg": float(np.median(base_errs)) if base_errs else None,
