@@ -376,6 +376,49 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
     return dist, table, float(median(dist.reshape(-1).take(flat)))
 
 
+def _face_after(profile: np.ndarray, plateau: float, last: int, width: float,
+                first: int | None = None) -> int | None:
+    """The sample of a plug's far face in a contrast ``profile`` along its axis: the
+    last sample at 3/4 of the ``plateau`` or more, searched back from ``last`` (not
+    before ``first``) and on while the contrast stays up, where the first sample below
+    1/4 follows within ``max(4, 0.75 width)``; ``None`` where none does (or the profile
+    ends first: a shade of the table running on along the axis)."""
+    k = last
+    if first is not None:
+        while k > first and profile[k] < 0.75 * plateau:
+            k -= 1
+    while k + 1 < len(profile) and profile[k + 1] >= 0.75 * plateau:
+        k += 1
+    f = k + 1
+    while f < len(profile) and profile[f] >= 0.25 * plateau:
+        f += 1
+    if f - k > max(4.0, 0.75 * width) or f >= len(profile):
+        return None
+    return k
+
+
+def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
+                width: float) -> int | None:
+    """The first sharp fall in ``profile[start:stop]``, at least ``shortest`` samples in:
+    the index just past a sample at 3/4 or more of the median before it, where within
+    ``max(3, 0.5 width)`` samples (an object's edge, blurred by a pixel or two) the
+    profile falls below 0.4 of that median and then stays there for a cable's width;
+    ``None`` where there is none."""
+    reach = max(3, math.ceil(0.5 * width))
+    hold = max(3, math.ceil(width))
+    for k in range(start + math.ceil(shortest) - 1, stop - 1):
+        level = float(median(profile[start:k + 1]))
+        if profile[k] < 0.75 * level:
+            continue
+        low = np.flatnonzero(profile[k + 1:k + 1 + reach] < 0.4 * level)
+        if not low.size:
+            continue
+        f = k + 1 + int(low[0])
+        if f + hold <= len(profile) and float(profile[f:f + hold].max()) < 0.4 * level:
+            return k + 1
+    return None
+
+
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
                  opts: GraspOptions, cable_color: np.ndarray | None = None,
                  mask: np.ndarray | None = None) -> ConnectorEstimate | None:
@@ -486,23 +529,23 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     rows = np.sort(dist[centre - band:centre + band + 1], axis=0)
     profile = rows[(3 * (rows.shape[0] - 1)) // 4]
     plateau = float(median(profile[best - len(runs):best]))
+    # a plug is an object: its far face is an edge, blurred by a pixel or two, where the
+    # table's soft shading (which a plane does not model) fades out over many pixels
+    if _face_after(profile, plateau, best - 1, width, best - len(runs)) is None:
+        # none where the plug-like run ends: a streak of the table's texture, bright under
+        # strong light, may run on along the axis past the plug; the plug's far face is
+        # then a sharp step at most where the run ends, down to the streak's fainter level
+        cut = _sharp_step(profile, best - len(runs), best, max(opts.min_connector_px, width),
+                          width)
+        if cut is None:
+            return None
+        runs = runs[:cut - (best - len(runs))]
+        best = cut
+        span = float(best)
+        plateau = float(median(profile[best - len(runs):best]))
     # a plug stands out from the table like a cable does; the grain of a wooden table
     # beyond a bare tip passes the low threshold above but stays faint beside the cable
     if plateau < opts.min_plug_contrast * contrast:
-        return None
-    # a plug is an object: its far face is an edge, blurred by a pixel or two, where the
-    # table's soft shading (which a plane does not model) fades out over many pixels
-    k = best - 1  # the last sample of the run at 3/4 of the plateau or more ...
-    while k > best - len(runs) and profile[k] < 0.75 * plateau:
-        k -= 1
-    while k + 1 < len(profile) and profile[k + 1] >= 0.75 * plateau:
-        k += 1
-    f = k + 1  # ... and the first after it below 1/4
-    while f < len(profile) and profile[f] >= 0.25 * plateau:
-        f += 1
-    # (where the contrast never falls within the look-ahead, no face was seen: a shade
-    # of the table running on along the axis past where its runs stop looking plug-like)
-    if f - k > max(4.0, 0.75 * width) or f >= len(profile):
         return None
     j = best - 1
     while j + 1 < len(profile) and profile[j + 1] >= 0.5 * plateau:
