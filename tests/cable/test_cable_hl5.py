@@ -1,5 +1,6 @@
 """Hand-made cases for failures seen on simulated scenes under strong light: a plug
-beyond the mask with a bright streak of the table's texture running on past it."""
+beyond the mask with a bright streak of the table's texture running on past it, and a
+plug of the cable's width whose colour differs from the cable's by just under the step."""
 
 from __future__ import annotations
 
@@ -50,3 +51,37 @@ def test_no_plug_beyond_a_bare_tip_where_only_a_streak_runs_on(seed):
     plug = _plug_beyond(image, np.array([99.5, 99.5]), np.array([1.0, 0.0]), 9.0,
                         GraspOptions(), np.array([40.0, 200.0, 230.0]), mask)
     assert plug is None
+
+
+def _washed_out_plug(plug_colour: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    # a cable 8 px wide along v = 99.5 from its tip at u = 40; its last 20 px a plug of
+    # the cable's width whose colour differs from the cable's by 40 (under the 45 step)
+    mask = np.zeros((200, 300), bool)
+    mask[96:104, 40:281] = True
+    image = np.full((200, 300, 3), 150, np.uint8)
+    image[mask] = (250, 250, 200)
+    image[96:104, 40:60] = plug_colour
+    return mask, image
+
+
+def test_a_plug_of_the_cables_width_whose_colour_lies_just_under_the_step():
+    # under strong light a grey plug on a light cable differs from it by about 40 and
+    # its ragged mask is no wider than the cable: neither cue held, the plug was lost
+    from sensorimotor.cable import find_connector
+
+    mask, image = _washed_out_plug((210, 210, 200))
+    line = np.stack([np.linspace(40.0, 280.0, 25), np.full(25, 99.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([250.0, 250.0, 200.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert con.found
+    assert np.hypot(*(con.connector_uv - [49.5, 99.5])) < 1.5
+
+
+def test_a_colour_change_under_half_the_step_is_still_no_plug():
+    from sensorimotor.cable import find_connector
+
+    mask, image = _washed_out_plug((230, 230, 200))  # 20 from the cable's colour
+    line = np.stack([np.linspace(40.0, 280.0, 25), np.full(25, 99.5)], axis=1)
+    con = find_connector(mask, image, line, 8.0, np.array([250.0, 250.0, 200.0]),
+                         GraspOptions(), None, np.array([150.0, 150.0, 150.0]))
+    assert not con.found

@@ -820,6 +820,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
     shortest = max(opts.min_connector_px, cable_width_px)
     first, last, reaches = _tip_run(flag, s, window, shortest, opts.max_connector_px)
+    rejected = False  # a run of the colour cue found to be the cable's own colour drifting
     # (a plug's lighter ridge or a hole in its mask splits its run across: a few narrow
     # samples between wide ones, still of the plug's colour, are the plug)
     bridged = _bridge_gaps(wide & ok, coloured, max(3, round(0.75 * cable_width_px)))
@@ -850,6 +851,23 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         if f - k > max(4.0, 0.75 * cable_width_px) or (
                 after.size >= 3 and _share(after) > 0.5):
             first = last = 0
+            rejected = True
+    if last == first and not bare and not rejected:
+        # neither cue held (nor was a run of colour rejected): a plug whose colour lies
+        # just under the step from the cable's (under strong light both wash out towards
+        # white) and whose ragged mask is no wider than the cable; its colour change is
+        # still steady along it (a striped cable's or a shade's is not), and it ends in a
+        # seam, a sharp fall down to the cable's own level, which stays there behind it
+        dcol = np.max(diff, axis=1)
+        reach = math.ceil(shortest)
+        if dcol.size > reach and float(median(dcol[1:reach + 1])) >= 0.75 * step:
+            cut = _sharp_step(dcol, 0, min(dcol.size, math.ceil(opts.max_connector_px) + 1),
+                              shortest, cable_width_px)
+            if cut is not None:
+                run = np.sort(dcol[1:cut])  # (the end face's blurred sample left out)
+                level = float(median(run))
+                if level >= 0.75 * step and float(run[run.size // 10]) >= 0.6 * level:
+                    first, last = 0, cut
     if bare:
         first = last = 0
     found = last > first
