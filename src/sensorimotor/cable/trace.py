@@ -12,7 +12,10 @@ branch that bends least and comes out on the far side. Each step may turn by at 
 four steps, within 20 degrees of its direction) took a wrong way through the crossing
 (a tight loop) or turned round at a plug or where the cable touches itself: it goes back
 to where it entered the crossing and tries the other bends through it, and where none
-helps it ends before the retraced stretch.
+helps it ends before the retraced stretch. A trace that ends inside a crossing it
+entered while bending may instead have cut a tight bend at a slant (the window reads the
+cable as wide there): it goes back once and takes that run for a slanted cut, turning on
+the way it bends where a window there reads a run of plain width within the bound.
 
 Windows a cable width long cannot follow a bend much tighter than that (the simulator's
 loops bend down to one and a half widths radius): the re-centred point needs more than
@@ -20,7 +23,8 @@ the bounded turn, or the window cuts the cable at a slant and reads it as wide, 
 trace drifts off the cable. Where a trace's points leave the mask, it is traced again
 with half steps in such bends (:func:`_shorter_in_bend`) and, only on that retry, with
 turns up to twice the bound where the bounded step would land off the mask; the retry is
-kept where fewer of its points lie off the mask and it is no more than a step shorter.
+kept where fewer of its points lie off the mask and it is no more than a step shorter (on
+the mask: steps to points off it do not count).
 
 The per-step loop is plain Python on a flat byte buffer of the mask (a window reads a
 few dozen pixels; NumPy's per-call overhead would dominate); the dense cross-sections
@@ -418,6 +422,10 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     snapshot = None  # the state on entering the last crossing
     alternatives: list[float] | None = None  # bends through it not yet tried, radians
     override: float | None = None  # the bend to take through it on a retry
+    # a trace that dead-ends in a crossing may have cut a tight bend at a slant: once per
+    # crossing it goes back and takes that wide run for a slanted cut (as slant_bends)
+    slant_at = -1  # the crossing (its snapshot's point count) so retried
+    slant_now = False  # this step is that retry
     ax, ay = x, y  # the last traced point on the mask (see _joined)
     for _ in range(max_steps):
         if m.at(x, y):
@@ -440,7 +448,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                     m, ax, ay, qx - sec[0] * ey, qy + sec[0] * ex, edge_slack):
                 found = (qx, qy, ex, ey, sec[0], sec[1], frac)
                 break
-        if opts.slant_bends and found is not None and found[5] > wide_thr \
+        if (opts.slant_bends or slant_now) and found is not None and found[5] > wide_thr \
                 and not in_crossing and override is None and len(turns) >= 2:
             # a wide run in a tight bend may be the cable cut at a slant, not a crossing:
             # where a window turned further the way the trace has been bending reads a
@@ -474,6 +482,23 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                 return points, widths, wide, windows, truncated
             found = None
             # the cable ends before the border: fall through to the tip search below
+        slant_now = False
+        if found is None and in_crossing and snapshot is not None \
+                and snapshot[4] != slant_at and not opts.slant_bends \
+                and len(snapshot[6]) >= 2 \
+                and abs(sum(snapshot[6][-3:])) > 0.25 * max_turn * len(snapshot[6][-3:]):
+            # (only where the trace was bending: elsewhere the retry would repeat it)
+            x, y, dx, dy, n_pts, n_win, turns = snapshot
+            turns = list(turns)
+            if visited is not None:
+                visited.forget(side, n_pts)
+            del points[n_pts:], widths[n_pts:], wide[n_pts:], windows[n_win:]
+            ax, ay = x, y
+            in_crossing = 0
+            retraced = 0
+            alternatives = None
+            slant_at, slant_now = n_pts, True
+            continue
         if found is None:
             backed = not m.at(x, y)
             if backed:  # a window's outer row reached past the end: back off
@@ -600,11 +625,15 @@ def _trace_both(m: _Mask, x0: float, y0: float, dx: float, dy: float, width: flo
     return fwd, bwd
 
 
-def _side_length(points: list[tuple[float, float]], x0: float, y0: float) -> float:
-    """Length of a side's polyline from the start (x0, y0)."""
+def _side_length(m: _Mask, points: list[tuple[float, float]], x0: float,
+                 y0: float) -> float:
+    """Length of a side's polyline from the start (x0, y0) on the mask: steps to a point
+    off it (a trace drifting beside the cable) do not count; the tip's does."""
     total, px, py = 0.0, x0, y0
-    for x, y in points:
-        total += math.hypot(x - px, y - py)
+    last = len(points) - 1
+    for k, (x, y) in enumerate(points):
+        if k == last or m.at(x, y):
+            total += math.hypot(x - px, y - py)
         px, py = x, y
     return total
 
@@ -752,9 +781,11 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
             # not shorter by more than a step (not cut short in a loop)
             again = _trace_both(m, x0, y0, float(d[0]), float(d[1]), width_px, opts,
                                 max_steps, True)
+            # (lengths on the mask: a trace that drifted off the cable is not longer)
             if _off_mask(m, again[0][0]) + _off_mask(m, again[1][0]) < off \
-                    and _side_length(again[0][0], x0, y0) + _side_length(again[1][0], x0, y0) \
-                    >= _side_length(fwd[0], x0, y0) + _side_length(bwd[0], x0, y0) - step:
+                    and _side_length(m, again[0][0], x0, y0) \
+                    + _side_length(m, again[1][0], x0, y0) \
+                    >= _side_length(m, fwd[0], x0, y0) + _side_length(m, bwd[0], x0, y0) - step:
                 fwd, bwd = again
     pts = bwd[0][::-1] + [(x0, y0)] + fwd[0]
     wid = bwd[1][::-1] + [width_px] + fwd[1]
