@@ -26,17 +26,21 @@ def _streak_scene(plug: bool, rng: np.random.Generator) -> np.ndarray:
     return np.clip(image + 0.5, 0, 255).astype(np.uint8)
 
 
+def _look_beyond_streak_scene(with_plug: bool, seed: int):
+    """The plug search beyond the tip of the streak scene's cable (mask ends at u = 99)."""
+    image = _streak_scene(with_plug, np.random.default_rng(seed))
+    mask = np.zeros(image.shape[:2], bool)
+    mask[95:105, :100] = True
+    return _plug_beyond(image, np.array([99.5, 99.5]), np.array([1.0, 0.0]), 9.0,
+                        GraspOptions(), np.array([40.0, 200.0, 230.0]), mask)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_plug_beyond_the_mask_ends_at_its_face_not_where_a_streak_past_it_fades(seed):
     # under strong light the table's texture, a lighter streak along the axis past the
     # plug, stood out from the table's plane as much as the plug's run needs: the run went
     # on to where the streak fades, no far face was seen there, and the plug was lost
-    rng = np.random.default_rng(seed)
-    image = _streak_scene(True, rng)
-    mask = np.zeros(image.shape[:2], bool)
-    mask[95:105, :100] = True
-    plug = _plug_beyond(image, np.array([99.5, 99.5]), np.array([1.0, 0.0]), 9.0,
-                        GraspOptions(), np.array([40.0, 200.0, 230.0]), mask)
+    plug = _look_beyond_streak_scene(True, seed)
     assert plug is not None
     assert abs(plug.end_uv[0] - 115.5) <= 1.5
     assert abs(plug.end_uv[1] - 100.0) <= 1.5
@@ -44,13 +48,7 @@ def test_plug_beyond_the_mask_ends_at_its_face_not_where_a_streak_past_it_fades(
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_no_plug_beyond_a_bare_tip_where_only_a_streak_runs_on(seed):
-    rng = np.random.default_rng(seed)
-    image = _streak_scene(False, rng)
-    mask = np.zeros(image.shape[:2], bool)
-    mask[95:105, :100] = True
-    plug = _plug_beyond(image, np.array([99.5, 99.5]), np.array([1.0, 0.0]), 9.0,
-                        GraspOptions(), np.array([40.0, 200.0, 230.0]), mask)
-    assert plug is None
+    assert _look_beyond_streak_scene(False, seed) is None
 
 
 def _washed_out_plug(plug_colour: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
