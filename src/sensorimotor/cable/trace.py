@@ -392,6 +392,18 @@ def _shorter_in_bend(m: _Mask, x: float, y: float, dx: float, dy: float, found: 
     return found
 
 
+def _back_to(snapshot: tuple, side: int, visited: _Visited | None, points: list,
+             widths: list, wide: list, windows: list
+             ) -> tuple[float, float, float, float, list[float]]:
+    """Go back to where the trace entered its last crossing: drop what was traced since
+    (in place) and return the state then, (x, y, dx, dy, turns)."""
+    x, y, dx, dy, n_pts, n_win, turns = snapshot
+    if visited is not None:
+        visited.forget(side, n_pts)
+    del points[n_pts:], widths[n_pts:], wide[n_pts:], windows[n_win:]
+    return x, y, dx, dy, list(turns)
+
+
 def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
                 opts: TraceOptions, max_steps: int, visited: _Visited | None = None,
                 side: int = 0, halve: bool = False):
@@ -488,16 +500,13 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                 and len(snapshot[6]) >= 2 \
                 and abs(sum(snapshot[6][-3:])) > 0.25 * max_turn * len(snapshot[6][-3:]):
             # (only where the trace was bending: elsewhere the retry would repeat it)
-            x, y, dx, dy, n_pts, n_win, turns = snapshot
-            turns = list(turns)
-            if visited is not None:
-                visited.forget(side, n_pts)
-            del points[n_pts:], widths[n_pts:], wide[n_pts:], windows[n_win:]
+            x, y, dx, dy, turns = _back_to(snapshot, side, visited, points, widths, wide,
+                                           windows)
             ax, ay = x, y
             in_crossing = 0
             retraced = 0
             alternatives = None
-            slant_at, slant_now = n_pts, True
+            slant_at, slant_now = snapshot[4], True
             continue
         if found is None:
             backed = not m.at(x, y)
@@ -586,10 +595,8 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             if retraced >= 4 and snapshot is not None and alternatives:
                 # the crossing sent the trace back along itself: go back there and take
                 # the next way through it
-                x, y, dx, dy, n_pts, n_win, turns = snapshot
-                turns = list(turns)
-                visited.forget(side, n_pts)
-                del points[n_pts:], widths[n_pts:], wide[n_pts:], windows[n_win:]
+                x, y, dx, dy, turns = _back_to(snapshot, side, visited, points, widths,
+                                               wide, windows)
                 override = alternatives.pop(0)
                 in_crossing = 0
                 retraced = 0
