@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 __all__ = [
     "Trace",
@@ -138,7 +139,7 @@ class _Mask:
     and padding a whole 640x480 mask took longer than a trace's reads.)
     """
 
-    __slots__ = ("bytes", "h", "ox", "oy", "pbuf", "ph", "pw", "w")
+    __slots__ = ("bytes", "flat", "h", "ox", "oy", "pbuf", "ph", "pw", "w")
 
     def __init__(self, mask: np.ndarray, pad: int = 0) -> None:
         self.h, self.w = mask.shape
@@ -151,8 +152,10 @@ class _Mask:
             u0, v0, bw, bh = 0, 0, 1, 1
         self.ox, self.oy = pad - u0, pad - v0
         self.pw, self.ph = bw + 2 * pad, bh + 2 * pad
-        self.pbuf = cv2.copyMakeBorder(bytes_[v0:v0 + bh, u0:u0 + bw], pad, pad, pad, pad,
-                                       cv2.BORDER_CONSTANT, value=0).tobytes()
+        padded = cv2.copyMakeBorder(bytes_[v0:v0 + bh, u0:u0 + bw], pad, pad, pad, pad,
+                                    cv2.BORDER_CONSTANT, value=0)
+        self.pbuf = padded.tobytes()  # (indexing bytes from Python beats a NumPy array)
+        self.flat = padded.ravel()  # the same bytes for the compiled kernels
 
     def at(self, x: float, y: float) -> bool:
         u = math.floor(x + 0.5)
@@ -166,51 +169,69 @@ class _Mask:
 
 
 class _Visited:
-    """The points traced so far on a grid of cells one cable width wide: whether a new
-    point lies on cable already traced, running the same way (or back)."""
+    """The points traced so far: whether a new point lies on cable already traced,
+    running the same way (or back).
 
-    __slots__ = ("cell", "cells", "radius2")
+    Rows of ``points`` are (x, y, dx, dy, side, index); a trace has a few hundred, so
+    the compiled query scans them all (:func:`_retraces`).
+    """
+
+    __slots__ = ("n", "points", "radius2")
 
     def __init__(self, width: float) -> None:
-        self.cell = max(1.0, width)
         self.radius2 = (0.75 * width) ** 2
-        self.cells: dict[tuple[int, int], list[tuple[float, float, float, float, int, int]]] = {}
+        self.points = np.empty((256, 6))
+        self.n = 0
 
     def add(self, x: float, y: float, dx: float, dy: float, side: int, index: int) -> None:
-        key = (math.floor(x / self.cell), math.floor(y / self.cell))
-        self.cells.setdefault(key, []).append((x, y, dx, dy, side, index))
+        if self.n == len(self.points):
+            self.points = np.concatenate([self.points, np.empty_like(self.points)])
+        self.points[self.n] = (x, y, dx, dy, side, index)
+        self.n += 1
 
     def forget(self, side: int, index: int) -> None:
         """Drop this side's points from ``index`` on."""
-        for key, items in self.cells.items():
-            self.cells[key] = [p for p in items if p[4] != side or p[5] < index]
+        p = self.points[:self.n]
+        keep = p[(p[:, 4] != side) | (p[:, 5] < index)]
+        self.points[:len(keep)] = keep
+        self.n = len(keep)
 
     def retraces(self, x: float, y: float, dx: float, dy: float, side: int,
                  recent: int, cos_min: float) -> bool:
         """A traced point within 0.75 widths whose direction is within ``acos(cos_min)``
         of (dx, dy) or of its reverse, not one of this side's last ``recent`` points."""
-        i, j = math.floor(x / self.cell), math.floor(y / self.cell)
-        for a in (i - 1, i, i + 1):
-            for b in (j - 1, j, j + 1):
-                for px, py, pdx, pdy, ps, pk in self.cells.get((a, b), ()):
-                    if pk >= recent if ps == side else pk < 2:
-                        continue  # this side's last points, the other's first
-                    if (px - x) ** 2 + (py - y) ** 2 <= self.radius2 \
-                            and abs(pdx * dx + pdy * dy) >= cos_min:
-                        return True
-        return False
+        return _retraces(self.points, self.n, x, y, dx, dy, side, recent, cos_min,
+                         self.radius2)
 
 
-def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
-             r: int) -> tuple[float, int] | None:
-    """The cable run nearest ``(x, y)`` along the normal: (centre offset, width) or None."""
-    buf, pw = m.pbuf, m.pw
-    # int() truncates like floor() on the padded, positive coordinates; the reads are
-    # written out (no helper function): this is the trace's innermost loop
-    bx, by = x + m.ox + 0.5, y + m.oy + 0.5
+@njit(cache=True, nogil=True)
+def _retraces(points: np.ndarray, n: int, x: float, y: float, dx: float, dy: float,
+              side: int, recent: int, cos_min: float, radius2: float) -> bool:
+    """:meth:`_Visited.retraces` over the first ``n`` rows (compiled: it runs once a
+    step, and a grid of Python lists took 0.15 ms an image)."""
+    for i in range(n):
+        ps, pk = points[i, 4], points[i, 5]
+        if (pk >= recent) if ps == side else (pk < 2):
+            continue  # this side's last points, the other's first
+        if (points[i, 0] - x) ** 2 + (points[i, 1] - y) ** 2 <= radius2 \
+                and abs(points[i, 2] * dx + points[i, 3] * dy) >= cos_min:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _section(buf: np.ndarray, pw: int, bx: float, by: float, nx: float, ny: float,
+             r: int) -> tuple[float, int]:
+    """The cable run nearest buffer point ``(bx, by)`` along the normal: (centre offset,
+    width), width 0 where there is none within ``r`` px.
+
+    ``(bx, by)`` is in padded-buffer coordinates plus 0.5, so that ``int()`` truncates
+    like ``floor()`` would round (the coordinates are positive in the padding).
+    """
     if buf[int(by) * pw + int(bx)]:
         t0 = 0
     else:
+        t0 = r + 1
         for k in range(1, r + 1):
             if buf[int(by + k * ny) * pw + int(bx + k * nx)]:
                 t0 = k
@@ -218,8 +239,8 @@ def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
             if buf[int(by - k * ny) * pw + int(bx - k * nx)]:
                 t0 = -k
                 break
-        else:
-            return None
+        if t0 == r + 1:
+            return 0.0, 0
     lo = t0
     while lo > -r and buf[int(by + (lo - 1) * ny) * pw + int(bx + (lo - 1) * nx)]:
         lo -= 1
@@ -229,22 +250,74 @@ def _section(m: _Mask, x: float, y: float, nx: float, ny: float,
     return 0.5 * (lo + hi), hi - lo + 1
 
 
-def _window(m: _Mask, x: float, y: float, dx: float, dy: float, step: float, r: int,
-            rows: int) -> tuple[float, float] | None:
-    """Read one window centred at (x, y) along (dx, dy): (lateral offset, width) or None."""
+@njit(cache=True, nogil=True)
+def _window_kernel(buf: np.ndarray, pw: int, ox: int, oy: int, x: float, y: float,
+                   dx: float, dy: float, step: float, r: int,
+                   rows: int) -> tuple[float, float]:
+    """:func:`_window` on the padded buffer: (lateral offset, width), width 0 for none.
+
+    Compiled: the trace's innermost loop, a few dozen byte reads per row and some 130
+    windows an image, took 2 ms an image as Python (0.1 ms compiled).
+    """
     nx, ny = -dy, dx
-    offsets = []
-    widths = []
+    total = 0.0
+    count = 0
+    widths = np.empty(rows, np.int64)
     for i in range(rows):
         a = 0.0 if rows == 1 else step * (i / (rows - 1) - 0.5) * 0.66
-        sec = _section(m, x + a * dx, y + a * dy, nx, ny, r)
-        if sec is not None:
-            offsets.append(sec[0])
-            widths.append(sec[1])
-    if not offsets:
-        return None
-    widths.sort()
-    return sum(offsets) / len(offsets), float(widths[len(widths) // 2])
+        off, wid = _section(buf, pw, x + a * dx + ox + 0.5, y + a * dy + oy + 0.5, nx, ny, r)
+        if wid > 0:
+            total += off  # (in row order, as a Python sum of the offsets would)
+            widths[count] = wid
+            count += 1
+    if count == 0:
+        return 0.0, 0.0
+    got = np.sort(widths[:count])
+    return total / count, float(got[count // 2])
+
+
+def _window(m: _Mask, x: float, y: float, dx: float, dy: float, step: float, r: int,
+            rows: int) -> tuple[float, float] | None:
+    """Read one window centred at (x, y) along (dx, dy): (lateral offset, width) or None.
+
+    The window is ``rows`` cross-sections normal to (dx, dy), spread over two thirds of
+    ``step``; each gives the centre and width of the cable run nearest its point, the
+    window their mean offset and median width.
+    """
+    off, wid = _window_kernel(m.flat, m.pw, m.ox, m.oy, x, y, dx, dy, step, r, rows)
+    return (off, wid) if wid > 0.0 else None
+
+
+@njit(cache=True, nogil=True)
+def _path_on_mask(buf: np.ndarray, pw: int, ph: int, ox: int, oy: int, w: int, h: int,
+                  x0: float, y0: float, x1: float, y1: float) -> bool:
+    """Whether the straight path from (x0, y0) to (x1, y1), read every pixel, is off
+    the mask for no two pixels running (compiled: :func:`_joined` reads it for every
+    window the trace takes, 0.3 ms an image as Python)."""
+    n = math.ceil(math.hypot(x1 - x0, y1 - y0))
+    ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
+    bx, by = x0 + ox + 0.5, y0 + oy + 0.5
+    # on the picture and in the buffer (beyond it the mask is off)
+    lo_u, hi_u = max(0, ox), min(pw, w + ox)
+    lo_v, hi_v = max(0, oy), min(ph, h + oy)
+    # every second pixel first (a gap of two pixels or more holds one of them): the
+    # common case, cable all along, costs half the reads
+    for k in range(2, n + 1, 2):
+        u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor (padding)
+        if not (lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]):
+            break
+    else:
+        return True
+    off = 0
+    for k in range(1, n + 1):
+        u, v = int(bx + k * ddx), int(by + k * ddy)
+        if lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]:
+            off = 0
+        else:
+            off += 1
+            if off == 2:
+                return False
+    return True
 
 
 def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
@@ -256,40 +329,8 @@ def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float)
     is read every pixel; where it is off the mask for two pixels or more, the two
     points must be connected in the mask near them (:func:`_near_connected`).
     """
-    n = math.ceil(math.hypot(x1 - x0, y1 - y0))
-    ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
-    buf, pw, ox, oy = m.pbuf, m.pw, m.ox, m.oy
-    bx, by = x0 + ox + 0.5, y0 + oy + 0.5
-    # on the picture and in the buffer (beyond it the mask is off)
-    lo_u, hi_u = max(0, ox), min(pw, m.w + ox)
-    lo_v, hi_v = max(0, oy), min(m.ph, m.h + oy)
-    # every second pixel first (a gap of two pixels or more holds one of them): the
-    # common case, cable all along, costs half the reads; where both ends lie in the
-    # buffer, so does the path, and off the picture the buffer is off
-    if 0.0 <= bx < pw and 0.0 <= by < m.ph and 0.0 <= bx + n * ddx < pw \
-            and 0.0 <= by + n * ddy < m.ph:
-        for k in range(2, n + 1, 2):
-            if not buf[int(by + k * ddy) * pw + int(bx + k * ddx)]:
-                break
-        else:
-            return True
-    else:
-        for k in range(2, n + 1, 2):
-            u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor (padding)
-            if not (lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]):
-                break
-        else:
-            return True
-    off = 0
-    for k in range(1, n + 1):
-        u, v = int(bx + k * ddx), int(by + k * ddy)  # truncation: floor on the padding
-        if lo_u <= u < hi_u and lo_v <= v < hi_v and buf[v * pw + u]:
-            off = 0
-        else:
-            off += 1
-            if off == 2:
-                return _near_connected(m, x0, y0, x1, y1, margin)
-    return True
+    return _path_on_mask(m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, x0, y0, x1, y1) \
+        or _near_connected(m, x0, y0, x1, y1, margin)
 
 
 def _near_connected(m: _Mask, x0: float, y0: float, x1: float, y1: float,

@@ -1,0 +1,135 @@
+"""The trace's compiled kernels against the plain Python they replaced, read pixel by
+pixel with NumPy indexing on random masks (any difference moves a traced point)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sensorimotor.cable.trace import _joined, _Mask, _path_on_mask, _Visited, _window
+
+
+def _blobs(rng: np.random.Generator) -> np.ndarray:
+    """A 60x80 mask of random discs and bars touching the border now and then."""
+    yy, xx = np.mgrid[:60, :80]
+    mask = np.zeros((60, 80), bool)
+    for _ in range(rng.integers(1, 6)):
+        cx, cy, rad = rng.uniform(-5, 85), rng.uniform(-5, 65), rng.uniform(2, 12)
+        mask |= (xx - cx) ** 2 + (yy - cy) ** 2 <= rad ** 2
+    for _ in range(rng.integers(0, 3)):
+        a, d = rng.uniform(0, math.pi), rng.uniform(-40, 40)
+        mask |= np.abs(np.cos(a) * (xx - 40) + np.sin(a) * (yy - 30) - d) <= rng.uniform(1, 4)
+    return mask
+
+
+def _on(mask: np.ndarray, x: float, y: float) -> bool:
+    u, v = math.floor(x + 0.5), math.floor(y + 0.5)
+    return 0 <= u < mask.shape[1] and 0 <= v < mask.shape[0] and bool(mask[v, u])
+
+
+def _window_reference(mask, x, y, dx, dy, step, r, rows):
+    nx, ny = -dy, dx
+    offsets, widths = [], []
+    for i in range(rows):
+        a = 0.0 if rows == 1 else step * (i / (rows - 1) - 0.5) * 0.66
+        px, py = x + a * dx, y + a * dy
+        hits = [k for k in range(-r, r + 1) if _on(mask, px + k * nx, py + k * ny)]
+        if not hits:
+            continue
+        t0 = min(hits, key=lambda k: (abs(k), -k))  # nearest; at a tie the + side first
+        lo = hi = t0
+        while lo > -r and _on(mask, px + (lo - 1) * nx, py + (lo - 1) * ny):
+            lo -= 1
+        while hi < r and _on(mask, px + (hi + 1) * nx, py + (hi + 1) * ny):
+            hi += 1
+        offsets.append(0.5 * (lo + hi))
+        widths.append(hi - lo + 1)
+    if not offsets:
+        return None
+    return sum(offsets) / len(offsets), float(sorted(widths)[len(widths) // 2])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_window_kernel_reads_what_pixel_indexing_reads(seed):
+    rng = np.random.default_rng(seed)
+    mask = _blobs(rng)
+    r = 9
+    m = _Mask(mask, r + 12)
+    same = found = 0
+    for _ in range(400):
+        x, y = rng.uniform(-0.5, 79.5), rng.uniform(-0.5, 59.5)
+        a = rng.uniform(0, 2 * math.pi)
+        dx, dy = math.cos(a), math.sin(a)
+        rows = int(rng.integers(1, 5))
+        got = _window(m, x, y, dx, dy, 6.0, r, rows)
+        want = _window_reference(mask, x, y, dx, dy, 6.0, r, rows)
+        found += want is not None
+        same += got == want
+    assert found > 100  # the draws do hit cable
+    assert same == 400
+
+
+def _path_reference(mask, x0, y0, x1, y1):
+    n = math.ceil(math.hypot(x1 - x0, y1 - y0))
+    ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
+    off = 0
+    for k in range(1, n + 1):
+        # (floor of the buffer coordinate + 0.5, as the kernel truncates it)
+        if _on(mask, x0 + k * ddx, y0 + k * ddy):
+            off = 0
+        else:
+            off += 1
+            if off == 2:
+                return False
+    return True
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_path_kernel_finds_the_gaps_pixel_indexing_finds(seed):
+    rng = np.random.default_rng(100 + seed)
+    mask = _blobs(rng)
+    m = _Mask(mask, 12)
+    verdicts = []
+    for _ in range(400):
+        x0, y0, x1, y1 = rng.uniform(-0.5, 79.5), rng.uniform(-0.5, 59.5), \
+            rng.uniform(-0.5, 79.5), rng.uniform(-0.5, 59.5)
+        got = _path_on_mask(m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, x0, y0, x1, y1)
+        assert got == _path_reference(mask, x0, y0, x1, y1), (x0, y0, x1, y1)
+        verdicts.append(got)
+    assert 0 < sum(verdicts) < len(verdicts)  # both answers were asked for
+
+
+def test_joined_asks_the_mask_connectivity_only_across_a_gap():
+    mask = np.zeros((20, 40), bool)
+    mask[8:12, 2:38] = True  # one bar, then a second bar across a gap of table
+    mask[8:12, 18:21] = False
+    m = _Mask(mask, 8)
+    assert _joined(m, 3.0, 10.0, 16.0, 10.0, 2.0)
+    assert not _joined(m, 3.0, 10.0, 30.0, 10.0, 2.0)
+    mask[12:16, 10:30] = True  # joined below the gap: connected near the two points
+    mask[8:12, 18:21] = False
+    assert _joined(_Mask(mask, 8), 12.0, 10.0, 26.0, 10.0, 3.0)
+
+
+def test_visited_scan_answers_as_a_search_of_every_point():
+    rng = np.random.default_rng(7)
+    vis = _Visited(6.0)
+    pts = []
+    for k in range(300):
+        p = (rng.uniform(0, 100), rng.uniform(0, 100), *(lambda a: (math.cos(a), math.sin(a)))(
+            rng.uniform(0, 2 * math.pi)), int(rng.integers(0, 2)), k)
+        vis.add(*p)
+        pts.append(p)
+    vis.forget(1, 150)
+    pts = [p for p in pts if p[4] != 1 or p[5] < 150]
+    hits = 0
+    for _ in range(500):
+        x, y, a = rng.uniform(0, 100), rng.uniform(0, 100), rng.uniform(0, 2 * math.pi)
+        dx, dy, side, recent = math.cos(a), math.sin(a), int(rng.integers(0, 2)), 200
+        want = any((px - x) ** 2 + (py - y) ** 2 <= (0.75 * 6.0) ** 2
+                   and abs(pdx * dx + pdy * dy) >= 0.9
+                   and not (pk >= recent if ps == side else pk < 2)
+                   for px, py, pdx, pdy, ps, pk in pts)
+        assert vis.retraces(x, y, dx, dy, side, recent, 0.9) == want
+        hits += want
+    assert 20 < hits < 480
