@@ -133,3 +133,38 @@ def test_visited_scan_answers_as_a_search_of_every_point():
         assert vis.retraces(x, y, dx, dy, side, recent, 0.9) == want
         hits += want
     assert 20 < hits < 480
+
+
+def test_next_window_takes_the_first_try_a_python_loop_takes():
+    from sensorimotor.cable.trace import _ACROSS_TABLE, _FOUND, _LEAVES, _NONE, _next_window
+    rng = np.random.default_rng(11)
+    angles = [0.0, 0.0, 0.3, -0.3, 0.3, -0.3, 0.6, -0.6]
+    fracs = [1.0, 0.5, 1.0, 1.0, 0.5, 0.5, 1.0, 1.0]
+    cos_, sin_ = np.cos(angles), np.sin(angles)
+    kinds = set()
+    for _ in range(8):
+        mask = _blobs(rng)
+        m = _Mask(mask, 30)
+        for _ in range(100):
+            x, y, a = rng.uniform(0, 79), rng.uniform(0, 59), rng.uniform(0, 2 * math.pi)
+            dx, dy = math.cos(a), math.sin(a)
+            want = None
+            for k, frac in enumerate(fracs):
+                ex, ey = cos_[k] * dx - sin_[k] * dy, sin_[k] * dx + cos_[k] * dy
+                qx, qy = x + 8.0 * frac * ex, y + 8.0 * frac * ey
+                if not (-0.5 <= qx <= 79.5 and -0.5 <= qy <= 59.5):
+                    if k == 0:
+                        want = (k, _LEAVES)
+                        break
+                    continue
+                sec = _window_reference(mask, qx, qy, ex, ey, 8.0 * frac, 6, 2)
+                if sec is not None and sec[1] >= 3.0:  # across table: the caller's to judge
+                    joined = _path_reference(mask, x, y, qx - sec[0] * ey, qy + sec[0] * ex)
+                    want = (k, _FOUND if joined else _ACROSS_TABLE)
+                    break
+            k, got, *_ = _next_window(m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, x, y, dx, dy,
+                                      8.0, 6, 2, 3.0, x, y, cos_, sin_, np.array(fracs), 0,
+                                      len(fracs))
+            assert (k, got) == (want or (len(fracs), _NONE))
+            kinds.add(got)
+    assert kinds == {_NONE, _FOUND, _ACROSS_TABLE, _LEAVES}

@@ -333,6 +333,42 @@ def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float)
         or _near_connected(m, x0, y0, x1, y1, margin)
 
 
+_NONE, _FOUND, _ACROSS_TABLE, _LEAVES = 0, 1, 2, 3  # what _next_window found
+
+
+@njit(cache=True, nogil=True)
+def _next_window(buf: np.ndarray, pw: int, ph: int, ox: int, oy: int, w: int, h: int,
+                 x: float, y: float, dx: float, dy: float, step: float, r: int, rows: int,
+                 min_width: float, ax: float, ay: float, turn_cos: np.ndarray,
+                 turn_sin: np.ndarray, fracs: np.ndarray, k0: int, n: int) -> tuple:
+    """The trace's search for its next window: from try ``k0`` on, the first window a
+    step ``fracs[k]`` ahead, turned by the angle of ``turn_cos[k]``, ``turn_sin[k]``,
+    that reads a run at least ``min_width`` wide joined to (ax, ay) along the mask.
+
+    Returns ``(k, what, qx, qy, ex, ey, offset, width)``: ``what`` is ``_FOUND``;
+    ``_ACROSS_TABLE`` where the path to the run leaves the mask (the caller asks the
+    mask's connectivity, :func:`_near_connected`, and goes on from ``k + 1`` if not);
+    ``_LEAVES`` where the straight step (try 0) leaves the picture; ``_NONE``.
+    (Compiled: a dozen windows a step were 0.4 ms an image of Python calls.)
+    """
+    for k in range(k0, n):
+        c, s = turn_cos[k], turn_sin[k]
+        ex, ey = c * dx - s * dy, s * dx + c * dy
+        qx, qy = x + step * fracs[k] * ex, y + step * fracs[k] * ey
+        if not (-0.5 <= qx <= w - 0.5 and -0.5 <= qy <= h - 0.5):
+            if k == 0:  # straight on, a full step
+                return k, _LEAVES, qx, qy, ex, ey, 0.0, 0.0
+            continue
+        off, wid = _window_kernel(buf, pw, ox, oy, qx, qy, ex, ey, step * fracs[k], r, rows)
+        # a sliver (the corner of the end face) is no continuation, nor is cable across
+        # a strip of table
+        if wid > 0.0 and wid >= min_width:
+            if _path_on_mask(buf, pw, ph, ox, oy, w, h, ax, ay, qx - off * ey, qy + off * ex):
+                return k, _FOUND, qx, qy, ex, ey, off, wid
+            return k, _ACROSS_TABLE, qx, qy, ex, ey, off, wid
+    return n, _NONE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
 def _near_connected(m: _Mask, x0: float, y0: float, x1: float, y1: float,
                     margin: float) -> bool:
     """Whether two points lie on mask connected within their bounding box grown by
@@ -463,6 +499,11 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     # after a crossing, look further ahead before calling it an end
     far = [(0.0, 1.5), (0.0, 2.0), (0.25 * max_turn, 1.5), (-0.25 * max_turn, 1.5),
            (0.5 * max_turn, 2.0), (-0.5 * max_turn, 2.0)]
+    # (as arrays for the compiled search: the cosines and sines once, not every step)
+    turn_cos = np.array([math.cos(a) for a, _ in tries + far])
+    turn_sin = np.array([math.sin(a) for a, _ in tries + far])
+    frac_list = [f for _, f in tries + far]
+    fracs = np.array(frac_list)
     points, widths, wide, windows = [], [], [], []
     turns: list[float] = []  # signed turn of the last plain steps, radians
     in_crossing = 0
@@ -485,22 +526,20 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             ax, ay = x, y
         found = None
         leaves = False
-        for ang, frac in tries + (far if in_crossing else []):
-            c, s = math.cos(ang), math.sin(ang)
-            ex, ey = c * dx - s * dy, s * dx + c * dy
-            qx, qy = x + step * frac * ex, y + step * frac * ey
-            if not m.inside(qx, qy):
-                if ang == 0.0 and frac == 1.0:
-                    leaves = True
-                    break
+        k, n_tries = 0, len(tries) + (len(far) if in_crossing else 0)
+        while k < n_tries:  # the first of the tries whose window finds the cable
+            k, got, qx, qy, ex, ey, off, wid = _next_window(
+                m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, x, y, dx, dy, step, r, opts.rows,
+                0.6 * width, ax, ay, turn_cos, turn_sin, fracs, k, n_tries)
+            if got == _LEAVES:
+                leaves = True
+            elif got == _FOUND or (got == _ACROSS_TABLE and _near_connected(
+                    m, ax, ay, qx - off * ey, qy + off * ex, edge_slack)):
+                found = (qx, qy, ex, ey, off, wid, frac_list[k])
+            elif got == _ACROSS_TABLE:
+                k += 1
                 continue
-            sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
-            # a sliver (the corner of the end face) is no continuation, nor is cable
-            # across a strip of table
-            if sec is not None and sec[1] >= 0.6 * width and _joined(
-                    m, ax, ay, qx - sec[0] * ey, qy + sec[0] * ex, edge_slack):
-                found = (qx, qy, ex, ey, sec[0], sec[1], frac)
-                break
+            break
         if (opts.slant_bends or slant_now) and found is not None and found[5] > wide_thr \
                 and not in_crossing and override is None and len(turns) >= 2:
             # a wide run in a tight bend may be the cable cut at a slant, not a crossing:
