@@ -168,3 +168,20 @@ def test_next_window_takes_the_first_try_a_python_loop_takes():
             assert (k, got) == (want or (len(fracs), _NONE))
             kinds.add(got)
     assert kinds == {_NONE, _FOUND, _ACROSS_TABLE, _LEAVES}
+
+
+def test_projection_onto_a_polyline_is_the_nearest_of_dense_samples():
+    from sensorimotor.cable.trace import arc_length, point_at_arc_length, project_to_polyline
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        line = np.cumsum(rng.normal(0, 5, (12, 2)), axis=0)
+        line[4] = line[3]  # a repeated vertex (a zero-length segment)
+        q = rng.normal(line.mean(axis=0), 10)
+        s, d = project_to_polyline(line, q)
+        dense = np.linspace(0, arc_length(line)[-1], 20001)
+        dist = np.hypot(*(point_at_arc_length(line, dense) - q).T)
+        k = int(np.argmin(dist))
+        assert d == pytest.approx(dist[k], abs=1e-2)
+        assert np.hypot(*(point_at_arc_length(line, s) - q)) == pytest.approx(d, abs=1e-9)
+    with pytest.raises(ValueError, match="points"):
+        project_to_polyline(np.zeros((1, 2)), np.zeros(2))

@@ -333,12 +333,12 @@ def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
     cum = arc_length(line)
     head = line[:min(len(line), int(np.searchsorted(cum, 2.0 * reach)) + 2)]
     s_tip, _ = project_to_polyline(head, tip)
-    keep = cum > s_tip + 0.5
-    if keep.sum() < 1:
+    first = int(np.searchsorted(cum, s_tip + 0.5, side="right"))  # the first beyond it
+    if first == len(line):
         return line, widths, wide
-    first = int(np.argmax(keep))
-    return (np.vstack([tip, line[keep]]), np.concatenate([[widths[first]], widths[keep]]),
-            np.concatenate([[False], wide[keep]]))
+    return (np.vstack([tip, line[first:]]), np.concatenate([widths[first:first + 1],
+                                                            widths[first:]]),
+            np.concatenate([[False], wide[first:]]))
 
 
 def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,

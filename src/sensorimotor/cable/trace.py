@@ -976,17 +976,30 @@ def project_to_polyline(points: np.ndarray, query: np.ndarray) -> tuple[float, f
     s : float
     distance : float
     """
-    a, b = points[:-1], points[1:]
-    ab = b - a
-    len2 = np.einsum("ij,ij->i", ab, ab)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        f = np.clip(np.einsum("ij,ij->i", query - a, ab) / len2, 0.0, 1.0)
-    f = np.where(len2 > 0, f, 0.0)
-    foot = a + f[:, None] * ab
-    d = np.hypot(*(foot - query).T)
-    i = int(np.argmin(d))
-    cum = arc_length(points)
-    return float(cum[i] + f[i] * np.sqrt(len2[i])), float(d[i])
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
+        raise ValueError(f"points: must have shape (N >= 2, 2), got {points.shape}")
+    return _project(points, float(query[0]), float(query[1]))
+
+
+@njit(cache=True, nogil=True)
+def _project(points: np.ndarray, qx: float, qy: float) -> tuple[float, float]:
+    """:func:`project_to_polyline` (compiled: a dozen NumPy calls on a short polyline
+    took 60 us, twice an image)."""
+    s = 0.0
+    best_s, best_d = 0.0, np.inf
+    for i in range(len(points) - 1):
+        ax, ay = points[i, 0], points[i, 1]
+        abx, aby = points[i + 1, 0] - ax, points[i + 1, 1] - ay
+        len2 = abx * abx + aby * aby
+        f = 0.0
+        if len2 > 0.0:
+            f = min(max(((qx - ax) * abx + (qy - ay) * aby) / len2, 0.0), 1.0)
+        d = math.hypot(ax + f * abx - qx, ay + f * aby - qy)
+        if d < best_d:  # (the first of equal distances, as argmin takes)
+            best_s, best_d = s + f * math.sqrt(len2), d
+        s += math.hypot(abx, aby)
+    return best_s, best_d
 
 
 def resample_polyline(points: np.ndarray, spacing: float,
