@@ -341,6 +341,35 @@ def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
             np.concatenate([[False], wide[first:]]))
 
 
+STRAND_WIDTHS = 7.0  # a strand left out this long (cable widths) asks for another trace
+
+
+def _untraced_strand(mask: np.ndarray, centerline: np.ndarray, width: float,
+                     bbox: tuple[int, int, int, int]) -> float:
+    """The length, in cable widths, of the longest strand of the mask the trace left
+    out: mask more than a width from the centerline, in a piece at most 1.6 widths
+    thick (a plug's uncovered corners are short, a strand the trace missed at a
+    crossing is long); 0 where there is none."""
+    u, v, bw, bh = bbox  # (the blob's box: the rest of the mask is off)
+    u0, v0 = max(0, u), max(0, v)
+    u1, v1 = min(mask.shape[1], u + bw), min(mask.shape[0], v + bh)
+    left = mask[v0:v1, u0:u1].astype(np.uint8)  # (a copy: drawn on)
+    cv2.polylines(left, [np.rint(centerline - (u0, v0)).astype(np.int32)], False, 0,
+                  thickness=max(1, round(2.0 * width) | 1))
+    if cv2.countNonZero(left) < 3.0 * width * width:
+        return 0.0
+    contours, _ = cv2.findContours(left, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    longest = 0.0
+    for c in contours:
+        area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # ~ its pixels
+        if area < 3.0 * width * width:
+            continue
+        _, (a, b), _ = cv2.minAreaRect(c)
+        if area / max(a, b, 1.0) <= 1.6 * width:
+            longest = max(longest, max(a, b) / width)
+    return longest
+
+
 def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
                     camera: Any = None, table_z: float | None = None,
                     cam2world: np.ndarray | None = None) -> CableGrasps | NoCable:
@@ -399,25 +428,42 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     trace = trace_cable(seg.mask, start[0], start[1], seg.width_px, opts.trace,
                         seg.length_px)
     # a trace much shorter than the blob got stuck (a start next to a tight loop): try
-    # again from starts away from the traces so far and keep the longest
-    tried = [trace.centerline]
-    longest = float(arc_length(trace.centerline)[-1])
-    while longest < 0.7 * seg.length_px and len(tried) < 3:
-        again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace, tried)
+    # again from starts away from the traces so far
+    starts = [trace]
+    traces = [trace]
+    lengths = [float(arc_length(trace.centerline)[-1])]
+    while max(lengths) < 0.7 * seg.length_px and len(starts) < 3:
+        again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
+                           [t.centerline for t in starts])
         if again is None:
             break
-        other = trace_cable(seg.mask, again[0], again[1], seg.width_px, opts.trace,
-                            seg.length_px)
-        tried.append(other.centerline)
-        if float(arc_length(other.centerline)[-1]) > longest:
-            trace, longest = other, float(arc_length(other.centerline)[-1])
-    if longest < 0.7 * seg.length_px and not opts.trace.slant_bends:
+        starts.append(trace_cable(seg.mask, again[0], again[1], seg.width_px, opts.trace,
+                                  seg.length_px))
+        traces.append(starts[-1])
+        lengths.append(float(arc_length(starts[-1].centerline)[-1]))
+    if max(lengths) < 0.7 * seg.length_px and not opts.trace.slant_bends:
         # still short: a bend tighter than the windows follow, read as a crossing; once
         # more from the first start, taking hard-bent wide runs for slanted cuts
-        other = trace_cable(seg.mask, start[0], start[1], seg.width_px,
-                            replace(opts.trace, slant_bends=True), seg.length_px)
-        if float(arc_length(other.centerline)[-1]) > longest:
-            trace, longest = other, float(arc_length(other.centerline)[-1])
+        traces.append(trace_cable(seg.mask, start[0], start[1], seg.width_px,
+                                  replace(opts.trace, slant_bends=True), seg.length_px))
+        lengths.append(float(arc_length(traces[-1].centerline)[-1]))
+    # the longest trace wins, unless it leaves a long thin strand of the mask out (it
+    # ended in a crossing it did not get through) and another does not; where the one
+    # kept leaves such a strand, one more start away from the traces so far may meet
+    # that crossing the other way
+    left = [_untraced_strand(seg.mask, t.centerline, seg.width_px, seg.bbox) for t in traces]
+    if left[int(np.argmax(lengths))] >= STRAND_WIDTHS and len(starts) < 3 \
+            and min(left) >= STRAND_WIDTHS:
+        again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
+                           [t.centerline for t in starts])
+        if again is not None:
+            traces.append(trace_cable(seg.mask, again[0], again[1], seg.width_px,
+                                      opts.trace, seg.length_px))
+            lengths.append(float(arc_length(traces[-1].centerline)[-1]))
+            left.append(_untraced_strand(seg.mask, traces[-1].centerline, seg.width_px,
+                                         seg.bbox))
+    best = min(range(len(traces)), key=lambda k: (left[k] >= STRAND_WIDTHS, -lengths[k]))
+    trace = traces[best]
     t2 = time.perf_counter()
     timings["trace"] = t2 - t1
     length = float(arc_length(trace.centerline)[-1])
