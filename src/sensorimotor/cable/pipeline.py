@@ -421,12 +421,12 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     timings["segment"] = t1 - t0
     if not seg:
         return NoCable(seg.reason, "segment", timings)
-    start = find_start(seg.mask, seg.contour, seg.width_px, opts.trace)
+    start = find_start(seg.mask, seg.contour, seg.width_px, opts.trace, box=seg.bbox)
     if start is None:
         timings["trace"] = time.perf_counter() - t1
         return NoCable("no plain stretch of cable to start the trace from", "start", timings)
     trace = trace_cable(seg.mask, start[0], start[1], seg.width_px, opts.trace,
-                        seg.length_px)
+                        seg.length_px, box=seg.bbox)
     # a trace much shorter than the blob got stuck (a start next to a tight loop): try
     # again from starts away from the traces so far
     starts = [trace]
@@ -434,18 +434,19 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     lengths = [float(arc_length(trace.centerline)[-1])]
     while max(lengths) < 0.7 * seg.length_px and len(starts) < 3:
         again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
-                           [t.centerline for t in starts])
+                           [t.centerline for t in starts], box=seg.bbox)
         if again is None:
             break
         starts.append(trace_cable(seg.mask, again[0], again[1], seg.width_px, opts.trace,
-                                  seg.length_px))
+                                  seg.length_px, box=seg.bbox))
         traces.append(starts[-1])
         lengths.append(float(arc_length(starts[-1].centerline)[-1]))
     if max(lengths) < 0.7 * seg.length_px and not opts.trace.slant_bends:
         # still short: a bend tighter than the windows follow, read as a crossing; once
         # more from the first start, taking hard-bent wide runs for slanted cuts
         traces.append(trace_cable(seg.mask, start[0], start[1], seg.width_px,
-                                  replace(opts.trace, slant_bends=True), seg.length_px))
+                                  replace(opts.trace, slant_bends=True), seg.length_px,
+                                  box=seg.bbox))
         lengths.append(float(arc_length(traces[-1].centerline)[-1]))
     # the longest trace wins, unless it leaves a long thin strand of the mask out (it
     # ended in a crossing it did not get through) and another does not; where the one
@@ -455,10 +456,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     if left[int(np.argmax(lengths))] >= STRAND_WIDTHS and len(starts) < 3 \
             and min(left) >= STRAND_WIDTHS:
         again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
-                           [t.centerline for t in starts])
+                           [t.centerline for t in starts], box=seg.bbox)
         if again is not None:
             traces.append(trace_cable(seg.mask, again[0], again[1], seg.width_px,
-                                      opts.trace, seg.length_px))
+                                      opts.trace, seg.length_px, box=seg.bbox))
             lengths.append(float(arc_length(traces[-1].centerline)[-1]))
             left.append(_untraced_strand(seg.mask, traces[-1].centerline, seg.width_px,
                                          seg.bbox))

@@ -141,13 +141,15 @@ class _Mask:
 
     __slots__ = ("bytes", "flat", "h", "ox", "oy", "pbuf", "ph", "pw", "w")
 
-    def __init__(self, mask: np.ndarray, pad: int = 0) -> None:
+    def __init__(self, mask: np.ndarray, pad: int = 0,
+                 box: tuple[int, int, int, int] | None = None) -> None:
         self.h, self.w = mask.shape
         pad = int(pad)
         bytes_ = np.ascontiguousarray(mask).view(np.uint8) if mask.dtype == bool else \
             (mask != 0).view(np.uint8)
         self.bytes = bytes_  # the mask as 0/1 bytes, (H, W)
-        u0, v0, bw, bh = cv2.boundingRect(bytes_)
+        # (the caller's box of the on-pixels spares a scan of the whole mask, 50 us)
+        u0, v0, bw, bh = cv2.boundingRect(bytes_) if box is None else _clipped(box, mask.shape)
         if bw == 0 or bh == 0:
             u0, v0, bw, bh = 0, 0, 1, 1
         self.ox, self.oy = pad - u0, pad - v0
@@ -166,6 +168,15 @@ class _Mask:
 
     def inside(self, x: float, y: float) -> bool:
         return -0.5 <= x <= self.w - 0.5 and -0.5 <= y <= self.h - 0.5
+
+
+def _clipped(box: tuple[int, int, int, int], shape: tuple[int, int]
+             ) -> tuple[int, int, int, int]:
+    """``(u0, v0, width, height)`` cut to a picture of ``shape`` (H, W)."""
+    u0, v0 = max(0, int(box[0])), max(0, int(box[1]))
+    u1 = min(shape[1], int(box[0]) + int(box[2]))
+    v1 = min(shape[0], int(box[1]) + int(box[3]))
+    return u0, v0, max(0, u1 - u0), max(0, v1 - v0)
 
 
 class _Visited:
@@ -739,7 +750,9 @@ def _off_mask(m: _Mask, points: list[tuple[float, float]]) -> int:
 
 def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
                options: TraceOptions | None = None,
-               avoid: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+               avoid: list[np.ndarray] | None = None, *,
+               box: tuple[int, int, int, int] | None = None
+               ) -> tuple[np.ndarray, np.ndarray] | None:
     """Stage 2: a start point on the cable's centre line and the direction there.
 
     Candidates are taken along the outer contour (a quarter, three quarters, half way,
@@ -763,6 +776,9 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     avoid : list of ndarray of shape (M, 2), optional
         Polylines (earlier traces) whose neighbourhood, within two widths, is no
         candidate: for another try where a trace from the first start came out short.
+    box : tuple of int, optional
+        ``(u0, v0, width, height)`` holding every on-pixel of the mask (the
+        segmentation's ``bbox``); found by a scan of the mask if not given.
 
     Returns
     -------
@@ -772,7 +788,7 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     opts = options or TraceOptions()
     k = max(2, round(width_px))
     r = math.ceil(opts.window_per_width * width_px) + 1
-    m = _Mask(mask, r + math.ceil(3.0 * width_px + opts.min_step_px) + 4)
+    m = _Mask(mask, r + math.ceil(3.0 * width_px + opts.min_step_px) + 4, box)
     n = len(contour)
     if n < 8:
         return None
@@ -826,7 +842,8 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
 
 def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
                 width_px: float, options: TraceOptions | None = None,
-                length_px: float | None = None) -> Trace:
+                length_px: float | None = None, *,
+                box: tuple[int, int, int, int] | None = None) -> Trace:
     """Stage 3: trace the cable both ways from ``start_uv`` with sliding windows.
 
     Parameters
@@ -840,6 +857,9 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     options : TraceOptions, optional
     length_px : float, optional
         The cable's length; bounds the number of steps (default: the image diagonal).
+    box : tuple of int, optional
+        ``(u0, v0, width, height)`` holding every on-pixel of the mask (the
+        segmentation's ``bbox``); found by a scan of the mask if not given.
 
     Returns
     -------
@@ -854,7 +874,7 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     d = np.asarray(direction, dtype=np.float64).reshape(2)
     d = d / np.linalg.norm(d)
     step = max(opts.min_step_px, opts.step_per_width * width_px)
-    m = _Mask(mask, math.ceil(opts.window_per_width * width_px + 3.0 * step) + 4)
+    m = _Mask(mask, math.ceil(opts.window_per_width * width_px + 3.0 * step) + 4, box)
     length = float(length_px) if length_px else float(math.hypot(m.w, m.h))
     max_steps = int(opts.max_length_factor * length / step) + 10
     x0, y0 = float(start[0]), float(start[1])
