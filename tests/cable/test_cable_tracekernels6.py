@@ -185,3 +185,21 @@ def test_projection_onto_a_polyline_is_the_nearest_of_dense_samples():
         assert np.hypot(*(point_at_arc_length(line, s) - q)) == pytest.approx(d, abs=1e-9)
     with pytest.raises(ValueError, match="points"):
         project_to_polyline(np.zeros((1, 2)), np.zeros(2))
+
+
+def test_a_given_box_reads_as_the_scanned_one():
+    from sensorimotor.cable import segment_cable
+    from sensorimotor.cable.trace import find_start, trace_cable
+    from sensorimotor.sim.cables import simulate_cable_scene
+    seg = segment_cable(simulate_cable_scene(np.random.default_rng(4)).image)
+    start = find_start(seg.mask, seg.contour, seg.width_px)
+    assert start is not None
+    boxed = find_start(seg.mask, seg.contour, seg.width_px, box=seg.bbox)
+    assert all(np.array_equal(a, b) for a, b in zip(start, boxed, strict=True))
+    a = trace_cable(seg.mask, *start, seg.width_px)
+    b = trace_cable(seg.mask, *start, seg.width_px, box=seg.bbox)
+    assert np.array_equal(a.centerline, b.centerline) and len(a.centerline) > 10
+    # a box larger than the on-pixels' reads the same
+    u, v, w, h = seg.bbox
+    c = trace_cable(seg.mask, *start, seg.width_px, box=(u - 7, v - 3, w + 20, h + 9))
+    assert np.array_equal(a.centerline, c.centerline)
