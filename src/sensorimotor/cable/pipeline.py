@@ -17,6 +17,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from numba import njit
 
 from sensorimotor.cable.ellipse import Ellipse, TangentOptions
 from sensorimotor.cable.grasp import (
@@ -229,14 +230,27 @@ def _cable_colour(image: np.ndarray, centerline: np.ndarray) -> np.ndarray:
     return median(image[v, u].astype(np.float64), axis=0)
 
 
+@njit(cache=True, nogil=True)
 def _median_colour(image: np.ndarray) -> np.ndarray:
-    """The median BGR colour of an 8-bit image, shape (3,) (by per-channel histograms)."""
+    """The median BGR colour of an 8-bit image, shape (3,), from per-channel histograms
+    (compiled: three histograms in one pass, where three calcHist calls took 60 us)."""
     n = image.shape[0] * image.shape[1]
+    hist = np.zeros((3, 256), np.int64)
+    for i in range(image.shape[0]):
+        for j in range(image.shape[1]):
+            for c in range(3):
+                hist[c, image[i, j, c]] += 1
     out = np.empty(3)
-    for c in range(3):
-        cum = np.cumsum(cv2.calcHist([image], [c], None, [256], [0, 256]).ravel())
-        lo, hi = np.searchsorted(cum, [(n - 1) // 2 + 1, n // 2 + 1])  # the middle ranks
-        out[c] = 0.5 * (float(lo) + float(hi))
+    for c in range(3):  # the middle ranks: the first levels the running counts reach
+        lo, hi, count = -1, -1, 0
+        for level in range(256):
+            count += hist[c, level]
+            if lo < 0 and count >= (n - 1) // 2 + 1:
+                lo = level
+            if count >= n // 2 + 1:
+                hi = level
+                break
+        out[c] = 0.5 * (lo + hi)
     return out
 
 

@@ -1,5 +1,6 @@
-"""The trace's compiled kernels against the plain Python they replaced, read pixel by
-pixel with NumPy indexing on random masks (any difference moves a traced point)."""
+"""The compiled kernels of the trace and the pipeline against the plain Python and NumPy
+they replaced: masks read pixel by pixel with NumPy indexing on random masks (any
+difference moves a traced point), medians against np.median."""
 
 import math
 
@@ -203,3 +204,13 @@ def test_a_given_box_reads_as_the_scanned_one():
     u, v, w, h = seg.bbox
     c = trace_cable(seg.mask, *start, seg.width_px, box=(u - 7, v - 3, w + 20, h + 9))
     assert np.array_equal(a.centerline, c.centerline)
+
+
+def test_median_colour_is_numpys_median_per_channel():
+    from sensorimotor.cable.pipeline import _median_colour
+    rng = np.random.default_rng(5)
+    for shape in ((60, 80, 3), (7, 5, 3), (1, 1, 3), (2, 1, 3)):  # odd and even counts
+        image = rng.integers(0, 256, shape, dtype=np.uint8)
+        image[: shape[0] // 2] //= 4  # a skewed histogram
+        want = np.median(image.reshape(-1, 3), axis=0)
+        assert np.array_equal(_median_colour(image), want)
