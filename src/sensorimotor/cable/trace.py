@@ -26,9 +26,10 @@ turns up to twice the bound where the bounded step would land off the mask; the 
 kept where fewer of its points lie off the mask and it is no more than a step shorter (on
 the mask: steps to points off it do not count).
 
-The per-step loop is plain Python on a flat byte buffer of the mask (a window reads a
-few dozen pixels; NumPy's per-call overhead would dominate); the dense cross-sections
-used afterwards are vectorised (:func:`cross_sections`).
+The per-step logic is plain Python; what it reads of the mask (a window is a few dozen
+pixels, a step tries up to a dozen windows) is done by small Numba kernels on a flat
+byte buffer of the mask, where NumPy's per-call overhead would dominate
+(:func:`_next_window`, :func:`_window_kernel`, :func:`_path_on_mask`, :func:`_retraces`).
 """
 
 from __future__ import annotations
