@@ -4,10 +4,20 @@ difference moves a traced point), medians against np.median."""
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
-from sensorimotor.cable.trace import _joined, _Mask, _path_on_mask, _Visited, _window
+from sensorimotor.cable.trace import (
+    _hypot,
+    _joined,
+    _Mask,
+    _near_connected,
+    _path_on_mask,
+    _reader,
+    _Visited,
+    _window,
+)
 
 
 def _blobs(rng: np.random.Generator) -> np.ndarray:
@@ -104,12 +114,11 @@ def test_joined_asks_the_mask_connectivity_only_across_a_gap():
     mask = np.zeros((20, 40), bool)
     mask[8:12, 2:38] = True  # one bar, then a second bar across a gap of table
     mask[8:12, 18:21] = False
-    m = _Mask(mask, 8)
-    assert _joined(m, 3.0, 10.0, 16.0, 10.0, 2.0)
-    assert not _joined(m, 3.0, 10.0, 30.0, 10.0, 2.0)
+    mk = _reader(_Mask(mask, 8))
+    assert _joined(mk, 3.0, 10.0, 16.0, 10.0, 2.0)
+    assert not _joined(mk, 3.0, 10.0, 30.0, 10.0, 2.0)
     mask[12:16, 10:30] = True  # joined below the gap: connected near the two points
-    mask[8:12, 18:21] = False
-    assert _joined(_Mask(mask, 8), 12.0, 10.0, 26.0, 10.0, 3.0)
+    assert _joined(_reader(_Mask(mask, 8)), 12.0, 10.0, 26.0, 10.0, 3.0)
 
 
 def test_visited_scan_answers_as_a_search_of_every_point():
@@ -214,3 +223,51 @@ def test_median_colour_is_numpys_median_per_channel():
         image[: shape[0] // 2] //= 4  # a skewed histogram
         want = np.median(image.reshape(-1, 3), axis=0)
         assert np.array_equal(_median_colour(image), want)
+
+
+def _near_connected_reference(mask, x0, y0, x1, y1, margin):
+    """The connectivity test as OpenCV labels it (the code the kernel replaced)."""
+    g = math.ceil(margin)
+    h, w = mask.shape
+    a = max(0, math.floor(min(x0, x1) + 0.5) - g)
+    b = min(w, math.floor(max(x0, x1) + 0.5) + g + 1)
+    c = max(0, math.floor(min(y0, y1) + 0.5) - g)
+    d = min(h, math.floor(max(y0, y1) + 0.5) + g + 1)
+    if a >= b or c >= d:
+        return False
+    _, labels = cv2.connectedComponents(mask[c:d, a:b].astype(np.uint8), connectivity=8)
+    found = []
+    for x, y in ((x0, y0), (x1, y1)):
+        u, v = math.floor(x + 0.5) - a, math.floor(y + 0.5) - c
+        lo_v, lo_u = max(0, v - g), max(0, u - g)
+        near = labels[lo_v:max(0, v + g + 1), lo_u:max(0, u + g + 1)]
+        on = np.argwhere(near > 0)
+        if on.size == 0:
+            return False
+        k = int(np.argmin((on[:, 0] + lo_v - v) ** 2 + (on[:, 1] + lo_u - u) ** 2))
+        found.append(near[on[k, 0], on[k, 1]])
+    return bool(found[0] == found[1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_near_connected_agrees_with_opencvs_labels(seed):
+    rng = np.random.default_rng(200 + seed)
+    mask = _blobs(rng)
+    mk = _reader(_Mask(mask, 12))
+    verdicts = []
+    for _ in range(300):
+        x0, y0, x1, y1 = rng.uniform(-0.5, 79.5), rng.uniform(-0.5, 59.5), \
+            rng.uniform(-0.5, 79.5), rng.uniform(-0.5, 59.5)
+        margin = rng.uniform(0.5, 6.0)
+        got = _near_connected(mk, x0, y0, x1, y1, margin)
+        assert got == _near_connected_reference(mask, x0, y0, x1, y1, margin)
+        verdicts.append(got)
+    assert 0 < sum(verdicts) < len(verdicts)
+
+
+def test_hypot_is_cpythons_to_the_last_bit():
+    rng = np.random.default_rng(9)
+    pairs = np.concatenate([rng.normal(0, 3, (20000, 2)), rng.uniform(-700, 700, (20000, 2)),
+                            [[0.0, 0.0], [3.0, 4.0], [-0.0, 1e-300], [1e308, 1e308]]])
+    assert all(_hypot(float(x), float(y)) == math.hypot(x, y) for x, y in pairs)
+    assert math.isinf(_hypot(math.inf, math.nan)) and math.isnan(_hypot(1.0, math.nan))

@@ -195,9 +195,15 @@ class _Visited:
         self.points = np.empty((256, 6))
         self.n = 0
 
+    def reserve(self, more: int) -> None:
+        """Room for ``more`` points beyond those held (the compiled trace adds them)."""
+        if self.n + more > len(self.points):
+            grown = np.empty((max(2 * len(self.points), self.n + more), 6))
+            grown[:self.n] = self.points[:self.n]
+            self.points = grown
+
     def add(self, x: float, y: float, dx: float, dy: float, side: int, index: int) -> None:
-        if self.n == len(self.points):
-            self.points = np.concatenate([self.points, np.empty_like(self.points)])
+        self.reserve(1)
         self.points[self.n] = (x, y, dx, dy, side, index)
         self.n += 1
 
@@ -229,6 +235,63 @@ def _retraces(points: np.ndarray, n: int, x: float, y: float, dx: float, dy: flo
                 and abs(points[i, 2] * dx + points[i, 3] * dy) >= cos_min:
             return True
     return False
+
+
+@njit(cache=True, nogil=True)
+def _split(x: float) -> tuple[float, float]:
+    """Veltkamp's split of ``x`` into two halves of 26 bits (Dekker 5.5, 5.6)."""
+    t = x * 134217729.0  # 2 ** 27 + 1
+    hi = t - (t - x)
+    return hi, x - hi
+
+
+@njit(cache=True, nogil=True)
+def _exact_mul(x: float, y: float) -> tuple[float, float]:
+    """``x * y`` as a sum of two doubles, exactly (Dekker 5.12)."""
+    xh, xl = _split(x)
+    yh, yl = _split(y)
+    p = xh * yh
+    q = xh * yl + xl * yh
+    z = p + q
+    return z, p - z + q + xl * yl
+
+
+@njit(cache=True, nogil=True)
+def _hypot(x: float, y: float) -> float:
+    """``math.hypot`` as CPython 3.11 computes it (vector_norm: scaled, with lossless
+    squares and sums and a differential correction), to the last bit.
+
+    The trace's decisions were tuned with CPython's hypot, which is correctly rounded
+    in nearly every case; Numba's ``math.hypot`` calls the C library's, which differs
+    in the last bit for about one pair in 200, enough to move a traced point.
+    """
+    x, y = abs(x), abs(y)
+    big = max(x, y)
+    if math.isinf(big):
+        return big
+    if math.isnan(x) or math.isnan(y):
+        return math.nan
+    if big == 0.0:
+        return big
+    e = math.frexp(big)[1]
+    if e < -1023:  # subnormal (CPython rescales by DBL_MIN first): never a pixel distance
+        return math.hypot(x, y)
+    scale = math.ldexp(1.0, -e)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for v in (x * scale, y * scale):
+        hi, lo = _exact_mul(v, v)
+        total = csum + hi
+        frac2 += (csum - total) + hi
+        csum = total
+        frac1 += lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _exact_mul(-h, h)
+    total = csum + hi
+    frac2 += (csum - total) + hi
+    csum = total
+    frac1 += lo
+    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+    return h / scale
 
 
 @njit(cache=True, nogil=True)
@@ -306,7 +369,7 @@ def _path_on_mask(buf: np.ndarray, pw: int, ph: int, ox: int, oy: int, w: int, h
     """Whether the straight path from (x0, y0) to (x1, y1), read every pixel, is off
     the mask for no two pixels running (compiled: :func:`_joined` reads it for every
     window the trace takes, 0.3 ms an image as Python)."""
-    n = math.ceil(math.hypot(x1 - x0, y1 - y0))
+    n = math.ceil(_hypot(x1 - x0, y1 - y0))
     ddx, ddy = (x1 - x0) / max(n, 1), (y1 - y0) / max(n, 1)
     bx, by = x0 + ox + 0.5, y0 + oy + 0.5
     # on the picture and in the buffer (beyond it the mask is off)
@@ -330,19 +393,6 @@ def _path_on_mask(buf: np.ndarray, pw: int, ph: int, ox: int, oy: int, w: int, h
             if off == 2:
                 return False
     return True
-
-
-def _joined(m: _Mask, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
-    """Whether the cable runs from (x0, y0) (the last traced point on the mask) on to
-    (x1, y1), not across table.
-
-    A window may find cable across a strip of table (the other end lying next to a
-    plug, a strand beside the one traced): that is no continuation. The straight path
-    is read every pixel; where it is off the mask for two pixels or more, the two
-    points must be connected in the mask near them (:func:`_near_connected`).
-    """
-    return _path_on_mask(m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, x0, y0, x1, y1) \
-        or _near_connected(m, x0, y0, x1, y1, margin)
 
 
 _NONE, _FOUND, _ACROSS_TABLE, _LEAVES = 0, 1, 2, 3  # what _next_window found
@@ -381,59 +431,156 @@ def _next_window(buf: np.ndarray, pw: int, ph: int, ox: int, oy: int, w: int, h:
     return n, _NONE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
-def _near_connected(m: _Mask, x0: float, y0: float, x1: float, y1: float,
+# ---- the per-step trace, compiled ------------------------------------------------------
+# ``mk`` below is a mask as the compiled code reads it: (flat padded bytes, pw, ph, ox, oy,
+# w, h, the (H, W) bytes), see :class:`_Mask` and :func:`_reader`.
+
+
+def _reader(m: _Mask) -> tuple:
+    """The mask ``m`` as the compiled trace reads it (``mk``)."""
+    return (m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, m.bytes)
+
+
+@njit(cache=True, nogil=True)
+def _at(mk: tuple, x: float, y: float) -> bool:
+    """:meth:`_Mask.at`: whether the pixel nearest (x, y) is on."""
+    buf, pw, ph, ox, oy, w, h, _ = mk
+    u = math.floor(x + 0.5)
+    v = math.floor(y + 0.5)
+    bu, bv = u + ox, v + oy
+    return 0 <= u < w and 0 <= v < h and 0 <= bu < pw and 0 <= bv < ph \
+        and buf[bv * pw + bu] != 0
+
+
+@njit(cache=True, nogil=True)
+def _inside(mk: tuple, x: float, y: float) -> bool:
+    """:meth:`_Mask.inside`: whether (x, y) lies on the pixel grid."""
+    return -0.5 <= x <= mk[5] - 0.5 and -0.5 <= y <= mk[6] - 0.5
+
+
+@njit(cache=True, nogil=True)
+def _march(mk: tuple, x: float, y: float, dx: float, dy: float, limit: float) -> float:
+    """How far the mask stays on from (x, y) along (dx, dy), in half-pixel steps."""
+    t = 0.0
+    while t + 0.5 <= limit and _at(mk, x + (t + 0.5) * dx, y + (t + 0.5) * dy):
+        t += 0.5
+    return t
+
+
+@njit(cache=True, nogil=True)
+def _border_exit(mk: tuple, x: float, y: float, dx: float, dy: float) -> float:
+    """Distance along (dx, dy) from (x, y) to the border of the pixel grid."""
+    t, any_ = np.inf, False
+    for p, d, hi in ((x, dx, mk[5] - 0.5), (y, dy, mk[6] - 0.5)):
+        if d > 1e-12:
+            t, any_ = min(t, (hi - p) / d), True
+        elif d < -1e-12:
+            t, any_ = min(t, (-0.5 - p) / d), True
+    return max(0.0, t) if any_ else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _nearest_on(img: np.ndarray, a: int, b: int, c: int, d: int, u: int, v: int,
+                g: int) -> tuple[int, int]:
+    """The on-pixel of ``img[c:d, a:b]`` nearest (u, v) (box coordinates) within ``g``
+    px along each axis, the first in row order of equally near ones; (-1, -1) if none."""
+    best, bu, bv = -1, -1, -1
+    for i in range(max(0, v - g), min(d - c, max(0, v + g + 1))):
+        for j in range(max(0, u - g), min(b - a, max(0, u + g + 1))):
+            if img[c + i, a + j]:
+                d2 = (i - v) ** 2 + (j - u) ** 2
+                if best < 0 or d2 < best:
+                    best, bu, bv = d2, j, i
+    return bu, bv
+
+
+@njit(cache=True, nogil=True)
+def _near_connected(mk: tuple, x0: float, y0: float, x1: float, y1: float,
                     margin: float) -> bool:
     """Whether two points lie on mask connected within their bounding box grown by
     ``margin`` pixels; a point off the mask (a window centred between two strands, a
     point past an end face) stands for the mask pixel nearest it within ``margin``.
 
     (A straight path may cut across the notch of table where two strands meet at an
-    acute crossing; the mask joins them there.)
+    acute crossing; the mask joins them there.) Eight-connected, as
+    ``cv2.connectedComponents(..., connectivity=8)`` labels the box: a flood fill from
+    the first point's pixel.
     """
+    img, h, w = mk[7], mk[6], mk[5]
     g = math.ceil(margin)
     a = max(0, math.floor(min(x0, x1) + 0.5) - g)
-    b = min(m.w, math.floor(max(x0, x1) + 0.5) + g + 1)
+    b = min(w, math.floor(max(x0, x1) + 0.5) + g + 1)
     c = max(0, math.floor(min(y0, y1) + 0.5) - g)
-    d = min(m.h, math.floor(max(y0, y1) + 0.5) + g + 1)
+    d = min(h, math.floor(max(y0, y1) + 0.5) + g + 1)
     if a >= b or c >= d:
         return False
-    _, labels = cv2.connectedComponents(np.ascontiguousarray(m.bytes[c:d, a:b]),
-                                        connectivity=8)
-    found = []
-    for x, y in ((x0, y0), (x1, y1)):
-        u, v = math.floor(x + 0.5) - a, math.floor(y + 0.5) - c
-        lo_v, lo_u = max(0, v - g), max(0, u - g)
-        near = labels[lo_v:max(0, v + g + 1), lo_u:max(0, u + g + 1)]
-        on = np.argwhere(near > 0)
-        if on.size == 0:
-            return False
-        k = int(np.argmin((on[:, 0] + lo_v - v) ** 2 + (on[:, 1] + lo_u - u) ** 2))
-        found.append(near[on[k, 0], on[k, 1]])
-    return bool(found[0] == found[1])
+    u0, v0 = _nearest_on(img, a, b, c, d, math.floor(x0 + 0.5) - a,
+                         math.floor(y0 + 0.5) - c, g)
+    u1, v1 = _nearest_on(img, a, b, c, d, math.floor(x1 + 0.5) - a,
+                         math.floor(y1 + 0.5) - c, g)
+    if u0 < 0 or u1 < 0:
+        return False
+    seen = np.zeros((d - c, b - a), np.uint8)
+    stack = np.empty(((d - c) * (b - a), 2), np.int64)
+    stack[0, 0], stack[0, 1] = v0, u0
+    seen[v0, u0] = 1
+    n = 1
+    while n:
+        n -= 1
+        i, j = stack[n, 0], stack[n, 1]
+        if i == v1 and j == u1:
+            return True
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                p, q = i + di, j + dj
+                if 0 <= p < d - c and 0 <= q < b - a and not seen[p, q] \
+                        and img[c + p, a + q]:
+                    seen[p, q] = 1
+                    stack[n, 0], stack[n, 1] = p, q
+                    n += 1
+    return False
 
 
-def _march(m: _Mask, x: float, y: float, dx: float, dy: float, limit: float) -> float:
-    """How far the mask stays on from (x, y) along (dx, dy), in half-pixel steps."""
-    t = 0.0
-    while t + 0.5 <= limit and m.at(x + (t + 0.5) * dx, y + (t + 0.5) * dy):
-        t += 0.5
-    return t
+@njit(cache=True, nogil=True)
+def _joined(mk: tuple, x0: float, y0: float, x1: float, y1: float, margin: float) -> bool:
+    """Whether the cable runs from (x0, y0) (the last traced point on the mask) on to
+    (x1, y1), not across table.
+
+    A window may find cable across a strip of table (the other end lying next to a
+    plug, a strand beside the one traced): that is no continuation. The straight path
+    is read every pixel; where it is off the mask for two pixels or more, the two
+    points must be connected in the mask near them (:func:`_near_connected`).
+    """
+    return _path_on_mask(mk[0], mk[1], mk[2], mk[3], mk[4], mk[5], mk[6], x0, y0, x1, y1) \
+        or _near_connected(mk, x0, y0, x1, y1, margin)
 
 
-def _border_exit(m: _Mask, x: float, y: float, dx: float, dy: float) -> float:
-    """Distance along (dx, dy) from (x, y) to the border of the pixel grid."""
-    ts = []
-    for p, d, hi in ((x, dx, m.w - 0.5), (y, dy, m.h - 0.5)):
-        if d > 1e-12:
-            ts.append((hi - p) / d)
-        elif d < -1e-12:
-            ts.append((-0.5 - p) / d)
-    return max(0.0, min(ts)) if ts else 0.0
+@njit(cache=True, nogil=True)
+def _window_at(mk: tuple, x: float, y: float, dx: float, dy: float, step: float, r: int,
+               rows: int) -> tuple[float, float]:
+    """:func:`_window_kernel` on ``mk``: (lateral offset, width), width 0 for none."""
+    return _window_kernel(mk[0], mk[1], mk[3], mk[4], x, y, dx, dy, step, r, rows)
 
 
-def _shorter_in_bend(m: _Mask, x: float, y: float, dx: float, dy: float, found: tuple,
-                     turns: list[float], ax: float, ay: float, step: float, r: int,
-                     width: float, rows: int, wide_thr: float, max_turn: float,
+@njit(cache=True, nogil=True)
+def _sum_last3(turns: np.ndarray, n: int) -> float:
+    """The sum of the last (up to) three of ``turns[:n]``, in order (as Python's sum)."""
+    total = 0.0
+    for i in range(n - min(3, n), n):
+        total += turns[i]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _mean_last3(turns: np.ndarray, n: int) -> float:
+    """The mean of the last (up to) three of ``turns[:n]`` (0 for none)."""
+    return _sum_last3(turns, n) / max(1, min(3, n))
+
+
+@njit(cache=True, nogil=True)
+def _shorter_in_bend(mk: tuple, x: float, y: float, dx: float, dy: float, found: tuple,
+                     turns: np.ndarray, n_turns: int, ax: float, ay: float, step: float,
+                     r: int, width: float, rows: int, wide_thr: float, max_turn: float,
                      edge_slack: float) -> tuple:
     """Half a step instead of a full one where the cable bends tighter than a full step
     follows.
@@ -451,15 +598,15 @@ def _shorter_in_bend(m: _Mask, x: float, y: float, dx: float, dy: float, found: 
     qx, qy, ex, ey, off, wid, _ = found
     cos_max = math.cos(max_turn)
     if wid > wide_thr:
-        if not turns:
+        if n_turns == 0:
             return found
-        bend = sum(turns[-3:]) / len(turns[-3:])
+        bend = _mean_last3(turns, n_turns)
         if abs(bend) <= 0.25 * max_turn:
             return found
         sgn = 1.0 if bend > 0 else -1.0
     else:
         vx, vy = qx - off * ey - x, qy + off * ex - y
-        norm = math.hypot(vx, vy)
+        norm = _hypot(vx, vy)
         if norm < 1e-9 or (vx * dx + vy * dy) / norm >= cos_max:
             return found
         sgn = 1.0 if dx * vy - dy * vx > 0 else -1.0
@@ -467,57 +614,62 @@ def _shorter_in_bend(m: _Mask, x: float, y: float, dx: float, dy: float, found: 
         c, s = math.cos(ang), math.sin(ang)
         ex, ey = c * dx - s * dy, s * dx + c * dy
         qx, qy = x + 0.5 * step * ex, y + 0.5 * step * ey
-        if not m.inside(qx, qy):
+        if not _inside(mk, qx, qy):
             continue
-        sec = _window(m, qx, qy, ex, ey, 0.5 * step, r, rows)
-        if sec is None or not 0.6 * width <= sec[1] <= wide_thr:
+        off, wid = _window_at(mk, qx, qy, ex, ey, 0.5 * step, r, rows)
+        if wid == 0.0 or not 0.6 * width <= wid <= wide_thr:
             continue
-        cx, cy = qx - sec[0] * ey, qy + sec[0] * ex
+        cx, cy = qx - off * ey, qy + off * ex
         vx, vy = cx - x, cy - y
-        norm = math.hypot(vx, vy)
+        norm = _hypot(vx, vy)
         if norm > 1e-9 and (vx * dx + vy * dy) / norm >= cos_max \
-                and _joined(m, ax, ay, cx, cy, edge_slack):
-            return (qx, qy, ex, ey, sec[0], sec[1], -0.5)
+                and _joined(mk, ax, ay, cx, cy, edge_slack):
+            return (qx, qy, ex, ey, off, wid, -0.5)
     return found
 
 
-def _back_to(snapshot: tuple, side: int, visited: _Visited | None, points: list,
-             widths: list, wide: list, windows: list
-             ) -> tuple[float, float, float, float, list[float]]:
-    """Go back to where the trace entered its last crossing: drop what was traced since
-    (in place) and return the state then, (x, y, dx, dy, turns)."""
-    x, y, dx, dy, n_pts, n_win, turns = snapshot
-    if visited is not None:
-        visited.forget(side, n_pts)
-    del points[n_pts:], widths[n_pts:], wide[n_pts:], windows[n_win:]
-    return x, y, dx, dy, list(turns)
+@njit(cache=True, nogil=True)
+def _cut_tail(n: int, k: int) -> int:
+    """The length of a list of ``n`` after ``del lst[n - k:]`` (Python's slice rules: a
+    negative start counts from the end)."""
+    start = n - k
+    if start < 0:
+        start = max(0, start + n)
+    return min(n, start)
 
 
-def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
-                opts: TraceOptions, max_steps: int, visited: _Visited | None = None,
-                side: int = 0, halve: bool = False):
-    step = max(opts.min_step_px, opts.step_per_width * width)
-    r = math.ceil(opts.window_per_width * width) + 1
-    wide_thr = opts.wide_factor * width
+@njit(cache=True, nogil=True)
+def _forget(vis: np.ndarray, n_vis: int, side: int, index: int) -> int:
+    """Drop this side's visited points from ``index`` on; the new count."""
+    kept = 0
+    for i in range(n_vis):
+        if vis[i, 4] != side or vis[i, 5] < index:
+            vis[kept] = vis[i]
+            kept += 1
+    return kept
+
+
+@njit(cache=True, nogil=True)
+def _trace_side_kernel(mk: tuple, x: float, y: float, dx: float, dy: float, width: float,
+                       step: float, r: int, rows: int, wide_factor: float, max_turn: float,
+                       slant_bends: bool, max_steps: int, vis: np.ndarray, n_vis: int,
+                       radius2: float, side: int, halve: bool, turn_cos: np.ndarray,
+                       turn_sin: np.ndarray, fracs: np.ndarray, n_tries: int, n_far: int,
+                       pts: np.ndarray, wids: np.ndarray, wides: np.ndarray,
+                       wins: np.ndarray) -> tuple[int, int, bool, int]:
+    """One side of the trace (see :func:`_trace_side`), into ``pts``, ``wids``, ``wides``
+    and ``wins`` (each with room for ``2 max_steps + 4`` rows); returns the numbers of
+    points and windows, whether the side was cut by the border, and the new count of
+    the visited points ``vis`` (rows (x, y, dx, dy, side, index), shared by both sides).
+    """
+    wide_thr = wide_factor * width
     narrow = math.ceil(0.75 * width) + 1
     edge_slack = 0.5 * width + 1.0  # off-mask pixels forgiven at a path's ends (_joined)
-    max_turn = math.radians(opts.max_turn_deg)
     cos_max = math.cos(max_turn)
     cos_max2 = math.cos(2.0 * max_turn)
-    tries = [(0.0, 1.0), (0.0, 0.5)]
-    for frac in (0.5, 1.0):
-        tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
-                  (frac * max_turn, 0.5), (-frac * max_turn, 0.5)]
-    # after a crossing, look further ahead before calling it an end
-    far = [(0.0, 1.5), (0.0, 2.0), (0.25 * max_turn, 1.5), (-0.25 * max_turn, 1.5),
-           (0.5 * max_turn, 2.0), (-0.5 * max_turn, 2.0)]
-    # (as arrays for the compiled search: the cosines and sines once, not every step)
-    turn_cos = np.array([math.cos(a) for a, _ in tries + far])
-    turn_sin = np.array([math.sin(a) for a, _ in tries + far])
-    frac_list = [f for _, f in tries + far]
-    fracs = np.array(frac_list)
-    points, widths, wide, windows = [], [], [], []
-    turns: list[float] = []  # signed turn of the last plain steps, radians
+    n_pts, n_win = 0, 0
+    turns = np.empty(max_steps + 1)  # signed turn of the plain steps so far, radians
+    n_turns = 0
     in_crossing = 0
     truncated = False
     # a trace that meets cable it has already traced, running along it (not across, as
@@ -525,149 +677,169 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     recent_gap = math.ceil(4.0 * width / step) + 2
     cos_parallel = math.cos(math.radians(20.0))
     retraced = 0
-    snapshot = None  # the state on entering the last crossing
-    alternatives: list[float] | None = None  # bends through it not yet tried, radians
-    override: float | None = None  # the bend to take through it on a retry
+    # the state on entering the last crossing: x, y, dx, dy and the counts of points,
+    # windows and turns then (turns since are appended to those)
+    has_snap = False
+    snap_x = snap_y = snap_dx = snap_dy = 0.0
+    snap_pts = snap_win = snap_turns = 0
+    alternatives = np.empty(3)  # bends through it not yet tried, radians (None: -1)
+    n_alt = -1
+    has_override, override = False, 0.0  # the bend to take through it on a retry
     # a trace that dead-ends in a crossing may have cut a tight bend at a slant: once per
     # crossing it goes back and takes that wide run for a slanted cut (as slant_bends)
     slant_at = -1  # the crossing (its snapshot's point count) so retried
     slant_now = False  # this step is that retry
     ax, ay = x, y  # the last traced point on the mask (see _joined)
     for _ in range(max_steps):
-        if m.at(x, y):
+        if _at(mk, x, y):
             ax, ay = x, y
-        found = None
+        has_found = False
+        found = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         leaves = False
-        k, n_tries = 0, len(tries) + (len(far) if in_crossing else 0)
-        while k < n_tries:  # the first of the tries whose window finds the cable
+        k, n = 0, n_tries + (n_far if in_crossing else 0)
+        while k < n:  # the first of the tries whose window finds the cable
             k, got, qx, qy, ex, ey, off, wid = _next_window(
-                m.flat, m.pw, m.ph, m.ox, m.oy, m.w, m.h, x, y, dx, dy, step, r, opts.rows,
-                0.6 * width, ax, ay, turn_cos, turn_sin, fracs, k, n_tries)
+                mk[0], mk[1], mk[2], mk[3], mk[4], mk[5], mk[6], x, y, dx, dy, step, r,
+                rows, 0.6 * width, ax, ay, turn_cos, turn_sin, fracs, k, n)
             if got == _LEAVES:
                 leaves = True
             elif got == _FOUND or (got == _ACROSS_TABLE and _near_connected(
-                    m, ax, ay, qx - off * ey, qy + off * ex, edge_slack)):
-                found = (qx, qy, ex, ey, off, wid, frac_list[k])
+                    mk, ax, ay, qx - off * ey, qy + off * ex, edge_slack)):
+                has_found = True
+                found = (qx, qy, ex, ey, off, wid, fracs[k])
             elif got == _ACROSS_TABLE:
                 k += 1
                 continue
             break
-        if (opts.slant_bends or slant_now) and found is not None and found[5] > wide_thr \
-                and not in_crossing and override is None and len(turns) >= 2:
+        if (slant_bends or slant_now) and has_found and found[5] > wide_thr \
+                and not in_crossing and not has_override and n_turns >= 2:
             # a wide run in a tight bend may be the cable cut at a slant, not a crossing:
             # where a window turned further the way the trace has been bending reads a
             # run as wide as the cable, that is the way on
-            bend = sum(turns[-3:]) / len(turns[-3:])
+            bend = _mean_last3(turns, n_turns)
             if abs(bend) > 0.25 * max_turn:
                 sgn = 1.0 if bend > 0 else -1.0
                 for ang, frac in ((0.5, 1.0), (1.0, 1.0), (1.0, 0.5), (1.5, 0.5)):
                     c, s = math.cos(sgn * ang * max_turn), math.sin(sgn * ang * max_turn)
                     ex, ey = c * dx - s * dy, s * dx + c * dy
                     qx, qy = x + step * frac * ex, y + step * frac * ey
-                    if not m.inside(qx, qy):
+                    if not _inside(mk, qx, qy):
                         continue
-                    sec = _window(m, qx, qy, ex, ey, step * frac, r, opts.rows)
-                    if sec is not None and 0.6 * width <= sec[1] <= 1.4 * width + 1.0:
-                        found = (qx, qy, ex, ey, sec[0], sec[1], frac)
+                    off, wid = _window_at(mk, qx, qy, ex, ey, step * frac, r, rows)
+                    if wid > 0.0 and 0.6 * width <= wid <= 1.4 * width + 1.0:
+                        found = (qx, qy, ex, ey, off, wid, frac)
                         break
-        if halve and found is not None and not leaves and found[6] == 1.0 \
-                and not in_crossing and override is None:
-            found = _shorter_in_bend(m, x, y, dx, dy, found, turns, ax, ay, step, r,
-                                     width, opts.rows, wide_thr, max_turn, edge_slack)
+        if halve and has_found and not leaves and found[6] == 1.0 \
+                and not in_crossing and not has_override:
+            found = _shorter_in_bend(mk, x, y, dx, dy, found, turns, n_turns, ax, ay, step,
+                                     r, width, rows, wide_thr, max_turn, edge_slack)
         if leaves:
-            t_exit = _border_exit(m, x, y, dx, dy)
-            run = _march(m, x, y, dx, dy, t_exit + 1.0)
+            t_exit = _border_exit(mk, x, y, dx, dy)
+            run = _march(mk, x, y, dx, dy, t_exit + 1.0)
             if run >= t_exit - 1.0:  # the cable runs on to the border: cut there
                 t = min(run, t_exit)
-                points.append((x + t * dx, y + t * dy))
-                widths.append(widths[-1] if widths else width)
-                wide.append(False)
-                truncated = True
-                return points, widths, wide, windows, truncated
-            found = None
+                pts[n_pts, 0], pts[n_pts, 1] = x + t * dx, y + t * dy
+                wids[n_pts] = wids[n_pts - 1] if n_pts else width
+                wides[n_pts] = False
+                n_pts += 1
+                return n_pts, n_win, True, n_vis
+            has_found = False
             # the cable ends before the border: fall through to the tip search below
         slant_now = False
-        if found is None and in_crossing and snapshot is not None \
-                and snapshot[4] != slant_at and not opts.slant_bends \
-                and len(snapshot[6]) >= 2 \
-                and abs(sum(snapshot[6][-3:])) > 0.25 * max_turn * len(snapshot[6][-3:]):
+        if not has_found and in_crossing and has_snap and snap_pts != slant_at \
+                and not slant_bends and snap_turns >= 2 \
+                and abs(_sum_last3(turns, snap_turns)) > 0.25 * max_turn * min(3, snap_turns):
             # (only where the trace was bending: elsewhere the retry would repeat it)
-            x, y, dx, dy, turns = _back_to(snapshot, side, visited, points, widths, wide,
-                                           windows)
+            x, y, dx, dy = snap_x, snap_y, snap_dx, snap_dy  # back to the crossing
+            n_vis = _forget(vis, n_vis, side, snap_pts)
+            n_pts, n_win, n_turns = snap_pts, snap_win, snap_turns
             ax, ay = x, y
             in_crossing = 0
             retraced = 0
-            alternatives = None
-            slant_at, slant_now = snapshot[4], True
+            n_alt = -1
+            slant_at, slant_now = snap_pts, True
             continue
-        if found is None:
-            backed = not m.at(x, y)
+        if not has_found:
+            backed = not _at(mk, x, y)
             if backed:  # a window's outer row reached past the end: back off
                 back = 0.5
-                while back < step and not m.at(x - back * dx, y - back * dy):
+                while back < step and not _at(mk, x - back * dx, y - back * dy):
                     back += 0.5
                 x, y = x - back * dx, y - back * dy
-                if points:
-                    points.pop()
-                    widths.pop()
-                    wide.pop()
-            t = _march(m, x, y, dx, dy, step + r)
+                if n_pts:
+                    n_pts -= 1
+            t = _march(mk, x, y, dx, dy, step + r)
             tx, ty = x + (t + 0.25) * dx, y + (t + 0.25) * dy
             if t > 0.0 or backed:
-                points.append((tx, ty))
-                widths.append(widths[-1] if widths else width)
-                wide.append(False)
-            truncated = not m.inside(tx + 1.5 * dx, ty + 1.5 * dy)
-            return points, widths, wide, windows, truncated
+                pts[n_pts, 0], pts[n_pts, 1] = tx, ty
+                wids[n_pts] = wids[n_pts - 1] if n_pts else width
+                wides[n_pts] = False
+                n_pts += 1
+            truncated = not _inside(mk, tx + 1.5 * dx, ty + 1.5 * dy)
+            return n_pts, n_win, truncated, n_vis
         qx, qy, ex, ey, off, wid, frac = found
-        windows.append((qx, qy, ex, ey))
+        wins[n_win, 0], wins[n_win, 1], wins[n_win, 2], wins[n_win, 3] = qx, qy, ex, ey
+        n_win += 1
         if wid > wide_thr:  # crossing or connector: on along the recent curvature (the
             # branch that bends least), re-centred only as far as needed to stay on the
             # run (a crossing's run is lopsided)
-            if not in_crossing and override is None:  # entering: remember the way back
-                snapshot = (x, y, dx, dy, len(points), len(windows), list(turns))
-                alternatives = None
+            if not in_crossing and not has_override:  # entering: remember the way back
+                has_snap = True
+                snap_x, snap_y, snap_dx, snap_dy = x, y, dx, dy
+                snap_pts, snap_win, snap_turns = n_pts, n_win, n_turns
+                n_alt = -1
             slack = 0.5 * (wid - width)
             shift = min(max(0.0, off - slack), off + slack)
             x, y = qx - shift * ey, qy + shift * ex
-            bend = sum(turns[-3:]) / max(1, len(turns[-3:]))
+            bend = _mean_last3(turns, n_turns)
             bend = max(-0.5 * max_turn, min(0.5 * max_turn, bend))
-            if override is not None:
-                bend, override = override, None
-            elif alternatives is None and snapshot is not None:
-                alternatives = [b for b in (-0.5 * max_turn, 0.0, 0.5 * max_turn)
-                                if abs(b - bend) > 0.2 * max_turn]
-                alternatives.sort(key=lambda b: -abs(b - bend))
+            if has_override:
+                bend, has_override = override, False
+            elif n_alt < 0 and has_snap:
+                # the other bends, the furthest from this one first (a stable sort)
+                n_alt = 0
+                for b in (-0.5 * max_turn, 0.0, 0.5 * max_turn):
+                    if abs(b - bend) > 0.2 * max_turn:
+                        i = n_alt
+                        while i > 0 and abs(alternatives[i - 1] - bend) < abs(b - bend):
+                            alternatives[i] = alternatives[i - 1]
+                            i -= 1
+                        alternatives[i] = b
+                        n_alt += 1
             c, s = math.cos(bend), math.sin(bend)
             dx, dy = c * ex - s * ey, s * ex + c * ey
-            points.append((x, y))
-            widths.append(wid)
-            wide.append(True)
+            pts[n_pts, 0], pts[n_pts, 1] = x, y
+            wids[n_pts] = wid
+            wides[n_pts] = True
+            n_pts += 1
             in_crossing = 4
             # look past the crossing for the plain stretch that continues this branch
             # (a narrow search across, so the other branch is not taken)
-            if m.at(x, y):
+            if _at(mk, x, y):
                 ax, ay = x, y
-            for k in (1.0, 1.5, 2.0, 2.5, 3.0):
-                jx, jy = x + k * step * dx, y + k * step * dy
-                if not m.inside(jx, jy):
+            for ahead in (1.0, 1.5, 2.0, 2.5, 3.0):
+                jx, jy = x + ahead * step * dx, y + ahead * step * dy
+                if not _inside(mk, jx, jy):
                     break
-                sec = _window(m, jx, jy, dx, dy, step, narrow, opts.rows)
-                if sec is not None and 0.6 * width <= sec[1] <= 1.4 * width + 1.0 \
-                        and abs(sec[0]) <= 0.5 * width and _joined(
-                            m, ax, ay, jx - sec[0] * dy, jy + sec[0] * dx, edge_slack):
-                    windows.append((jx, jy, dx, dy))
-                    x, y = jx - sec[0] * dy, jy + sec[0] * dx
-                    points.append((x, y))
-                    widths.append(sec[1])
-                    wide.append(False)
+                off, wid = _window_at(mk, jx, jy, dx, dy, step, narrow, rows)
+                if wid > 0.0 and 0.6 * width <= wid <= 1.4 * width + 1.0 \
+                        and abs(off) <= 0.5 * width and _joined(
+                            mk, ax, ay, jx - off * dy, jy + off * dx, edge_slack):
+                    wins[n_win, 0], wins[n_win, 1] = jx, jy
+                    wins[n_win, 2], wins[n_win, 3] = dx, dy
+                    n_win += 1
+                    x, y = jx - off * dy, jy + off * dx
+                    pts[n_pts, 0], pts[n_pts, 1] = x, y
+                    wids[n_pts] = wid
+                    wides[n_pts] = False
+                    n_pts += 1
                     in_crossing = 0
                     break
             continue
         in_crossing = max(0, in_crossing - 1)
         cx, cy = qx - off * ey, qy + off * ex
         vx, vy = cx - x, cy - y
-        norm = math.hypot(vx, vy)
+        norm = _hypot(vx, vy)
         if norm < 1e-9:
             break
         nx_, ny_ = vx / norm, vy / norm
@@ -677,42 +849,78 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
             bx, by = c * dx - s * dy, s * dx + c * dy
             # ... unless (on the retry with half steps) the bounded step lands off the
             # cable and the re-centred point, on it, needs at most twice the bound
-            if not halve or m.at(x + norm * bx, y + norm * by) or not m.at(cx, cy) \
+            if not halve or _at(mk, x + norm * bx, y + norm * by) or not _at(mk, cx, cy) \
                     or nx_ * dx + ny_ * dy < cos_max2:
                 nx_, ny_ = bx, by
                 cx, cy = x + norm * nx_, y + norm * ny_
-        if visited is not None and visited.retraces(
-                cx, cy, nx_, ny_, side, len(points) - recent_gap, cos_parallel):
+        if _retraces(vis, n_vis, cx, cy, nx_, ny_, side, n_pts - recent_gap, cos_parallel,
+                     radius2):
             retraced += 1
-            if retraced >= 4 and snapshot is not None and alternatives:
+            if retraced >= 4 and has_snap and n_alt > 0:
                 # the crossing sent the trace back along itself: go back there and take
                 # the next way through it
-                x, y, dx, dy, turns = _back_to(snapshot, side, visited, points, widths,
-                                               wide, windows)
-                override = alternatives.pop(0)
+                x, y, dx, dy = snap_x, snap_y, snap_dx, snap_dy
+                n_vis = _forget(vis, n_vis, side, snap_pts)
+                n_pts, n_win, n_turns = snap_pts, snap_win, snap_turns
+                has_override, override = True, alternatives[0]
+                alternatives[:n_alt - 1] = alternatives[1:n_alt].copy()
+                n_alt -= 1
                 in_crossing = 0
                 retraced = 0
                 continue
             if retraced >= 4:  # four steps along traced cable: not a shallow crossing
-                del points[len(points) - 3:], widths[len(widths) - 3:]
-                del wide[len(wide) - 3:], windows[len(windows) - 4:]
-                while points and wide[-1]:  # back out of the plug or crossing
-                    points.pop()
-                    widths.pop()
-                    wide.pop()
-                return points, widths, wide, windows, False
+                n_pts = _cut_tail(n_pts, 3)
+                n_win = _cut_tail(n_win, 4)
+                while n_pts and wides[n_pts - 1]:  # back out of the plug or crossing
+                    n_pts -= 1
+                return n_pts, n_win, False, n_vis
         else:
             retraced = 0
         # (per full step: a half step in a tight bend turns half as far)
-        turns.append(math.atan2(dx * ny_ - dy * nx_, dx * nx_ + dy * ny_)
-                     * (2.0 if frac < 0.0 else 1.0))
+        turns[n_turns] = math.atan2(dx * ny_ - dy * nx_, dx * nx_ + dy * ny_) \
+            * (2.0 if frac < 0.0 else 1.0)
+        n_turns += 1
         x, y, dx, dy = cx, cy, nx_, ny_
-        if visited is not None:
-            visited.add(x, y, dx, dy, side, len(points))
-        points.append((x, y))
-        widths.append(wid)
-        wide.append(False)
-    return points, widths, wide, windows, truncated
+        vis[n_vis, 0], vis[n_vis, 1], vis[n_vis, 2], vis[n_vis, 3] = x, y, dx, dy
+        vis[n_vis, 4], vis[n_vis, 5] = side, n_pts
+        n_vis += 1
+        pts[n_pts, 0], pts[n_pts, 1] = x, y
+        wids[n_pts] = wid
+        wides[n_pts] = False
+        n_pts += 1
+    return n_pts, n_win, truncated, n_vis
+
+
+def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
+                opts: TraceOptions, max_steps: int, visited: _Visited,
+                side: int = 0, halve: bool = False) -> tuple:
+    """One side of the trace from (x, y) along (dx, dy): ``(points, widths, wide,
+    windows, truncated)``, lists of (x, y), widths, crossing flags and (x, y, dx, dy)
+    windows, and whether the border cut it. ``visited`` holds both sides' points
+    (this side's are added); the steps themselves are :func:`_trace_side_kernel`."""
+    step = max(opts.min_step_px, opts.step_per_width * width)
+    r = math.ceil(opts.window_per_width * width) + 1
+    max_turn = math.radians(opts.max_turn_deg)
+    tries = [(0.0, 1.0), (0.0, 0.5)]
+    for frac in (0.5, 1.0):
+        tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
+                  (frac * max_turn, 0.5), (-frac * max_turn, 0.5)]
+    # after a crossing, look further ahead before calling it an end
+    far = [(0.0, 1.5), (0.0, 2.0), (0.25 * max_turn, 1.5), (-0.25 * max_turn, 1.5),
+           (0.5 * max_turn, 2.0), (-0.5 * max_turn, 2.0)]
+    turn_cos = np.array([math.cos(a) for a, _ in tries + far])
+    turn_sin = np.array([math.sin(a) for a, _ in tries + far])
+    fracs = np.array([f for _, f in tries + far])
+    room = 2 * max_steps + 4
+    visited.reserve(room)
+    pts, wids = np.empty((room, 2)), np.empty(room)
+    wides, wins = np.empty(room, np.bool_), np.empty((room, 4))
+    n_pts, n_win, truncated, visited.n = _trace_side_kernel(
+        _reader(m), x, y, dx, dy, width, step, r, opts.rows, opts.wide_factor, max_turn,
+        opts.slant_bends, max_steps, visited.points, visited.n, visited.radius2, side,
+        halve, turn_cos, turn_sin, fracs, len(tries), len(far), pts, wids, wides, wins)
+    return (pts[:n_pts].tolist(), wids[:n_pts].tolist(), wides[:n_pts].tolist(),
+            wins[:n_win].tolist(), bool(truncated))
 
 
 def _trace_both(m: _Mask, x0: float, y0: float, dx: float, dy: float, width: float,
