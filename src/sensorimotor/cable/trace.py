@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 __all__ = [
     "Trace",
@@ -964,30 +965,58 @@ def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
     width : ndarray of shape (K,)
         The run's width, pixels (0 where none).
     """
-    h, w = mask.shape
-    n = len(points)
-    t = np.arange(-half_width, half_width + 1, dtype=np.float64)
-    # the pixel nearest each sample (floor(x + 0.5)), read from the flat mask; outside
-    # the picture reads as off
-    u = np.floor(points[:, :1] + t[None, :] * -tangents[:, 1:2] + 0.5).astype(np.intp)
-    v = np.floor(points[:, 1:2] + t[None, :] * tangents[:, :1] + 0.5).astype(np.intp)
-    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    flat = mask.reshape(-1)
-    if flat.dtype != np.bool_:  # (a 0/255 mask: any non-zero is on)
-        flat = flat != 0
-    vals = flat.take(np.where(inside, v * w + u, 0)) & inside
-    # the run through the on-pixel nearest the point (ties: the negative side, as
-    # argmin takes the first), bounded by the last off-pixel before it and the first
-    # after it
-    size = t.size
-    nearest = np.argmin(np.where(vals, np.abs(t)[None, :], np.inf), axis=1)
-    rows = np.arange(n)
-    has = vals[rows, nearest]
-    idx = np.arange(size)
-    before = np.maximum.accumulate(np.where(vals, -1, idx[None, :]), axis=1)[rows, nearest]
-    after = np.minimum.accumulate(np.where(vals, size, idx[None, :])[:, ::-1],
-                                  axis=1)[:, ::-1][rows, nearest]
-    # the run is [before + 1, after - 1]; t at index i is i - half_width
-    width = np.where(has, after - before - 1, 0).astype(np.float64)
-    offset = np.where(has, 0.5 * (before + after) - half_width, np.nan)
+    m = np.ascontiguousarray(mask)
+    if m.dtype == np.bool_:
+        m = m.view(np.uint8)  # (the same bytes: no copy)
+    elif m.dtype != np.uint8:  # (any non-zero is on)
+        m = (m != 0).view(np.uint8)
+    return _nearest_runs(m, np.ascontiguousarray(points, dtype=np.float64),
+                         np.ascontiguousarray(tangents, dtype=np.float64), int(half_width))
+
+
+@njit(cache=True)
+def _nearest_runs(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
+                  half_width: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`cross_sections` on a C-contiguous 0/1 (or 0/255) uint8 mask and float64
+    points and tangents.
+
+    Compiled: a section is a few dozen pixels, and its run is found by stepping out from
+    the point pixel by pixel, reading only those it needs (about a cable's width); the
+    array formula took some twenty whole-array NumPy calls per batch of sections.
+    """
+    offset = np.full(len(points), np.nan)
+    width = np.zeros(len(points))
+    for k in range(len(points)):
+        x, y = points[k, 0], points[k, 1]
+        nx, ny = -tangents[k, 1], tangents[k, 0]
+        # the on-pixel nearest the point (ties: the negative side first)
+        nearest = half_width + 1
+        for d in range(half_width + 1):
+            if _on(mask, x, y, nx, ny, -d):
+                nearest = -d
+                break
+            if _on(mask, x, y, nx, ny, d):
+                nearest = d
+                break
+        if nearest > half_width:
+            continue
+        # the run through it: from just past the last off-pixel before it to just before
+        # the first one after it
+        before = nearest - 1
+        while before >= -half_width and _on(mask, x, y, nx, ny, before):
+            before -= 1
+        after = nearest + 1
+        while after <= half_width and _on(mask, x, y, nx, ny, after):
+            after += 1
+        width[k] = after - before - 1
+        offset[k] = 0.5 * (before + after)
     return offset, width
+
+
+@njit(cache=True)
+def _on(mask: np.ndarray, x: float, y: float, nx: float, ny: float, t: int) -> bool:
+    """Whether the pixel nearest ``(x, y) + t (nx, ny)`` is on (``floor(. + 0.5)``, in
+    that order of operations, as the array formula had it); off outside the picture."""
+    u = math.floor(x + t * nx + 0.5)
+    v = math.floor(y + t * ny + 0.5)
+    return 0 <= u < mask.shape[1] and 0 <= v < mask.shape[0] and mask[v, u] != 0
