@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from sensorimotor.cable.grasp import _edge_along, _march_mask
 from sensorimotor.cable.trace import cross_sections
 
 
@@ -74,3 +75,90 @@ def test_cross_sections_equal_the_array_formula() -> None:
         for g, e in zip(got, want, strict=True):
             assert g.dtype == e.dtype and g.shape == e.shape
             np.testing.assert_array_equal(g, e)
+
+
+def _march_by_arrays(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
+                     limit: float) -> float:
+    """:func:`_march_mask` as it was written in NumPy."""
+    t = np.arange(0.0, limit + 0.5, 0.5)
+    pts = origin + t[:, None] * direction
+    u = np.floor(pts[:, 0] + 0.5).astype(np.intp)
+    v = np.floor(pts[:, 1] + 0.5).astype(np.intp)
+    inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
+    on = np.zeros(len(t), dtype=bool)
+    on[inside] = mask[v[inside], u[inside]]
+    off = np.flatnonzero(~on)
+    return float(t[off[0] - 1]) + 0.25 if off.size and off[0] > 0 else (
+        0.0 if off.size else float(t[-1]))
+
+
+def test_march_mask_hand_worked_and_equal_to_the_array_formula() -> None:
+    mask = np.zeros((20, 30), bool)
+    mask[5, 3:12] = True  # pixels 3..11: from u = 4 the march leaves at u = 11.5
+    east = np.array([1.0, 0.0])
+    assert _march_mask(mask, np.array([4.0, 5.0]), east, 20.0) == 7.25
+    assert _march_mask(mask, np.array([1.0, 5.0]), east, 20.0) == 0.0  # off at once
+    assert _march_mask(mask, np.array([4.0, 5.0]), east, 3.0) == 3.0  # on to the limit
+    rng = np.random.default_rng(61)
+    for trial in range(500):
+        h, w = int(rng.integers(3, 40)), int(rng.integers(3, 40))
+        mask = rng.random((h, w)) < 0.85
+        if trial % 2:
+            mask = mask.astype(np.uint8) * 255
+        origin = rng.uniform(-3.0, max(h, w) + 3.0, 2)
+        if trial % 3 == 0:
+            origin = np.round(origin * 2.0) / 2.0
+        a = rng.uniform(0.0, 2.0 * np.pi)
+        direction = np.array([np.cos(a), np.sin(a)])
+        limit = float(rng.uniform(0.0, 30.0))
+        assert _march_mask(mask, origin, direction, limit) == \
+            _march_by_arrays(mask, origin, direction, limit)
+
+
+def _edge_by_arrays(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
+                    reach: float) -> float:
+    """:func:`_edge_along` as it was written in NumPy (bilinear samples, 0 outside)."""
+    t = np.arange(0.0, reach + 2.0, 0.25)
+    pts = origin + t[:, None] * direction
+    h, w = score.shape
+    u0 = np.floor(pts[:, 0]).astype(np.intp)
+    v0 = np.floor(pts[:, 1]).astype(np.intp)
+    fu, fv = pts[:, 0] - u0, pts[:, 1] - v0
+    ok = (u0 >= 0) & (v0 >= 0) & (u0 + 1 < w) & (v0 + 1 < h)
+    u0, v0, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
+    p00, p01 = score[v0, u0].astype(np.float64), score[v0, u0 + 1].astype(np.float64)
+    p10, p11 = score[v0 + 1, u0].astype(np.float64), score[v0 + 1, u0 + 1].astype(np.float64)
+    gu, gv = 1 - fu, 1 - fv
+    vals = np.zeros(len(pts))
+    vals[ok] = gu * gv * p00 + fu * gv * p01 + gu * fv * p10 + fu * fv * p11
+    inner = vals[t <= max(reach - 2.0, 0.5)]
+    if inner.size == 0:
+        return reach
+    half = 0.5 * float(np.median(inner))
+    above = np.flatnonzero(vals >= half)
+    if half <= 0 or above.size == 0:
+        return reach
+    i = int(above[-1])
+    if i + 1 >= len(t):
+        return reach
+    v0_, v1_ = vals[i], vals[i + 1]
+    f = (v0_ - half) / (v0_ - v1_) if v0_ != v1_ else 0.0
+    return float(t[i] + f * (t[i + 1] - t[i]))
+
+
+def test_edge_along_hand_worked_and_equal_to_the_array_formula() -> None:
+    score = np.zeros((10, 40), np.uint8)
+    score[:, :21] = 200  # a step down from u = 20 to 21: half of 200 is crossed at 20.5
+    assert _edge_along(score, np.array([2.0, 4.0]), np.array([1.0, 0.0]), 19.0) == 18.5
+    rng = np.random.default_rng(62)
+    for trial in range(500):
+        h, w = int(rng.integers(3, 40)), int(rng.integers(3, 40))
+        score = rng.integers(0, 256, (h, w), dtype=np.uint8)
+        if trial % 2:  # smooth: plateaus and steps, where the crossings are
+            score = (np.cumsum(rng.random((h, w)) < 0.1, axis=1) % 2 * 180).astype(np.uint8)
+        origin = rng.uniform(-3.0, max(h, w) + 3.0, 2)
+        a = rng.uniform(0.0, 2.0 * np.pi)
+        direction = np.array([np.cos(a), np.sin(a)])
+        reach = float(rng.uniform(-2.5, 30.0))
+        assert _edge_along(score, origin, direction, reach) == \
+            _edge_by_arrays(score, origin, direction, reach)

@@ -20,6 +20,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from numba import njit
 
 from sensorimotor.cable.ellipse import (
     Tangent,
@@ -30,7 +31,13 @@ from sensorimotor.cable.ellipse import (
     principal_direction,
     tangent_at,
 )
-from sensorimotor.cable.trace import arc_length, cross_sections, median, resample_polyline
+from sensorimotor.cable.trace import (
+    arc_length,
+    cross_sections,
+    mask_bytes,
+    median,
+    resample_polyline,
+)
 
 __all__ = [
     "ConnectorEstimate",
@@ -165,19 +172,25 @@ def angle_difference_deg(a_deg: float | np.ndarray, b_deg: float | np.ndarray) -
 def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
                 limit: float) -> float:
     """How far the mask stays on from ``origin`` along ``direction`` (0.5 px steps)."""
-    t = np.arange(0.0, limit + 0.5, 0.5)
-    pts = origin + t[:, None] * direction
-    u = np.floor(pts[:, 0] + 0.5).astype(np.intp)
-    v = np.floor(pts[:, 1] + 0.5).astype(np.intp)
-    inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
-    if inside.all():  # the common case: no masking, no scatter
-        on = mask[v, u].astype(bool)
-    else:
-        on = np.zeros(len(t), dtype=bool)
-        on[inside] = mask[v[inside], u[inside]]
-    off = np.flatnonzero(~on)
-    return float(t[off[0] - 1]) + 0.25 if off.size and off[0] > 0 else (
-        0.0 if off.size else float(t[-1]))
+    return _march(mask_bytes(mask), float(origin[0]), float(origin[1]), float(direction[0]),
+                  float(direction[1]), np.arange(0.0, limit + 0.5, 0.5))
+
+
+@njit(cache=True)
+def _march(mask: np.ndarray, x: float, y: float, dx: float, dy: float,
+           t: np.ndarray) -> float:
+    """:func:`_march_mask` on a uint8 mask, at the steps ``t`` (non-empty).
+
+    Compiled: the march stops at the first off-pixel, a few dozen steps in; NumPy read
+    all of them and then searched (a dozen calls on short arrays).
+    """
+    h, w = mask.shape
+    for i in range(len(t)):
+        u = math.floor(x + t[i] * dx + 0.5)  # (the nearest pixel, as ``floor(. + 0.5)``)
+        v = math.floor(y + t[i] * dy + 0.5)
+        if not (0 <= u < w and 0 <= v < h and mask[v, u] != 0):
+            return t[i - 1] + 0.25 if i > 0 else 0.0
+    return t[-1]
 
 
 def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
@@ -205,38 +218,6 @@ def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     q = [det3(*(tuple(rhs[r] if k == col else m[r][k] for k in range(3)) for r in range(3)))
          / det for col in range(3)]
     return q[0] / scale ** 2, q[1] / scale, q[2]
-
-
-def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 outside."""
-    h, w = image.shape
-    u, v = pts[:, 0], pts[:, 1]
-    u0 = np.floor(u).astype(np.intp)
-    v0 = np.floor(v).astype(np.intp)
-    fu, fv = u - u0, v - v0
-    ok = (u0 >= 0) & (v0 >= 0) & (u0 + 1 < w) & (v0 + 1 < h)
-    every = bool(ok.all())  # the common case: no masking, no scatter
-    if not every:
-        u0, v0, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
-    # the four neighbours as floats (only these pixels: never the whole image), read
-    # from the flat image by one index each
-    flat = image.reshape(-1) if image.flags.c_contiguous else None
-    if flat is not None:
-        at = v0 * w + u0
-        p00, p01 = flat.take(at).astype(np.float64), flat.take(at + 1).astype(np.float64)
-        at += w
-        p10, p11 = flat.take(at).astype(np.float64), flat.take(at + 1).astype(np.float64)
-    else:
-        p00, p01 = image[v0, u0].astype(np.float64), image[v0, u0 + 1].astype(np.float64)
-        p10 = image[v0 + 1, u0].astype(np.float64)
-        p11 = image[v0 + 1, u0 + 1].astype(np.float64)
-    gu, gv = 1 - fu, 1 - fv
-    vals = gu * gv * p00 + fu * gv * p01 + gu * fv * p10 + fu * fv * p11
-    if every:
-        return vals
-    out = np.zeros(len(pts))
-    out[ok] = vals
-    return out
 
 
 def _share(flags: np.ndarray) -> float:
@@ -269,24 +250,50 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     """Refine where the cable ends along a ray: its last half-contrast crossing.
 
     The plateau is the median score on the ray before ``reach - 2``; the tip is where
-    the score, sampled every 0.25 px up to ``reach + 2``, last falls below half of it
-    (linear interpolation), or ``reach`` where it never rises above.
+    the score, sampled every 0.25 px up to ``reach + 2`` (bilinear, 0 outside the
+    picture), last falls below half of it (linear interpolation), or ``reach`` where it
+    never rises above.
     """
     t = np.arange(0.0, reach + 2.0, 0.25)
-    vals = _bilinear(score, origin + t[:, None] * direction)
-    inner = vals[t <= max(reach - 2.0, 0.5)]
+    return _last_crossing(np.ascontiguousarray(score), float(origin[0]), float(origin[1]),
+                          float(direction[0]), float(direction[1]), t, reach)
+
+
+@njit(cache=True)
+def _last_crossing(score: np.ndarray, x: float, y: float, dx: float, dy: float,
+                   t: np.ndarray, reach: float) -> float:
+    """:func:`_edge_along` at the steps ``t``.
+
+    Compiled: a hundred-odd bilinear samples and a median and a search on them took a
+    dozen NumPy calls on short arrays; here one pass each.
+    """
+    h, w = score.shape
+    vals = np.zeros(len(t))
+    for i in range(len(t)):
+        u, v = x + t[i] * dx, y + t[i] * dy
+        u0, v0 = math.floor(u), math.floor(v)
+        if u0 >= 0 and v0 >= 0 and u0 + 1 < w and v0 + 1 < h:
+            fu, fv = u - u0, v - v0
+            gu, gv = 1 - fu, 1 - fv
+            vals[i] = (gu * gv * float(score[v0, u0]) + fu * gv * float(score[v0, u0 + 1])
+                       + gu * fv * float(score[v0 + 1, u0])
+                       + fu * fv * float(score[v0 + 1, u0 + 1]))
+    # (the same order statistic as :func:`~sensorimotor.cable.trace.median`)
+    inner = np.sort(vals[t <= max(reach - 2.0, 0.5)])
     if inner.size == 0:
         return reach
-    half = 0.5 * float(median(inner))
-    above = np.flatnonzero(vals >= half)
-    if half <= 0 or above.size == 0:
+    k = inner.size // 2
+    half = 0.5 * (inner[k] if inner.size % 2 else (inner[k - 1] + inner[k]) / 2)
+    if half <= 0:
         return reach
-    i = int(above[-1])
-    if i + 1 >= len(t):
+    i = len(vals) - 1
+    while i >= 0 and vals[i] < half:
+        i -= 1
+    if i < 0 or i + 1 >= len(t):
         return reach
     v0, v1 = vals[i], vals[i + 1]
     f = (v0 - half) / (v0 - v1) if v0 != v1 else 0.0
-    return float(t[i] + f * (t[i + 1] - t[i]))
+    return t[i] + f * (t[i + 1] - t[i])
 
 
 @functools.lru_cache(maxsize=16)

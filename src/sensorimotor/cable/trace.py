@@ -965,13 +965,17 @@ def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
     width : ndarray of shape (K,)
         The run's width, pixels (0 where none).
     """
+    return _nearest_runs(mask_bytes(mask), np.ascontiguousarray(points, dtype=np.float64),
+                         np.ascontiguousarray(tangents, dtype=np.float64), int(half_width))
+
+
+def mask_bytes(mask: np.ndarray) -> np.ndarray:
+    """A mask as C-contiguous uint8, any non-zero on (a bool mask's own bytes, no copy):
+    the one layout the compiled kernels that read masks take."""
     m = np.ascontiguousarray(mask)
     if m.dtype == np.bool_:
-        m = m.view(np.uint8)  # (the same bytes: no copy)
-    elif m.dtype != np.uint8:  # (any non-zero is on)
-        m = (m != 0).view(np.uint8)
-    return _nearest_runs(m, np.ascontiguousarray(points, dtype=np.float64),
-                         np.ascontiguousarray(tangents, dtype=np.float64), int(half_width))
+        return m.view(np.uint8)
+    return m if m.dtype == np.uint8 else (m != 0).view(np.uint8)
 
 
 @njit(cache=True)
