@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from sensorimotor.cable.grasp import _edge_along, _march_mask
+from sensorimotor.cable.grasp import _axis_runs, _edge_along, _march_mask, _tip_run
 from sensorimotor.cable.trace import cross_sections
 
 
@@ -162,3 +162,80 @@ def test_edge_along_hand_worked_and_equal_to_the_array_formula() -> None:
         reach = float(rng.uniform(-2.5, 30.0))
         assert _edge_along(score, origin, direction, reach) == \
             _edge_by_arrays(score, origin, direction, reach)
+
+
+def _tip_run_by_arrays(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
+                       longest: float) -> tuple[int, int, bool]:
+    """:func:`_tip_run` as it was written in NumPy."""
+    padded = np.empty(len(flag) + 2, np.int8)
+    padded[1:-1] = flag
+    padded[0], padded[-1] = padded[1], padded[-2]
+    smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
+    start = 0
+    while smooth[start:window].any():
+        first = start + int(np.argmax(smooth[start:window]))
+        stop = np.flatnonzero(~smooth[first:])
+        last = first + int(stop[0]) if stop.size else len(smooth)
+        span = s[last - 1] - s[first] + 1.0
+        if span < shortest and last < window:
+            start = last
+            continue
+        if span > longest or last >= len(smooth):
+            return 0, 0, True
+        if span < shortest:
+            return 0, 0, False
+        return first, last, False
+    return 0, 0, False
+
+
+def test_tip_run_hand_worked_and_equal_to_the_array_formula() -> None:
+    s = np.arange(20.0)
+    flag = np.zeros(20, bool)
+    flag[1:8] = True  # 7 samples from the second: a run of 1..7, 7 px
+    assert _tip_run(flag, s, 4, 4.0, 30.0) == (1, 8, False)
+    assert _tip_run(flag, s, 4, 4.0, 5.0) == (0, 0, True)  # too long
+    flag[0] = flag[12:] = True
+    flag[1:3] = flag[4:8] = False  # a blip at the tip, then nothing in the window
+    assert _tip_run(flag, s, 4, 4.0, 30.0) == (0, 0, False)
+    rng = np.random.default_rng(63)
+    for _ in range(2000):
+        n = int(rng.integers(1, 40))
+        flag = rng.random(n) < rng.uniform(0.1, 0.9)
+        s = np.cumsum(rng.uniform(0.5, 1.5, n))
+        window = int(rng.integers(0, 12))
+        shortest, longest = float(rng.uniform(0.0, 8.0)), float(rng.uniform(2.0, 30.0))
+        assert _tip_run(flag, s, window, shortest, longest) == \
+            _tip_run_by_arrays(flag, s, window, shortest, longest)
+
+
+def _axis_runs_by_arrays(on: np.ndarray, centre: int, least: float
+                         ) -> list[tuple[int, int] | None]:
+    """The plug-like runs of :func:`_plug_beyond` as they were found in NumPy."""
+    n_across = on.shape[0]
+    idx = np.arange(n_across)[:, None]
+    before = np.maximum.accumulate(np.where(on, -1, idx), axis=0)[centre]
+    after = np.minimum.accumulate(np.where(on, n_across, idx)[::-1], axis=0)[::-1][centre]
+    lo_all, hi_all = before + 1, after - 1
+    plug_like = on[centre] & (hi_all - lo_all + 1 >= least) & (lo_all > 0) \
+        & (hi_all < n_across - 1)
+    return [(lo, hi) if good else None
+            for lo, hi, good in zip(lo_all.tolist(), hi_all.tolist(), plug_like.tolist(),
+                                    strict=True)]
+
+
+def test_axis_runs_hand_worked_and_equal_to_the_array_formula() -> None:
+    on = np.zeros((9, 4), np.uint8)
+    on[2:7, 0] = 1  # rows 2..6 through the axis (row 4)
+    on[1:9, 1] = 1  # reaches the last row: the table, not a plug
+    on[3:5, 2] = 1  # 2 rows: narrower than 2.5
+    lo, hi = _axis_runs(on, 4, 2.5)
+    assert lo.tolist() == [2, -1, -1, -1] and hi.tolist() == [6, -1, -1, -1]
+    rng = np.random.default_rng(64)
+    for _ in range(500):
+        n_across, n_along = int(rng.integers(1, 30)), int(rng.integers(1, 30))
+        on = (rng.random((n_across, n_along)) < rng.uniform(0.3, 0.95)).astype(np.uint8)
+        centre = int(rng.integers(0, n_across))
+        least = float(rng.uniform(0.0, 10.0))
+        lo, hi = _axis_runs(on, centre, least)
+        got = [(a, b) if a >= 0 else None for a, b in zip(lo.tolist(), hi.tolist(), strict=True)]
+        assert got == _axis_runs_by_arrays(on.astype(bool), centre, least)

@@ -497,22 +497,13 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # a plug's lighter ridge may come close to the table's colour: close gaps across
     # the axis up to about half a cable width, so the runs span the whole plug
     gap = max(3, math.ceil(0.6 * width) | 1)
-    on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE,
-                          np.ones((gap, 1), np.uint8)).astype(bool)
+    on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE, np.ones((gap, 1), np.uint8))
     # per column, the run through the axis: (lo, hi), or None where it is not plug-like
     # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
-    # (all columns at once: the last off-pixel before the axis and the first after it)
-    n_across = on.shape[0]
-    idx = np.arange(n_across)[:, None]
-    before = np.maximum.accumulate(np.where(on, -1, idx), axis=0)[centre]
-    after = np.minimum.accumulate(np.where(on, n_across, idx)[::-1], axis=0)[::-1][centre]
-    lo_all, hi_all = before + 1, after - 1
-    plug_like = on[centre] & (hi_all - lo_all + 1 >= 0.6 * width) & (lo_all > 0) \
-        & (hi_all < n_across - 1)
+    lo_all, hi_all = _axis_runs(on, centre, 0.6 * width)
     cols: list[tuple[int, int] | None] = [
-        (lo, hi) if good else None
-        for lo, hi, good in zip(lo_all.tolist(), hi_all.tolist(), plug_like.tolist(),
-                                strict=True)]
+        (lo, hi) if lo >= 0 else None
+        for lo, hi in zip(lo_all.tolist(), hi_all.tolist(), strict=True)]
     # the plug: the longest run of plug-like columns that starts within the blurred seam
     # between cable and plug (where their colours mix into the table's), seam included
     seam = max(3, math.ceil(0.75 * width))
@@ -579,6 +570,32 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     end = tip + span * axis + far * nrm
     centre_uv = tip + 0.5 * span * axis + lateral * nrm
     return ConnectorEstimate(end, centre_uv, span, "colour")
+
+
+@njit(cache=True)
+def _axis_runs(on: np.ndarray, centre: int, least: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of a 0/1 image ``on`` (across, along), the run of on-pixels through row
+    ``centre``: its first and last rows, or -1 and -1 where the column is off there, the
+    run is shorter than ``least`` or it reaches the first or last row.
+
+    Compiled: the runs are a cable's width or two across, found by stepping out from
+    the axis; NumPy took two cumulative scans of the whole patch and as many masks.
+    """
+    n_across, n_along = on.shape
+    lo_all = np.full(n_along, -1)
+    hi_all = np.full(n_along, -1)
+    for j in range(n_along):
+        if on[centre, j] == 0:
+            continue
+        lo = centre
+        while lo > 0 and on[lo - 1, j] != 0:
+            lo -= 1
+        hi = centre
+        while hi < n_across - 1 and on[hi + 1, j] != 0:
+            hi += 1
+        if hi - lo + 1 >= least and lo > 0 and hi < n_across - 1:
+            lo_all[j], hi_all[j] = lo, hi
+    return lo_all, hi_all
 
 
 def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
@@ -730,25 +747,42 @@ def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
     A blip (on the tip's last sliver) shorter than ``shortest`` that ends inside the
     window is skipped: the next run within the window may be the plug.
     """
-    padded = np.empty(len(flag) + 2, np.int8)  # the flags, their end values repeated
-    padded[1:-1] = flag
-    padded[0], padded[-1] = padded[1], padded[-2]
-    smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
+    return _first_run(flag, s, window, shortest, longest)
+
+
+@njit(cache=True)
+def _first_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
+               longest: float) -> tuple[int, int, bool]:
+    """:func:`_tip_run` (flags non-empty).
+
+    Compiled: a run is a few samples long and found within a few of the tip; NumPy
+    smoothed and searched the whole stretch (eight calls on short arrays, twice an end).
+    """
+    n = len(flag)
+    smooth = np.empty(n, dtype=np.bool_)
+    for i in range(n):  # the majority of three, the end values repeated
+        left, right = flag[max(i - 1, 0)], flag[min(i + 1, n - 1)]
+        smooth[i] = int(left) + int(flag[i]) + int(right) >= 2
+    stop = min(window, n)
     start = 0
-    while smooth[start:window].any():
-        first = start + int(np.argmax(smooth[start:window]))
-        stop = np.flatnonzero(~smooth[first:])
-        last = first + int(stop[0]) if stop.size else len(smooth)
+    while True:
+        first = start
+        while first < stop and not smooth[first]:
+            first += 1
+        if first >= stop:
+            return 0, 0, False
+        last = first
+        while last < n and smooth[last]:
+            last += 1
         span = s[last - 1] - s[first] + 1.0
         if span < shortest and last < window:
             start = last
             continue
-        if span > longest or last >= len(smooth):
+        if span > longest or last >= n:
             return 0, 0, True
         if span < shortest:
             return 0, 0, False
         return first, last, False
-    return 0, 0, False
 
 
 def _bridge_gaps(flags: np.ndarray, through: np.ndarray, longest: int) -> np.ndarray:
