@@ -2,7 +2,13 @@
 
 import numpy as np
 
-from sensorimotor.cable.grasp import _axis_runs, _edge_along, _march_mask, _tip_run
+from sensorimotor.cable.grasp import (
+    _axis_runs,
+    _edge_along,
+    _march_mask,
+    _plane_distance,
+    _tip_run,
+)
 from sensorimotor.cable.trace import cross_sections
 
 
@@ -239,3 +245,36 @@ def test_axis_runs_hand_worked_and_equal_to_the_array_formula() -> None:
         lo, hi = _axis_runs(on, centre, least)
         got = [(a, b) if a >= 0 else None for a, b in zip(lo.tolist(), hi.tolist(), strict=True)]
         assert got == _axis_runs_by_arrays(on.astype(bool), centre, least)
+
+
+def _plane_distance_by_arrays(patch: np.ndarray, c: np.ndarray, ramp_a: np.ndarray,
+                              ramp_l: np.ndarray) -> np.ndarray:
+    """:func:`_plane_distance` as :func:`_table_residual` computed it in NumPy."""
+    dist = None
+    for k in range(3):
+        diff = patch[:, :, k].astype(np.float32)
+        diff -= c[0, k]
+        diff -= (ramp_a * c[1, k])[:, None]
+        diff -= (ramp_l * c[2, k])[None, :]
+        np.abs(diff, out=diff)
+        dist = diff if dist is None else np.maximum(dist, diff, out=dist)
+    return dist
+
+
+def test_plane_distance_equals_the_array_formula() -> None:
+    """uint8 and float32 patches, planes of any tilt: float32 bit for bit (a float64
+    intermediate anywhere would round differently)."""
+    rng = np.random.default_rng(65)
+    for trial in range(300):
+        n_a, n_l = int(rng.integers(1, 40)), int(rng.integers(1, 70))
+        patch = rng.integers(0, 256, (n_a, n_l, 3), dtype=np.uint8)
+        if trial % 3 == 0:
+            patch = (patch + rng.random((n_a, n_l, 3))).astype(np.float32)
+        c = (rng.normal(0.0, 1.0, (3, 3)) * [[80.0], [30.0], [30.0]] + [[120.0], [0], [0]]
+             ).astype(np.float32)
+        ramp_a = np.arange(n_a, dtype=np.float32) / n_a
+        ramp_l = np.arange(n_l, dtype=np.float32) / n_l
+        got = _plane_distance(patch, c, ramp_a, ramp_l)
+        want = _plane_distance_by_arrays(patch, c, ramp_a, ramp_l)
+        assert got.dtype == np.float32
+        np.testing.assert_array_equal(got, want)

@@ -360,27 +360,42 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
             flat, design = flat[table_px], design[table_px]
     values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
     values = values.astype(np.float64)
-    keep = None
-    for _ in range(2):  # least squares by the normal equations (3 unknowns per channel)
-        d = design if keep is None else design[keep]
-        v = values if keep is None else values[keep]
-        coef = np.linalg.solve(d.T @ d, d.T @ v)
-        res = _channel_max(np.abs(values - design @ coef))
-        keep = res <= 3.0 * (float(median(res if keep is None else res[keep])) + 0.5)
-    c = coef.astype(np.float32)
-    # per channel plane, float32 as (patch - c0) - (i/A) c1 - (j/L) c2: the broadcasts
-    # then run along the patch's rows, not over its 3-long colour axis
+    # least squares by the normal equations (3 unknowns per channel), once more without
+    # the outliers
+    coef = np.linalg.solve(design.T @ design, design.T @ values)
+    res = _channel_max(np.abs(values - design @ coef))
+    keep = res <= 3.0 * (float(median(res)) + 0.5)
+    d, v = design[keep], values[keep]
+    coef = np.linalg.solve(d.T @ d, d.T @ v)
     ramp_a, ramp_l = _plane_ramps(n_a, n_l)
-    dist = None
-    for k in range(3):
-        diff = patch[:, :, k].astype(np.float32)
-        diff -= c[0, k]
-        diff -= (ramp_a * c[1, k])[:, None]
-        diff -= (ramp_l * c[2, k])[None, :]
-        np.abs(diff, out=diff)
-        dist = diff if dist is None else np.maximum(dist, diff, out=dist)
+    dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
     table = coef[0] + (row / n_a) * coef[1]
     return dist, table, float(median(dist.reshape(-1).take(flat)))
+
+
+@njit(cache=True)
+def _plane_distance(patch: np.ndarray, c: np.ndarray, ramp_a: np.ndarray,
+                    ramp_l: np.ndarray) -> np.ndarray:
+    """The largest per-channel ``|patch - plane|`` of :func:`_table_residual`, float32
+    as ``((patch - c0) - (i/A) c1) - (j/L) c2`` per channel (``c``: (3, 3) float32, a
+    column per channel; the ramps ``i/A`` and ``j/L``).
+
+    Compiled: one pass over the patch, where NumPy took a dozen over it (every step
+    rounded to float32 as NumPy's in-place float32 arithmetic was).
+    """
+    n_a, n_l = patch.shape[:2]
+    dist = np.empty((n_a, n_l), dtype=np.float32)
+    for i in range(n_a):
+        for j in range(n_l):
+            most = np.float32(0.0)
+            for k in range(3):
+                diff = np.float32(patch[i, j, k]) - c[0, k]
+                diff = diff - ramp_a[i] * c[1, k]
+                diff = abs(diff - ramp_l[j] * c[2, k])
+                if k == 0 or diff > most:
+                    most = diff
+            dist[i, j] = most
+    return dist
 
 
 def _face_after(profile: np.ndarray, plateau: float, last: int, width: float,
