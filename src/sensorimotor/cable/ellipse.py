@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -394,8 +395,9 @@ def _unwrapped_span(theta: np.ndarray) -> float:
     Where no step reaches pi, ``np.unwrap`` adds only zeros (``u[-1] = theta[-1] + 0.0``),
     so the span is read off the angles directly; otherwise ``np.unwrap`` itself runs.
     """
-    if not bool((np.abs(np.diff(theta)) >= math.pi).any()):
-        return abs(float(theta[-1]) - float(theta[0]))
+    t = theta.tolist()  # (a few dozen angles: Python floats beat four NumPy calls)
+    if not any(abs(b - a) >= math.pi for a, b in itertools.pairwise(t)):
+        return abs(t[-1] - t[0])
     unwrapped = np.unwrap(theta)
     return abs(float(unwrapped[-1]) - float(unwrapped[0]))
 

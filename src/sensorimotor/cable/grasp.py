@@ -203,21 +203,22 @@ def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     s0, s1, s2 = float(x.size), float(x.sum()), float(x2.sum())
     s3, s4 = float(x2 @ x), float(x2 @ x2)
     b0, b1, b2 = float(n.sum()), float(x @ n), float(x2 @ n)
-    m = ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0))
 
-    def det3(r0: tuple, r1: tuple, r2: tuple) -> float:
-        return (r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
-                + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]))
+    def det3(a: float, b: float, c: float, d: float, e: float, f: float, g: float,
+             h: float, i: float) -> float:  # of the rows (a, b, c), (d, e, f), (g, h, i)
+        return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
-    det = det3(*m)
+    # the matrix ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0)); each unknown's determinant
+    # with the right-hand side (b2, b1, b0) in its column
+    det = det3(s4, s3, s2, s3, s2, s1, s2, s1, s0)
     if abs(det) < 1e-12 * max(1.0, s4) ** 3:  # fewer than three distinct t
         a = np.stack([x2, x, np.ones_like(x)], axis=1)
         q = np.linalg.lstsq(a, n, rcond=None)[0]
         return float(q[0]) / scale ** 2, float(q[1]) / scale, float(q[2])
-    rhs = (b2, b1, b0)
-    q = [det3(*(tuple(rhs[r] if k == col else m[r][k] for k in range(3)) for r in range(3)))
-         / det for col in range(3)]
-    return q[0] / scale ** 2, q[1] / scale, q[2]
+    q2 = det3(b2, s3, s2, b1, s2, s1, b0, s1, s0) / det
+    q1 = det3(s4, b2, s2, s3, b1, s1, s2, b0, s0) / det
+    q0 = det3(s4, s3, b2, s3, s2, b1, s2, s1, b0) / det
+    return q2 / scale ** 2, q1 / scale, q0
 
 
 def _share(flags: np.ndarray) -> float:
@@ -229,6 +230,15 @@ def _share(flags: np.ndarray) -> float:
 def _centroid(points: np.ndarray) -> np.ndarray:
     """``points.mean(axis=0)`` bit for bit (the same sum over the count) for (N, 2)."""
     return points.sum(axis=0) / len(points)
+
+
+def _normals(tangents: np.ndarray) -> np.ndarray:
+    """The normals ``(-t_v, t_u)`` of unit tangents (N, 2) (one product; ``np.stack`` of
+    the two columns took three calls)."""
+    return tangents[:, ::-1] * _SWAP_SIGNS
+
+
+_SWAP_SIGNS = np.array([-1.0, 1.0])  # (-t_v, t_u) from the reversed (t_v, t_u)
 
 
 def _channel_max(values: np.ndarray) -> np.ndarray:
@@ -652,10 +662,11 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     ConnectorEstimate
     """
     opts = options or GraspOptions()
-    sampled = _end_samples(from_end, opts)  # the same for every mask read below
+    cum = arc_length(from_end)  # (read by the searched stretch and the closing)
+    sampled = _end_samples(from_end, float(cum[-1]), opts)  # the same for every mask
     plain = _find_connector(mask, image, from_end, cable_width_px, cable_color, opts, score,
                             table_color, False, sampled)
-    closed = _closed_near(mask, from_end, cable_width_px, opts)
+    closed = _closed_near(mask, from_end, cum, cable_width_px, opts)
     if closed is mask:
         return plain
     # a plug split in two prongs reads as one where the gaps are closed; but closing also
@@ -678,8 +689,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     return joined if joined.found or not plain.found else plain
 
 
-def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
-                 opts: GraspOptions) -> np.ndarray:
+def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
+                 cable_width_px: float, opts: GraspOptions) -> np.ndarray:
     """The mask around an end's searched stretch with gaps up to ~0.4 cable widths
     across the end's direction closed (a morphological closing with a line).
 
@@ -687,8 +698,8 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
     prongs open at the far face (no hole, which the segmentation fills), and each
     prong's run read as the plug put its tip and centre half a plug width aside.
     Elsewhere the mask is returned as it is (the same array where nothing changed).
+    ``cum``: the arc length along ``from_end``.
     """
-    cum = arc_length(from_end)
     near = from_end[cum <= opts.connector_search_px + cable_width_px]
     if len(near) < 2:
         return mask
@@ -705,7 +716,7 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
     # outline and its corners with the cable stay as they are
     ref = from_end[min(int(np.searchsorted(cum, 2.0 * cable_width_px)), len(cum) - 1)]
     d = from_end[0] - ref
-    if not np.any(d):
+    if not (d[0] or d[1]):
         return mask
     d = d / math.hypot(d[0], d[1])
     kernel = np.zeros((k, k), np.uint8)
@@ -817,10 +828,10 @@ def _bridge_gaps(flags: np.ndarray, through: np.ndarray, longest: int) -> np.nda
     return out
 
 
-def _end_samples(from_end: np.ndarray, opts: GraspOptions
+def _end_samples(from_end: np.ndarray, total: float, opts: GraspOptions
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The searched stretch of an end resampled every pixel: (points, s, tangents)."""
-    total = float(arc_length(from_end)[-1])
+    """The searched stretch of an end (``total`` long) resampled every pixel: (points,
+    s, tangents)."""
     search = min(opts.connector_search_px, 0.45 * total)
     return resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
 
@@ -828,25 +839,22 @@ def _end_samples(from_end: np.ndarray, opts: GraspOptions
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
-                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray]
                     ) -> ConnectorEstimate:
     """:func:`find_connector`; ``bare``: take the end for one without a connector;
-    ``sampled``: :func:`_end_samples` of ``from_end``, where already computed."""
-    if sampled is None:
-        sampled = _end_samples(from_end, opts)
+    ``sampled``: :func:`_end_samples` of ``from_end``."""
     pts, s, tan = sampled
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
-    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     ok = np.isfinite(off)
-    centres = pts + np.where(ok, off, 0.0)[:, None] * normals
+    centres = pts + np.where(ok, off, 0.0)[:, None] * _normals(tan)
     nothing = np.full(2, np.nan)
-    if len(pts) < 4 or ok.sum() < 3:
+    if len(pts) < 4 or np.count_nonzero(ok) < 3:
         return ConnectorEstimate(pts[0], nothing, 0.0, "")
     lead = int(np.argmax(ok))  # samples beyond the mask at the very tip carry nothing
     if lead:
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
-        normals, ok, centres = normals[lead:], ok[lead:], centres[lead:]
+        ok, centres = ok[lead:], centres[lead:]
     wide = width > opts.connector_width_factor * cable_width_px
     # (np.minimum/np.maximum: np.clip's wrapper costs more than both on these few ints)
     u = np.minimum(np.maximum(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0),
@@ -859,12 +867,14 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # the cable only, where there are enough (on a short end stretch the inner half may
     # hold the other end's plug or a crossing, whose colour then hid this plug's)
     inner_half = (s > 0.5 * s[-1]) & ok
-    if (inner_half & ~wide).sum() >= 5:
+    if np.count_nonzero(inner_half & ~wide) >= 5:
         inner_half &= ~wide
-    local = median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
+    local = median(colour[inner_half], axis=0) if np.count_nonzero(inner_half) >= 5 \
+        else cable_color
     step = opts.connector_color_distance
-    if table_color is not None:
-        contrast = float(np.max(np.abs(np.asarray(cable_color, np.float64) - table_color)))
+    if table_color is not None:  # (three channels: in Python floats, exact as in NumPy)
+        contrast = max(abs(float(a) - float(b))
+                       for a, b in zip(cable_color, table_color, strict=True))
         step = min(step, max(0.5 * contrast, 12.0))
     diff = np.abs(colour - local)
     coloured = np.maximum(np.maximum(diff[:, 0], diff[:, 1]), diff[:, 2]) > step
@@ -958,7 +968,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # follows the trace's last, shortest step, which may point anywhere)
     back = centres[ok][min(int(ok.sum()) - 1, max(2, int(3.0 * cable_width_px)))]
     outward = centres[ok][0] - back
-    if not np.any(outward):
+    if not (outward[0] or outward[1]):
         outward = -tan[0]
     if np.dot(axis, outward) < 0:
         axis = -axis
@@ -1087,8 +1097,7 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
         return from_end
     if float(np.max(np.abs(off[good]))) < 0.25 * cable_width_px + 1.0:
         return from_end  # the chords follow the cable: moving them adds only noise
-    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
-    centred = pts[good] + off[good][:, None] * normals[good]
+    centred = pts[good] + off[good][:, None] * _normals(tan[good])
     if len(centred) >= 3:  # the runs' pixel steps smoothed over three samples
         centred[1:-1] = (centred[:-2] + centred[1:-1] + centred[2:]) / 3.0
     head = from_end[cum < first - 0.5 * spacing_px]
@@ -1134,40 +1143,39 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     pts, s, tan = resample_polyline(from_end, opts.sample_spacing_px, (lo, hi))
     half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
-    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0)
     # a run narrower than 0.7 widths whose middle lies more than 0.15 widths aside from
     # the others' is one strip of a mask split along the cable (by a highlight or a dark
     # core as light as the table): its middle lies about a quarter width off the cable's
     strip = good & (width < 0.7 * cable_width_px)
-    if strip.any() and (good & ~strip).sum() >= 5:
+    if strip.any() and np.count_nonzero(good & ~strip) >= 5:
         ref = float(median(off[good & ~strip]))
         good &= ~(strip & (np.abs(off - ref) > 0.15 * cable_width_px))
     clean = _share(good) if good.size else 0.0
-    if opts.single_width_factor > 0 and good.sum() >= 5:
+    if opts.single_width_factor > 0 and np.count_nonzero(good) >= 5:
         # where another strand touches the cable or crosses it at a shallow angle, the
         # run holds both and its middle lies off the cable's, yet it may be under 1.3
         # widths: runs wider than the cable's own width here (the lower quartile of the
         # runs: a strand beside only adds) are left out where enough samples stay on both
         # sides of the grasp point (else the fit would be extrapolated)
-        own = max(cable_width_px, float(np.sort(width[good])[int(good.sum()) // 4]))
+        own = max(cable_width_px, float(np.sort(width[good])[np.count_nonzero(good) // 4]))
         single = good & (width <= opts.single_width_factor * own + 1.0)
         before, after = s < s_grasp, s > s_grasp
-        if single.sum() >= max(5, 0.5 * good.sum()) and all(
-                (single & side).sum() >= min(3, (good & side).sum())
+        if np.count_nonzero(single) >= max(5, 0.5 * np.count_nonzero(good)) and all(
+                np.count_nonzero(single & side) >= min(3, np.count_nonzero(good & side))
                 for side in (before, after)):
             good = single
-    if good.sum() < 5:
+    if np.count_nonzero(good) < 5:
         good = np.isfinite(off)
-    if good.sum() < 5:
+    if np.count_nonzero(good) < 5:
         return None
-    centred = pts[good] + off[good][:, None] * normals[good]
+    centred = pts[good] + off[good][:, None] * _normals(tan[good])
     sg = s[good]
     grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
                          np.interp(s_grasp, sg, centred[:, 1])])
     t_opts = tangent_options or TangentOptions()
     near = np.abs(sg - s_grasp) <= opts.curved_fit_radius_px
-    if near.sum() >= 5 and near.sum() < len(sg):
+    if 5 <= np.count_nonzero(near) < len(sg):
         _, _, res = fit_line(centred)
         if _rms(res) >= t_opts.straight_tol_px:  # it bends
             centred, sg = centred[near], sg[near]
