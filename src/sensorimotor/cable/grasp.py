@@ -255,6 +255,30 @@ def _bilinear_colour(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
                      borderMode=cv2.BORDER_REPLICATE)[0].astype(np.float64)
 
 
+@njit(cache=True)
+def _bilinear_at(image: np.ndarray, u: float, v: float) -> float:
+    """The bilinear sample of a 2-D image at ``(u, v)``; 0 where a neighbour is outside."""
+    h, w = image.shape
+    u0, v0 = math.floor(u), math.floor(v)
+    if not (u0 >= 0 and v0 >= 0 and u0 + 1 < w and v0 + 1 < h):
+        return 0.0
+    fu, fv = u - u0, v - v0
+    gu, gv = 1 - fu, 1 - fv
+    return (gu * gv * float(image[v0, u0]) + fu * gv * float(image[v0, u0 + 1])
+            + gu * fv * float(image[v0 + 1, u0]) + fu * fv * float(image[v0 + 1, u0 + 1]))
+
+
+@njit(cache=True)
+def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 outside (compiled: a
+    loop over :func:`_bilinear_at`, read by nothing but its tests; the edge search below
+    samples point by point)."""
+    out = np.empty(len(pts))
+    for i in range(len(pts)):
+        out[i] = _bilinear_at(image, pts[i, 0], pts[i, 1])
+    return out
+
+
 def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
                 reach: float) -> float:
     """Refine where the cable ends along a ray: its last half-contrast crossing.
@@ -274,20 +298,12 @@ def _last_crossing(score: np.ndarray, x: float, y: float, dx: float, dy: float,
                    t: np.ndarray, reach: float) -> float:
     """:func:`_edge_along` at the steps ``t``.
 
-    Compiled: a hundred-odd bilinear samples and a median and a search on them took a
-    dozen NumPy calls on short arrays; here one pass each.
+    Compiled: a hundred-odd bilinear samples (:func:`_bilinear_at`), a median and a
+    search on them took a dozen NumPy calls on short arrays; here one pass each.
     """
-    h, w = score.shape
-    vals = np.zeros(len(t))
+    vals = np.empty(len(t))
     for i in range(len(t)):
-        u, v = x + t[i] * dx, y + t[i] * dy
-        u0, v0 = math.floor(u), math.floor(v)
-        if u0 >= 0 and v0 >= 0 and u0 + 1 < w and v0 + 1 < h:
-            fu, fv = u - u0, v - v0
-            gu, gv = 1 - fu, 1 - fv
-            vals[i] = (gu * gv * float(score[v0, u0]) + fu * gv * float(score[v0, u0 + 1])
-                       + gu * fv * float(score[v0 + 1, u0])
-                       + fu * fv * float(score[v0 + 1, u0 + 1]))
+        vals[i] = _bilinear_at(score, x + t[i] * dx, y + t[i] * dy)
     # (the same order statistic as :func:`~sensorimotor.cable.trace.median`)
     inner = np.sort(vals[t <= max(reach - 2.0, 0.5)])
     if inner.size == 0:
