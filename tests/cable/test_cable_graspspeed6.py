@@ -4,6 +4,7 @@ import numpy as np
 
 from sensorimotor.cable.grasp import (
     _axis_runs,
+    _bridge_gaps,
     _edge_along,
     _march_mask,
     _plane_distance,
@@ -278,3 +279,36 @@ def test_plane_distance_equals_the_array_formula() -> None:
         want = _plane_distance_by_arrays(patch, c, ramp_a, ramp_l)
         assert got.dtype == np.float32
         np.testing.assert_array_equal(got, want)
+
+
+def _bridge_gaps_by_arrays(flags: np.ndarray, through: np.ndarray, longest: int
+                           ) -> np.ndarray:
+    """:func:`_bridge_gaps` as it was written in NumPy."""
+    on = np.flatnonzero(flags)
+    if on.size < 2:
+        return flags
+    jumps = np.flatnonzero((np.diff(on) > 1) & (np.diff(on) <= longest + 1))
+    out = flags.copy()
+    for j in jumps.tolist():
+        lo, hi = int(on[j]) + 1, int(on[j + 1])
+        if through[lo:hi].all():
+            out[lo:hi] = True
+    return out
+
+
+def test_bridge_gaps_hand_worked_and_equal_to_the_array_formula() -> None:
+    flags = np.array([1, 0, 0, 1, 0, 0, 0, 1, 1, 0, 1], bool)
+    through = np.array([0, 1, 1, 0, 1, 0, 1, 0, 0, 1, 0], bool)
+    # the 2-gap is bridged, the 3-gap has an unflagged sample not ``through``, the
+    # 1-gap at the end is bridged
+    want = np.array([1, 1, 1, 1, 0, 0, 0, 1, 1, 1, 1], bool)
+    np.testing.assert_array_equal(_bridge_gaps(flags, through, 3), want)
+    assert not _bridge_gaps(flags, through, 1)[1]  # a 2-gap is longer than 1
+    rng = np.random.default_rng(66)
+    for _ in range(1000):
+        n = int(rng.integers(1, 40))
+        flags = rng.random(n) < rng.uniform(0.1, 0.9)
+        through = rng.random(n) < rng.uniform(0.3, 1.0)
+        longest = int(rng.integers(0, 6))
+        np.testing.assert_array_equal(_bridge_gaps(flags, through, longest),
+                                      _bridge_gaps_by_arrays(flags, through, longest))

@@ -827,20 +827,21 @@ def _first_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
         return first, last, False
 
 
+@njit(cache=True)
 def _bridge_gaps(flags: np.ndarray, through: np.ndarray, longest: int) -> np.ndarray:
-    """``flags`` with each gap of at most ``longest`` unflagged samples between two
-    flagged ones set where every sample of the gap is ``through``."""
-    on = np.flatnonzero(flags)
-    if on.size < 2:
-        return flags
-    jumps = np.flatnonzero((np.diff(on) > 1) & (np.diff(on) <= longest + 1))
-    if jumps.size == 0:
-        return flags
+    """``flags`` (a copy) with each gap of at most ``longest`` unflagged samples between
+    two flagged ones set where every sample of the gap is ``through``.
+
+    Compiled: one pass from flag to flag, where NumPy took eight calls on short arrays.
+    """
     out = flags.copy()
-    for j in jumps.tolist():
-        lo, hi = int(on[j]) + 1, int(on[j + 1])
-        if through[lo:hi].all():
-            out[lo:hi] = True
+    last = -1  # the last flagged sample so far
+    for i in range(len(flags)):
+        if not flags[i]:
+            continue
+        if last >= 0 and 1 < i - last <= longest + 1 and through[last + 1:i].all():
+            out[last + 1:i] = True
+        last = i
     return out
 
 
@@ -850,6 +851,11 @@ def _end_samples(from_end: np.ndarray, total: float, opts: GraspOptions
     s, tangents)."""
     search = min(opts.connector_search_px, 0.45 * total)
     return resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
+
+
+# the points beside a plug's end where the table is read: (along the axis, across in
+# half plug widths plus 3 px), six of them
+_SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
 
 
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
@@ -982,8 +988,9 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         axis = tan[0].copy()
     # outwards: from the cable a few widths in to the tip (the tangent at the tip itself
     # follows the trace's last, shortest step, which may point anywhere)
-    back = centres[ok][min(int(ok.sum()) - 1, max(2, int(3.0 * cable_width_px)))]
-    outward = centres[ok][0] - back
+    on_cable = centres[ok]
+    back = on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]
+    outward = on_cable[0] - back
     if not (outward[0] or outward[1]):
         outward = -tan[0]
     if np.dot(axis, outward) < 0:
@@ -1044,8 +1051,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         plug_w = float(median(width[first:last][ok[first:last]])) if ok[first:last].any() \
             else cable_width_px
         nrm = np.array([-axis[1], axis[0]])
-        side = np.array([end + a * axis + b * (0.5 * plug_w + 3.0) * nrm
-                         for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
+        side = end + _SIDE_STEPS[:, :1] * axis + (_SIDE_STEPS[:, 1:] * (0.5 * plug_w + 3.0)) * nrm
         local_table = median(_bilinear_colour(image, side), axis=0)
         end = _plug_face(image, end, axis, colour[first:last][ok[first:last]],
                          local_table, cable_width_px, step)
