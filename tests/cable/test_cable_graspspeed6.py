@@ -7,6 +7,7 @@ from sensorimotor.cable.grasp import (
     _bridge_gaps,
     _edge_along,
     _march_mask,
+    _patch_grid,
     _plane_distance,
     _tip_run,
 )
@@ -312,3 +313,26 @@ def test_bridge_gaps_hand_worked_and_equal_to_the_array_formula() -> None:
         longest = int(rng.integers(0, 6))
         np.testing.assert_array_equal(_bridge_gaps(flags, through, longest),
                                       _bridge_gaps_by_arrays(flags, through, longest))
+
+
+def test_patch_grid_equals_the_array_formula() -> None:
+    """The float32 maps as NumPy computed them (float64 broadcasts, then rounded), and the
+    border test of their extremes."""
+    rng = np.random.default_rng(67)
+    for _ in range(300):
+        w, h = int(rng.integers(20, 200)), int(rng.integers(20, 200))
+        tip = rng.uniform(-5.0, max(w, h) + 5.0, 2)
+        a = rng.uniform(0.0, 2.0 * np.pi)
+        axis = np.array([np.cos(a), np.sin(a)])
+        length, half = int(rng.integers(0, 60)), int(rng.integers(0, 20))
+        along = np.arange(0, length + 1, dtype=np.float32)
+        across = np.arange(-half, half + 1, dtype=np.float32)
+        nrm = np.array([-axis[1], axis[0]])
+        mx = (tip[0] + along[None, :] * axis[0] + across[:, None] * nrm[0]).astype(np.float32)
+        my = (tip[1] + along[None, :] * axis[1] + across[:, None] * nrm[1]).astype(np.float32)
+        inside = not (mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1)
+        gx, gy, g_inside = _patch_grid(float(tip[0]), float(tip[1]), float(axis[0]),
+                                       float(axis[1]), length, half, w, h)
+        np.testing.assert_array_equal(gx, mx)
+        np.testing.assert_array_equal(gy, my)
+        assert gx.dtype == np.float32 and g_inside == inside

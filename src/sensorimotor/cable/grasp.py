@@ -467,6 +467,29 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
     return None
 
 
+@njit(cache=True)
+def _patch_grid(x: float, y: float, ax: float, ay: float, length: int, half: int, w: int,
+                h: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The sample grid of :func:`_plug_beyond`'s patch, (2 half + 1, length + 1) float32
+    maps for ``cv2.remap``: ``(x, y) + j (ax, ay) + i (-ay, ax)`` for ``j`` along and
+    ``i`` in ``-half..half`` across (in float64, in that order, then rounded), and
+    whether all of it lies in a ``w`` by ``h`` picture.
+
+    Compiled: one pass over the grid, where NumPy took a dozen.
+    """
+    mx = np.empty((2 * half + 1, length + 1), dtype=np.float32)
+    my = np.empty((2 * half + 1, length + 1), dtype=np.float32)
+    inside = True
+    for i in range(2 * half + 1):
+        a = float(i - half)
+        for j in range(length + 1):
+            mx[i, j] = x + j * ax + a * -ay
+            my[i, j] = y + j * ay + a * ax
+            if mx[i, j] < 0 or mx[i, j] > w - 1 or my[i, j] < 0 or my[i, j] > h - 1:
+                inside = False
+    return mx, my, inside
+
+
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
                  opts: GraspOptions, cable_color: np.ndarray | None = None,
                  mask: np.ndarray | None = None) -> ConnectorEstimate | None:
@@ -513,12 +536,9 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
             break
     if length < max(opts.min_connector_px, width) + 2:
         return None
-    along = np.arange(0, length + 1, dtype=np.float32)
-    across = np.arange(-half, half + 1, dtype=np.float32)
     nrm = np.array([-axis[1], axis[0]])
-    mx = (tip[0] + along[None, :] * axis[0] + across[:, None] * nrm[0]).astype(np.float32)
-    my = (tip[1] + along[None, :] * axis[1] + across[:, None] * nrm[1]).astype(np.float32)
-    if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
+    mx, my, inside_all = _patch_grid(tx, ty, ax, ay, length, half, w, h)
+    if not inside_all:
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR)  # (uint8: the residual converts)
     cable = None
@@ -1006,7 +1026,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
             off_ax, wid_ax = cross_sections(mask, chords, np.tile(axis, (ts.size, 1)), half)
             plug_wide = np.isfinite(off_ax) & (
                 wid_ax > opts.connector_width_factor * cable_width_px)
-            if plug_wide.sum() >= 3:
+            if np.count_nonzero(plug_wide) >= 3:
                 c = c + float(median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
     if not found and sel.size >= 5:
@@ -1115,7 +1135,7 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
         & (pts[:, 1] <= h - 1 - half)
     good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0) & inside \
         & (width >= 0.7 * cable_width_px) & (np.abs(off) <= cable_width_px)
-    if good.sum() < 3:
+    if np.count_nonzero(good) < 3:
         return from_end
     if float(np.max(np.abs(off[good]))) < 0.25 * cable_width_px + 1.0:
         return from_end  # the chords follow the cable: moving them adds only noise
