@@ -256,26 +256,25 @@ def _bilinear_colour(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _bilinear_at(image: np.ndarray, u: float, v: float) -> float:
-    """The bilinear sample of a 2-D image at ``(u, v)``; 0 where a neighbour is outside."""
-    h, w = image.shape
-    u0, v0 = math.floor(u), math.floor(v)
-    if not (u0 >= 0 and v0 >= 0 and u0 + 1 < w and v0 + 1 < h):
-        return 0.0
-    fu, fv = u - u0, v - v0
-    gu, gv = 1 - fu, 1 - fv
-    return (gu * gv * float(image[v0, u0]) + fu * gv * float(image[v0, u0 + 1])
-            + gu * fv * float(image[v0 + 1, u0]) + fu * fv * float(image[v0 + 1, u0 + 1]))
-
-
-@njit(cache=True)
 def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 outside (compiled: a
-    loop over :func:`_bilinear_at`, read by nothing but its tests; the edge search below
-    samples point by point)."""
-    out = np.empty(len(pts))
+    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 where a neighbour is
+    outside.
+
+    Compiled: the four neighbours of a hundred-odd points took a dozen NumPy calls
+    (masks, flat indices, four gathers, the weighted sum); the same products in the
+    same order here, point by point.
+    """
+    h, w = image.shape
+    out = np.zeros(len(pts))
     for i in range(len(pts)):
-        out[i] = _bilinear_at(image, pts[i, 0], pts[i, 1])
+        u, v = pts[i, 0], pts[i, 1]
+        u0, v0 = math.floor(u), math.floor(v)
+        if u0 >= 0 and v0 >= 0 and u0 + 1 < w and v0 + 1 < h:
+            fu, fv = u - u0, v - v0
+            gu, gv = 1 - fu, 1 - fv
+            out[i] = (gu * gv * float(image[v0, u0]) + fu * gv * float(image[v0, u0 + 1])
+                      + gu * fv * float(image[v0 + 1, u0])
+                      + fu * fv * float(image[v0 + 1, u0 + 1]))
     return out
 
 
@@ -284,42 +283,24 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     """Refine where the cable ends along a ray: its last half-contrast crossing.
 
     The plateau is the median score on the ray before ``reach - 2``; the tip is where
-    the score, sampled every 0.25 px up to ``reach + 2`` (bilinear, 0 outside the
-    picture), last falls below half of it (linear interpolation), or ``reach`` where it
-    never rises above.
+    the score, sampled every 0.25 px up to ``reach + 2``, last falls below half of it
+    (linear interpolation), or ``reach`` where it never rises above.
     """
     t = np.arange(0.0, reach + 2.0, 0.25)
-    return _last_crossing(np.ascontiguousarray(score), float(origin[0]), float(origin[1]),
-                          float(direction[0]), float(direction[1]), t, reach)
-
-
-@njit(cache=True)
-def _last_crossing(score: np.ndarray, x: float, y: float, dx: float, dy: float,
-                   t: np.ndarray, reach: float) -> float:
-    """:func:`_edge_along` at the steps ``t``.
-
-    Compiled: a hundred-odd bilinear samples (:func:`_bilinear_at`), a median and a
-    search on them took a dozen NumPy calls on short arrays; here one pass each.
-    """
-    vals = np.empty(len(t))
-    for i in range(len(t)):
-        vals[i] = _bilinear_at(score, x + t[i] * dx, y + t[i] * dy)
-    # (the same order statistic as :func:`~sensorimotor.cable.trace.median`)
-    inner = np.sort(vals[t <= max(reach - 2.0, 0.5)])
+    vals = _bilinear(np.ascontiguousarray(score), origin + t[:, None] * direction)
+    inner = vals[t <= max(reach - 2.0, 0.5)]
     if inner.size == 0:
         return reach
-    k = inner.size // 2
-    half = 0.5 * (inner[k] if inner.size % 2 else (inner[k - 1] + inner[k]) / 2)
-    if half <= 0:
+    half = 0.5 * float(median(inner))
+    above = np.flatnonzero(vals >= half)
+    if half <= 0 or above.size == 0:
         return reach
-    i = len(vals) - 1
-    while i >= 0 and vals[i] < half:
-        i -= 1
-    if i < 0 or i + 1 >= len(t):
+    i = int(above[-1])
+    if i + 1 >= len(t):
         return reach
     v0, v1 = vals[i], vals[i + 1]
     f = (v0 - half) / (v0 - v1) if v0 != v1 else 0.0
-    return t[i] + f * (t[i + 1] - t[i])
+    return float(t[i] + f * (t[i + 1] - t[i]))
 
 
 @functools.lru_cache(maxsize=16)
