@@ -5,6 +5,7 @@ import numpy as np
 from sensorimotor.cable.grasp import (
     _axis_runs,
     _bridge_gaps,
+    _centres_colours,
     _edge_along,
     _march_mask,
     _patch_grid,
@@ -336,3 +337,26 @@ def test_patch_grid_equals_the_array_formula() -> None:
         np.testing.assert_array_equal(gx, mx)
         np.testing.assert_array_equal(gy, my)
         assert gx.dtype == np.float32 and g_inside == inside
+
+
+def test_centres_colours_equal_the_array_formula() -> None:
+    """Offsets with NaN (no run), samples beyond every border (clamped), half pixels."""
+    rng = np.random.default_rng(68)
+    for trial in range(300):
+        h, w = int(rng.integers(2, 50)), int(rng.integers(2, 50))
+        image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        n = int(rng.integers(1, 40))
+        pts = rng.uniform(-5.0, max(h, w) + 5.0, (n, 2))
+        if trial % 3 == 0:
+            pts = np.round(pts * 2.0) / 2.0
+        a = rng.uniform(0.0, 2.0 * np.pi, n)
+        tan = np.stack([np.cos(a), np.sin(a)], axis=1)
+        off = rng.uniform(-6.0, 6.0, n)
+        off[rng.random(n) < 0.3] = np.nan
+        normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
+        centres = pts + np.where(np.isfinite(off), off, 0.0)[:, None] * normals
+        u = np.clip(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0, w - 1)
+        v = np.clip(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0, h - 1)
+        got_centres, got_colour = _centres_colours(pts, tan, off, image, w, h)
+        np.testing.assert_array_equal(got_centres, centres)
+        np.testing.assert_array_equal(got_colour, image[v, u].astype(np.float64))

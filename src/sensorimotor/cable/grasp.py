@@ -32,9 +32,9 @@ from sensorimotor.cable.ellipse import (
     tangent_at,
 )
 from sensorimotor.cable.trace import (
+    _mask_bytes,
     arc_length,
     cross_sections,
-    mask_bytes,
     median,
     resample_polyline,
 )
@@ -172,7 +172,7 @@ def angle_difference_deg(a_deg: float | np.ndarray, b_deg: float | np.ndarray) -
 def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
                 limit: float) -> float:
     """How far the mask stays on from ``origin`` along ``direction`` (0.5 px steps)."""
-    return _march(mask_bytes(mask), float(origin[0]), float(origin[1]), float(direction[0]),
+    return _march(_mask_bytes(mask), float(origin[0]), float(origin[1]), float(direction[0]),
                   float(direction[1]), np.arange(0.0, limit + 0.5, 0.5))
 
 
@@ -232,13 +232,13 @@ def _centroid(points: np.ndarray) -> np.ndarray:
     return points.sum(axis=0) / len(points)
 
 
+_SWAP_SIGNS = np.array([-1.0, 1.0])  # (-t_v, t_u) from the reversed (t_v, t_u)
+
+
 def _normals(tangents: np.ndarray) -> np.ndarray:
     """The normals ``(-t_v, t_u)`` of unit tangents (N, 2) (one product; ``np.stack`` of
     the two columns took three calls)."""
     return tangents[:, ::-1] * _SWAP_SIGNS
-
-
-_SWAP_SIGNS = np.array([-1.0, 1.0])  # (-t_v, t_u) from the reversed (t_v, t_u)
 
 
 def _channel_max(values: np.ndarray) -> np.ndarray:
@@ -723,10 +723,9 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
     k = max(3, round(0.4 * cable_width_px) | 1)
     pad = math.ceil(3.0 * cable_width_px) + k + 2
     h, w = mask.shape
-    u0 = max(0, int(np.floor(near[:, 0].min())) - pad)
-    u1 = min(w, int(np.ceil(near[:, 0].max())) + pad + 1)
-    v0 = max(0, int(np.floor(near[:, 1].min())) - pad)
-    v1 = min(h, int(np.ceil(near[:, 1].max())) + pad + 1)
+    (u_lo, v_lo), (u_hi, v_hi) = near.min(axis=0).tolist(), near.max(axis=0).tolist()
+    u0, u1 = max(0, math.floor(u_lo) - pad), min(w, math.ceil(u_hi) + pad + 1)
+    v0, v1 = max(0, math.floor(v_lo) - pad), min(h, math.ceil(v_hi) + pad + 1)
     if u1 <= u0 or v1 <= v0:
         return mask
     # across the end's direction only: a stripe along the axis closes, the plug's ragged
@@ -854,6 +853,29 @@ def _end_samples(from_end: np.ndarray, total: float, opts: GraspOptions
     return resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
 
 
+@njit(cache=True)
+def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, image: np.ndarray,
+                     w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """The re-centred samples ``pts + off (-t_v, t_u)`` (``off`` 0 where NaN: no run),
+    (N, 2), and the colour of the pixel nearest each (``floor(. + 0.5)``, clamped into
+    the ``w`` by ``h`` picture) as float64, (N, 3).
+
+    Compiled: NumPy took some fifteen calls on these few dozen samples.
+    """
+    n = len(pts)
+    centres = np.empty((n, 2))
+    colour = np.empty((n, 3))
+    for i in range(n):
+        o = off[i] if np.isfinite(off[i]) else 0.0
+        centres[i, 0] = pts[i, 0] + o * -tan[i, 1]
+        centres[i, 1] = pts[i, 1] + o * tan[i, 0]
+        u = min(max(math.floor(centres[i, 0] + 0.5), 0), w - 1)
+        v = min(max(math.floor(centres[i, 1] + 0.5), 0), h - 1)
+        for k in range(3):
+            colour[i, k] = image[v, u, k]
+    return centres, colour
+
+
 # the points beside a plug's end where the table is read: (along the axis, across in
 # half plug widths plus 3 px), six of them
 _SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
@@ -870,21 +892,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
     ok = np.isfinite(off)
-    centres = pts + np.where(ok, off, 0.0)[:, None] * _normals(tan)
+    centres, colour = _centres_colours(pts, tan, off, np.ascontiguousarray(image),
+                                       mask.shape[1], mask.shape[0])
     nothing = np.full(2, np.nan)
     if len(pts) < 4 or np.count_nonzero(ok) < 3:
         return ConnectorEstimate(pts[0], nothing, 0.0, "")
     lead = int(np.argmax(ok))  # samples beyond the mask at the very tip carry nothing
     if lead:
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
-        ok, centres = ok[lead:], centres[lead:]
+        ok, centres, colour = ok[lead:], centres[lead:], colour[lead:]
     wide = width > opts.connector_width_factor * cable_width_px
-    # (np.minimum/np.maximum: np.clip's wrapper costs more than both on these few ints)
-    u = np.minimum(np.maximum(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0),
-                   mask.shape[1] - 1)
-    v = np.minimum(np.maximum(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0),
-                   mask.shape[0] - 1)
-    colour = image[v, u].astype(np.float64)
     # the cable's colour here: the inner half of the searched stretch (light varies over
     # the picture), or the whole cable's where the stretch is short; its runs as wide as
     # the cable only, where there are enough (on a short end stretch the inner half may

@@ -965,11 +965,11 @@ def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
     width : ndarray of shape (K,)
         The run's width, pixels (0 where none).
     """
-    return _nearest_runs(mask_bytes(mask), np.ascontiguousarray(points, dtype=np.float64),
+    return _nearest_runs(_mask_bytes(mask), np.ascontiguousarray(points, dtype=np.float64),
                          np.ascontiguousarray(tangents, dtype=np.float64), int(half_width))
 
 
-def mask_bytes(mask: np.ndarray) -> np.ndarray:
+def _mask_bytes(mask: np.ndarray) -> np.ndarray:
     """A mask as C-contiguous uint8, any non-zero on (a bool mask's own bytes, no copy):
     the one layout the compiled kernels that read masks take."""
     m = np.ascontiguousarray(mask)
