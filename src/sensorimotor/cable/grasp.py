@@ -20,6 +20,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from numba import njit
 
 from sensorimotor.cable.ellipse import (
     Tangent,
@@ -30,7 +31,13 @@ from sensorimotor.cable.ellipse import (
     principal_direction,
     tangent_at,
 )
-from sensorimotor.cable.trace import arc_length, cross_sections, median, resample_polyline
+from sensorimotor.cable.trace import (
+    _mask_bytes,
+    arc_length,
+    cross_sections,
+    median,
+    resample_polyline,
+)
 
 __all__ = [
     "ConnectorEstimate",
@@ -165,19 +172,25 @@ def angle_difference_deg(a_deg: float | np.ndarray, b_deg: float | np.ndarray) -
 def _march_mask(mask: np.ndarray, origin: np.ndarray, direction: np.ndarray,
                 limit: float) -> float:
     """How far the mask stays on from ``origin`` along ``direction`` (0.5 px steps)."""
-    t = np.arange(0.0, limit + 0.5, 0.5)
-    pts = origin + t[:, None] * direction
-    u = np.floor(pts[:, 0] + 0.5).astype(np.intp)
-    v = np.floor(pts[:, 1] + 0.5).astype(np.intp)
-    inside = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
-    if inside.all():  # the common case: no masking, no scatter
-        on = mask[v, u].astype(bool)
-    else:
-        on = np.zeros(len(t), dtype=bool)
-        on[inside] = mask[v[inside], u[inside]]
-    off = np.flatnonzero(~on)
-    return float(t[off[0] - 1]) + 0.25 if off.size and off[0] > 0 else (
-        0.0 if off.size else float(t[-1]))
+    return _march(_mask_bytes(mask), float(origin[0]), float(origin[1]), float(direction[0]),
+                  float(direction[1]), np.arange(0.0, limit + 0.5, 0.5))
+
+
+@njit(cache=True)
+def _march(mask: np.ndarray, x: float, y: float, dx: float, dy: float,
+           t: np.ndarray) -> float:
+    """:func:`_march_mask` on a uint8 mask, at the steps ``t`` (non-empty).
+
+    Compiled: the march stops at the first off-pixel, a few dozen steps in; NumPy read
+    all of them and then searched (a dozen calls on short arrays).
+    """
+    h, w = mask.shape
+    for i in range(len(t)):
+        u = math.floor(x + t[i] * dx + 0.5)  # (the nearest pixel, as ``floor(. + 0.5)``)
+        v = math.floor(y + t[i] * dy + 0.5)
+        if not (0 <= u < w and 0 <= v < h and mask[v, u] != 0):
+            return t[i - 1] + 0.25 if i > 0 else 0.0
+    return t[-1]
 
 
 def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
@@ -190,53 +203,22 @@ def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     s0, s1, s2 = float(x.size), float(x.sum()), float(x2.sum())
     s3, s4 = float(x2 @ x), float(x2 @ x2)
     b0, b1, b2 = float(n.sum()), float(x @ n), float(x2 @ n)
-    m = ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0))
 
-    def det3(r0: tuple, r1: tuple, r2: tuple) -> float:
-        return (r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
-                + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]))
+    def det3(a: float, b: float, c: float, d: float, e: float, f: float, g: float,
+             h: float, i: float) -> float:  # of the rows (a, b, c), (d, e, f), (g, h, i)
+        return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
-    det = det3(*m)
+    # the matrix ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0)); each unknown's determinant
+    # with the right-hand side (b2, b1, b0) in its column
+    det = det3(s4, s3, s2, s3, s2, s1, s2, s1, s0)
     if abs(det) < 1e-12 * max(1.0, s4) ** 3:  # fewer than three distinct t
         a = np.stack([x2, x, np.ones_like(x)], axis=1)
         q = np.linalg.lstsq(a, n, rcond=None)[0]
         return float(q[0]) / scale ** 2, float(q[1]) / scale, float(q[2])
-    rhs = (b2, b1, b0)
-    q = [det3(*(tuple(rhs[r] if k == col else m[r][k] for k in range(3)) for r in range(3)))
-         / det for col in range(3)]
-    return q[0] / scale ** 2, q[1] / scale, q[2]
-
-
-def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 outside."""
-    h, w = image.shape
-    u, v = pts[:, 0], pts[:, 1]
-    u0 = np.floor(u).astype(np.intp)
-    v0 = np.floor(v).astype(np.intp)
-    fu, fv = u - u0, v - v0
-    ok = (u0 >= 0) & (v0 >= 0) & (u0 + 1 < w) & (v0 + 1 < h)
-    every = bool(ok.all())  # the common case: no masking, no scatter
-    if not every:
-        u0, v0, fu, fv = u0[ok], v0[ok], fu[ok], fv[ok]
-    # the four neighbours as floats (only these pixels: never the whole image), read
-    # from the flat image by one index each
-    flat = image.reshape(-1) if image.flags.c_contiguous else None
-    if flat is not None:
-        at = v0 * w + u0
-        p00, p01 = flat.take(at).astype(np.float64), flat.take(at + 1).astype(np.float64)
-        at += w
-        p10, p11 = flat.take(at).astype(np.float64), flat.take(at + 1).astype(np.float64)
-    else:
-        p00, p01 = image[v0, u0].astype(np.float64), image[v0, u0 + 1].astype(np.float64)
-        p10 = image[v0 + 1, u0].astype(np.float64)
-        p11 = image[v0 + 1, u0 + 1].astype(np.float64)
-    gu, gv = 1 - fu, 1 - fv
-    vals = gu * gv * p00 + fu * gv * p01 + gu * fv * p10 + fu * fv * p11
-    if every:
-        return vals
-    out = np.zeros(len(pts))
-    out[ok] = vals
-    return out
+    q2 = det3(b2, s3, s2, b1, s2, s1, b0, s1, s0) / det
+    q1 = det3(s4, b2, s2, s3, b1, s1, s2, b0, s0) / det
+    q0 = det3(s4, s3, b2, s3, s2, b1, s2, s1, b0) / det
+    return q2 / scale ** 2, q1 / scale, q0
 
 
 def _share(flags: np.ndarray) -> float:
@@ -248,6 +230,15 @@ def _share(flags: np.ndarray) -> float:
 def _centroid(points: np.ndarray) -> np.ndarray:
     """``points.mean(axis=0)`` bit for bit (the same sum over the count) for (N, 2)."""
     return points.sum(axis=0) / len(points)
+
+
+_SWAP_SIGNS = np.array([-1.0, 1.0])  # (-t_v, t_u) from the reversed (t_v, t_u)
+
+
+def _normals(tangents: np.ndarray) -> np.ndarray:
+    """The normals ``(-t_v, t_u)`` of unit tangents (N, 2) (one product; ``np.stack`` of
+    the two columns took three calls)."""
+    return tangents[:, ::-1] * _SWAP_SIGNS
 
 
 def _channel_max(values: np.ndarray) -> np.ndarray:
@@ -264,6 +255,29 @@ def _bilinear_colour(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
                      borderMode=cv2.BORDER_REPLICATE)[0].astype(np.float64)
 
 
+@njit(cache=True)
+def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a 2-D image at ``uv`` points (N, 2); 0 where a neighbour is
+    outside.
+
+    Compiled: the four neighbours of a hundred-odd points took a dozen NumPy calls
+    (masks, flat indices, four gathers, the weighted sum); the same products in the
+    same order here, point by point.
+    """
+    h, w = image.shape
+    out = np.zeros(len(pts))
+    for i in range(len(pts)):
+        u, v = pts[i, 0], pts[i, 1]
+        u0, v0 = math.floor(u), math.floor(v)
+        if u0 >= 0 and v0 >= 0 and u0 + 1 < w and v0 + 1 < h:
+            fu, fv = u - u0, v - v0
+            gu, gv = 1 - fu, 1 - fv
+            out[i] = (gu * gv * float(image[v0, u0]) + fu * gv * float(image[v0, u0 + 1])
+                      + gu * fv * float(image[v0 + 1, u0])
+                      + fu * fv * float(image[v0 + 1, u0 + 1]))
+    return out
+
+
 def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
                 reach: float) -> float:
     """Refine where the cable ends along a ray: its last half-contrast crossing.
@@ -273,7 +287,7 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     (linear interpolation), or ``reach`` where it never rises above.
     """
     t = np.arange(0.0, reach + 2.0, 0.25)
-    vals = _bilinear(score, origin + t[:, None] * direction)
+    vals = _bilinear(np.ascontiguousarray(score), origin + t[:, None] * direction)
     inner = vals[t <= max(reach - 2.0, 0.5)]
     if inner.size == 0:
         return reach
@@ -353,27 +367,42 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
             flat, design = flat[table_px], design[table_px]
     values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
     values = values.astype(np.float64)
-    keep = None
-    for _ in range(2):  # least squares by the normal equations (3 unknowns per channel)
-        d = design if keep is None else design[keep]
-        v = values if keep is None else values[keep]
-        coef = np.linalg.solve(d.T @ d, d.T @ v)
-        res = _channel_max(np.abs(values - design @ coef))
-        keep = res <= 3.0 * (float(median(res if keep is None else res[keep])) + 0.5)
-    c = coef.astype(np.float32)
-    # per channel plane, float32 as (patch - c0) - (i/A) c1 - (j/L) c2: the broadcasts
-    # then run along the patch's rows, not over its 3-long colour axis
+    # least squares by the normal equations (3 unknowns per channel), once more without
+    # the outliers
+    coef = np.linalg.solve(design.T @ design, design.T @ values)
+    res = _channel_max(np.abs(values - design @ coef))
+    keep = res <= 3.0 * (float(median(res)) + 0.5)
+    d, v = design[keep], values[keep]
+    coef = np.linalg.solve(d.T @ d, d.T @ v)
     ramp_a, ramp_l = _plane_ramps(n_a, n_l)
-    dist = None
-    for k in range(3):
-        diff = patch[:, :, k].astype(np.float32)
-        diff -= c[0, k]
-        diff -= (ramp_a * c[1, k])[:, None]
-        diff -= (ramp_l * c[2, k])[None, :]
-        np.abs(diff, out=diff)
-        dist = diff if dist is None else np.maximum(dist, diff, out=dist)
+    dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
     table = coef[0] + (row / n_a) * coef[1]
     return dist, table, float(median(dist.reshape(-1).take(flat)))
+
+
+@njit(cache=True)
+def _plane_distance(patch: np.ndarray, c: np.ndarray, ramp_a: np.ndarray,
+                    ramp_l: np.ndarray) -> np.ndarray:
+    """The largest per-channel ``|patch - plane|`` of :func:`_table_residual`, float32
+    as ``((patch - c0) - (i/A) c1) - (j/L) c2`` per channel (``c``: (3, 3) float32, a
+    column per channel; the ramps ``i/A`` and ``j/L``).
+
+    Compiled: one pass over the patch, where NumPy took a dozen over it (every step
+    rounded to float32 as NumPy's in-place float32 arithmetic was).
+    """
+    n_a, n_l = patch.shape[:2]
+    dist = np.empty((n_a, n_l), dtype=np.float32)
+    for i in range(n_a):
+        for j in range(n_l):
+            most = np.float32(0.0)
+            for k in range(3):
+                diff = np.float32(patch[i, j, k]) - c[0, k]
+                diff = diff - ramp_a[i] * c[1, k]
+                diff = abs(diff - ramp_l[j] * c[2, k])
+                if k == 0 or diff > most:
+                    most = diff
+            dist[i, j] = most
+    return dist
 
 
 def _face_after(profile: np.ndarray, plateau: float, last: int, width: float,
@@ -417,6 +446,29 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
         if f + hold <= len(profile) and float(profile[f:f + hold].max()) < 0.4 * level:
             return k + 1
     return None
+
+
+@njit(cache=True)
+def _patch_grid(x: float, y: float, ax: float, ay: float, length: int, half: int, w: int,
+                h: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The sample grid of :func:`_plug_beyond`'s patch, (2 half + 1, length + 1) float32
+    maps for ``cv2.remap``: ``(x, y) + j (ax, ay) + i (-ay, ax)`` for ``j`` along and
+    ``i`` in ``-half..half`` across (in float64, in that order, then rounded), and
+    whether all of it lies in a ``w`` by ``h`` picture.
+
+    Compiled: one pass over the grid, where NumPy took a dozen.
+    """
+    mx = np.empty((2 * half + 1, length + 1), dtype=np.float32)
+    my = np.empty((2 * half + 1, length + 1), dtype=np.float32)
+    inside = True
+    for i in range(2 * half + 1):
+        a = float(i - half)
+        for j in range(length + 1):
+            mx[i, j] = x + j * ax + a * -ay
+            my[i, j] = y + j * ay + a * ax
+            if mx[i, j] < 0 or mx[i, j] > w - 1 or my[i, j] < 0 or my[i, j] > h - 1:
+                inside = False
+    return mx, my, inside
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
@@ -465,12 +517,9 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
             break
     if length < max(opts.min_connector_px, width) + 2:
         return None
-    along = np.arange(0, length + 1, dtype=np.float32)
-    across = np.arange(-half, half + 1, dtype=np.float32)
     nrm = np.array([-axis[1], axis[0]])
-    mx = (tip[0] + along[None, :] * axis[0] + across[:, None] * nrm[0]).astype(np.float32)
-    my = (tip[1] + along[None, :] * axis[1] + across[:, None] * nrm[1]).astype(np.float32)
-    if mx.min() < 0 or my.min() < 0 or mx.max() > w - 1 or my.max() > h - 1:
+    mx, my, inside_all = _patch_grid(tx, ty, ax, ay, length, half, w, h)
+    if not inside_all:
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR)  # (uint8: the residual converts)
     cable = None
@@ -490,22 +539,13 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # a plug's lighter ridge may come close to the table's colour: close gaps across
     # the axis up to about half a cable width, so the runs span the whole plug
     gap = max(3, math.ceil(0.6 * width) | 1)
-    on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE,
-                          np.ones((gap, 1), np.uint8)).astype(bool)
+    on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE, np.ones((gap, 1), np.uint8))
     # per column, the run through the axis: (lo, hi), or None where it is not plug-like
     # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
-    # (all columns at once: the last off-pixel before the axis and the first after it)
-    n_across = on.shape[0]
-    idx = np.arange(n_across)[:, None]
-    before = np.maximum.accumulate(np.where(on, -1, idx), axis=0)[centre]
-    after = np.minimum.accumulate(np.where(on, n_across, idx)[::-1], axis=0)[::-1][centre]
-    lo_all, hi_all = before + 1, after - 1
-    plug_like = on[centre] & (hi_all - lo_all + 1 >= 0.6 * width) & (lo_all > 0) \
-        & (hi_all < n_across - 1)
+    lo_all, hi_all = _axis_runs(on, centre, 0.6 * width)
     cols: list[tuple[int, int] | None] = [
-        (lo, hi) if good else None
-        for lo, hi, good in zip(lo_all.tolist(), hi_all.tolist(), plug_like.tolist(),
-                                strict=True)]
+        (lo, hi) if lo >= 0 else None
+        for lo, hi in zip(lo_all.tolist(), hi_all.tolist(), strict=True)]
     # the plug: the longest run of plug-like columns that starts within the blurred seam
     # between cable and plug (where their colours mix into the table's), seam included
     seam = max(3, math.ceil(0.75 * width))
@@ -574,6 +614,32 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     return ConnectorEstimate(end, centre_uv, span, "colour")
 
 
+@njit(cache=True)
+def _axis_runs(on: np.ndarray, centre: int, least: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of a 0/1 image ``on`` (across, along), the run of on-pixels through row
+    ``centre``: its first and last rows, or -1 and -1 where the column is off there, the
+    run is shorter than ``least`` or it reaches the first or last row.
+
+    Compiled: the runs are a cable's width or two across, found by stepping out from
+    the axis; NumPy took two cumulative scans of the whole patch and as many masks.
+    """
+    n_across, n_along = on.shape
+    lo_all = np.full(n_along, -1)
+    hi_all = np.full(n_along, -1)
+    for j in range(n_along):
+        if on[centre, j] == 0:
+            continue
+        lo = centre
+        while lo > 0 and on[lo - 1, j] != 0:
+            lo -= 1
+        hi = centre
+        while hi < n_across - 1 and on[hi + 1, j] != 0:
+            hi += 1
+        if hi - lo + 1 >= least and lo > 0 and hi < n_across - 1:
+            lo_all[j], hi_all[j] = lo, hi
+    return lo_all, hi_all
+
+
 def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    cable_width_px: float, cable_color: np.ndarray,
                    options: GraspOptions | None = None,
@@ -613,10 +679,11 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     ConnectorEstimate
     """
     opts = options or GraspOptions()
-    sampled = _end_samples(from_end, opts)  # the same for every mask read below
+    cum = arc_length(from_end)  # (read by the searched stretch and the closing)
+    sampled = _end_samples(from_end, float(cum[-1]), opts)  # the same for every mask
     plain = _find_connector(mask, image, from_end, cable_width_px, cable_color, opts, score,
                             table_color, False, sampled)
-    closed = _closed_near(mask, from_end, cable_width_px, opts)
+    closed = _closed_near(mask, from_end, cum, cable_width_px, opts)
     if closed is mask:
         return plain
     # a plug split in two prongs reads as one where the gaps are closed; but closing also
@@ -639,8 +706,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     return joined if joined.found or not plain.found else plain
 
 
-def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
-                 opts: GraspOptions) -> np.ndarray:
+def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
+                 cable_width_px: float, opts: GraspOptions) -> np.ndarray:
     """The mask around an end's searched stretch with gaps up to ~0.4 cable widths
     across the end's direction closed (a morphological closing with a line).
 
@@ -648,25 +715,24 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cable_width_px: float,
     prongs open at the far face (no hole, which the segmentation fills), and each
     prong's run read as the plug put its tip and centre half a plug width aside.
     Elsewhere the mask is returned as it is (the same array where nothing changed).
+    ``cum``: the arc length along ``from_end``.
     """
-    cum = arc_length(from_end)
     near = from_end[cum <= opts.connector_search_px + cable_width_px]
     if len(near) < 2:
         return mask
     k = max(3, round(0.4 * cable_width_px) | 1)
     pad = math.ceil(3.0 * cable_width_px) + k + 2
     h, w = mask.shape
-    u0 = max(0, int(np.floor(near[:, 0].min())) - pad)
-    u1 = min(w, int(np.ceil(near[:, 0].max())) + pad + 1)
-    v0 = max(0, int(np.floor(near[:, 1].min())) - pad)
-    v1 = min(h, int(np.ceil(near[:, 1].max())) + pad + 1)
+    (u_lo, v_lo), (u_hi, v_hi) = near.min(axis=0).tolist(), near.max(axis=0).tolist()
+    u0, u1 = max(0, math.floor(u_lo) - pad), min(w, math.ceil(u_hi) + pad + 1)
+    v0, v1 = max(0, math.floor(v_lo) - pad), min(h, math.ceil(v_hi) + pad + 1)
     if u1 <= u0 or v1 <= v0:
         return mask
     # across the end's direction only: a stripe along the axis closes, the plug's ragged
     # outline and its corners with the cable stay as they are
     ref = from_end[min(int(np.searchsorted(cum, 2.0 * cable_width_px)), len(cum) - 1)]
     d = from_end[0] - ref
-    if not np.any(d):
+    if not (d[0] or d[1]):
         return mask
     d = d / math.hypot(d[0], d[1])
     kernel = np.zeros((k, k), np.uint8)
@@ -723,92 +789,132 @@ def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
     A blip (on the tip's last sliver) shorter than ``shortest`` that ends inside the
     window is skipped: the next run within the window may be the plug.
     """
-    padded = np.empty(len(flag) + 2, np.int8)  # the flags, their end values repeated
-    padded[1:-1] = flag
-    padded[0], padded[-1] = padded[1], padded[-2]
-    smooth = (padded[:-2] + padded[1:-1] + padded[2:]) >= 2
+    return _first_run(flag, s, window, shortest, longest)
+
+
+@njit(cache=True)
+def _first_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
+               longest: float) -> tuple[int, int, bool]:
+    """:func:`_tip_run` (flags non-empty).
+
+    Compiled: a run is a few samples long and found within a few of the tip; NumPy
+    smoothed and searched the whole stretch (eight calls on short arrays, twice an end).
+    """
+    n = len(flag)
+    smooth = np.empty(n, dtype=np.bool_)
+    for i in range(n):  # the majority of three, the end values repeated
+        left, right = flag[max(i - 1, 0)], flag[min(i + 1, n - 1)]
+        smooth[i] = int(left) + int(flag[i]) + int(right) >= 2
+    stop = min(window, n)
     start = 0
-    while smooth[start:window].any():
-        first = start + int(np.argmax(smooth[start:window]))
-        stop = np.flatnonzero(~smooth[first:])
-        last = first + int(stop[0]) if stop.size else len(smooth)
+    while True:
+        first = start
+        while first < stop and not smooth[first]:
+            first += 1
+        if first >= stop:
+            return 0, 0, False
+        last = first
+        while last < n and smooth[last]:
+            last += 1
         span = s[last - 1] - s[first] + 1.0
         if span < shortest and last < window:
             start = last
             continue
-        if span > longest or last >= len(smooth):
+        if span > longest or last >= n:
             return 0, 0, True
         if span < shortest:
             return 0, 0, False
         return first, last, False
-    return 0, 0, False
 
 
+@njit(cache=True)
 def _bridge_gaps(flags: np.ndarray, through: np.ndarray, longest: int) -> np.ndarray:
-    """``flags`` with each gap of at most ``longest`` unflagged samples between two
-    flagged ones set where every sample of the gap is ``through``."""
-    on = np.flatnonzero(flags)
-    if on.size < 2:
-        return flags
-    jumps = np.flatnonzero((np.diff(on) > 1) & (np.diff(on) <= longest + 1))
-    if jumps.size == 0:
-        return flags
+    """``flags`` (a copy) with each gap of at most ``longest`` unflagged samples between
+    two flagged ones set where every sample of the gap is ``through``.
+
+    Compiled: one pass from flag to flag, where NumPy took eight calls on short arrays.
+    """
     out = flags.copy()
-    for j in jumps.tolist():
-        lo, hi = int(on[j]) + 1, int(on[j + 1])
-        if through[lo:hi].all():
-            out[lo:hi] = True
+    last = -1  # the last flagged sample so far
+    for i in range(len(flags)):
+        if not flags[i]:
+            continue
+        if last >= 0 and 1 < i - last <= longest + 1 and through[last + 1:i].all():
+            out[last + 1:i] = True
+        last = i
     return out
 
 
-def _end_samples(from_end: np.ndarray, opts: GraspOptions
+def _end_samples(from_end: np.ndarray, total: float, opts: GraspOptions
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The searched stretch of an end resampled every pixel: (points, s, tangents)."""
-    total = float(arc_length(from_end)[-1])
+    """The searched stretch of an end (``total`` long) resampled every pixel: (points,
+    s, tangents)."""
     search = min(opts.connector_search_px, 0.45 * total)
     return resample_polyline(from_end, 1.0, (0.0, max(search, 2.0)))
+
+
+@njit(cache=True)
+def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, image: np.ndarray,
+                     w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """The re-centred samples ``pts + off (-t_v, t_u)`` (``off`` 0 where NaN: no run),
+    (N, 2), and the colour of the pixel nearest each (``floor(. + 0.5)``, clamped into
+    the ``w`` by ``h`` picture) as float64, (N, 3).
+
+    Compiled: NumPy took some fifteen calls on these few dozen samples.
+    """
+    n = len(pts)
+    centres = np.empty((n, 2))
+    colour = np.empty((n, 3))
+    for i in range(n):
+        o = off[i] if np.isfinite(off[i]) else 0.0
+        centres[i, 0] = pts[i, 0] + o * -tan[i, 1]
+        centres[i, 1] = pts[i, 1] + o * tan[i, 0]
+        u = min(max(math.floor(centres[i, 0] + 0.5), 0), w - 1)
+        v = min(max(math.floor(centres[i, 1] + 0.5), 0), h - 1)
+        for k in range(3):
+            colour[i, k] = image[v, u, k]
+    return centres, colour
+
+
+# the points beside a plug's end where the table is read: (along the axis, across in
+# half plug widths plus 3 px), six of them
+_SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
 
 
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
-                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray]
                     ) -> ConnectorEstimate:
     """:func:`find_connector`; ``bare``: take the end for one without a connector;
-    ``sampled``: :func:`_end_samples` of ``from_end``, where already computed."""
-    if sampled is None:
-        sampled = _end_samples(from_end, opts)
+    ``sampled``: :func:`_end_samples` of ``from_end``."""
     pts, s, tan = sampled
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
-    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     ok = np.isfinite(off)
-    centres = pts + np.where(ok, off, 0.0)[:, None] * normals
+    centres, colour = _centres_colours(pts, tan, off, np.ascontiguousarray(image),
+                                       mask.shape[1], mask.shape[0])
     nothing = np.full(2, np.nan)
-    if len(pts) < 4 or ok.sum() < 3:
+    if len(pts) < 4 or np.count_nonzero(ok) < 3:
         return ConnectorEstimate(pts[0], nothing, 0.0, "")
     lead = int(np.argmax(ok))  # samples beyond the mask at the very tip carry nothing
     if lead:
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
-        normals, ok, centres = normals[lead:], ok[lead:], centres[lead:]
+        ok, centres, colour = ok[lead:], centres[lead:], colour[lead:]
     wide = width > opts.connector_width_factor * cable_width_px
-    # (np.minimum/np.maximum: np.clip's wrapper costs more than both on these few ints)
-    u = np.minimum(np.maximum(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0),
-                   mask.shape[1] - 1)
-    v = np.minimum(np.maximum(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0),
-                   mask.shape[0] - 1)
-    colour = image[v, u].astype(np.float64)
     # the cable's colour here: the inner half of the searched stretch (light varies over
     # the picture), or the whole cable's where the stretch is short; its runs as wide as
     # the cable only, where there are enough (on a short end stretch the inner half may
     # hold the other end's plug or a crossing, whose colour then hid this plug's)
     inner_half = (s > 0.5 * s[-1]) & ok
-    if (inner_half & ~wide).sum() >= 5:
+    if np.count_nonzero(inner_half & ~wide) >= 5:
         inner_half &= ~wide
-    local = median(colour[inner_half], axis=0) if inner_half.sum() >= 5 else cable_color
+    local = median(colour[inner_half], axis=0) if np.count_nonzero(inner_half) >= 5 \
+        else cable_color
     step = opts.connector_color_distance
-    if table_color is not None:
-        contrast = float(np.max(np.abs(np.asarray(cable_color, np.float64) - table_color)))
+    if table_color is not None:  # (three channels: in Python floats, exact as in NumPy)
+        contrast = max(abs(float(a) - float(b))
+                       for a, b in zip(cable_color, table_color, strict=True))
         step = min(step, max(0.5 * contrast, 12.0))
     diff = np.abs(colour - local)
     coloured = np.maximum(np.maximum(diff[:, 0], diff[:, 1]), diff[:, 2]) > step
@@ -900,9 +1006,10 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         axis = tan[0].copy()
     # outwards: from the cable a few widths in to the tip (the tangent at the tip itself
     # follows the trace's last, shortest step, which may point anywhere)
-    back = centres[ok][min(int(ok.sum()) - 1, max(2, int(3.0 * cable_width_px)))]
-    outward = centres[ok][0] - back
-    if not np.any(outward):
+    on_cable = centres[ok]
+    back = on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]
+    outward = on_cable[0] - back
+    if not (outward[0] or outward[1]):
         outward = -tan[0]
     if np.dot(axis, outward) < 0:
         axis = -axis
@@ -917,7 +1024,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
             off_ax, wid_ax = cross_sections(mask, chords, np.tile(axis, (ts.size, 1)), half)
             plug_wide = np.isfinite(off_ax) & (
                 wid_ax > opts.connector_width_factor * cable_width_px)
-            if plug_wide.sum() >= 3:
+            if np.count_nonzero(plug_wide) >= 3:
                 c = c + float(median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
     if not found and sel.size >= 5:
@@ -962,8 +1069,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         plug_w = float(median(width[first:last][ok[first:last]])) if ok[first:last].any() \
             else cable_width_px
         nrm = np.array([-axis[1], axis[0]])
-        side = np.array([end + a * axis + b * (0.5 * plug_w + 3.0) * nrm
-                         for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
+        side = end + _SIDE_STEPS[:, :1] * axis + (_SIDE_STEPS[:, 1:] * (0.5 * plug_w + 3.0)) * nrm
         local_table = median(_bilinear_colour(image, side), axis=0)
         end = _plug_face(image, end, axis, colour[first:last][ok[first:last]],
                          local_table, cable_width_px, step)
@@ -1027,12 +1133,11 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
         & (pts[:, 1] <= h - 1 - half)
     good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0) & inside \
         & (width >= 0.7 * cable_width_px) & (np.abs(off) <= cable_width_px)
-    if good.sum() < 3:
+    if np.count_nonzero(good) < 3:
         return from_end
     if float(np.max(np.abs(off[good]))) < 0.25 * cable_width_px + 1.0:
         return from_end  # the chords follow the cable: moving them adds only noise
-    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
-    centred = pts[good] + off[good][:, None] * normals[good]
+    centred = pts[good] + off[good][:, None] * _normals(tan[good])
     if len(centred) >= 3:  # the runs' pixel steps smoothed over three samples
         centred[1:-1] = (centred[:-2] + centred[1:-1] + centred[2:]) / 3.0
     head = from_end[cum < first - 0.5 * spacing_px]
@@ -1078,40 +1183,39 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     pts, s, tan = resample_polyline(from_end, opts.sample_spacing_px, (lo, hi))
     half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
-    normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0)
     # a run narrower than 0.7 widths whose middle lies more than 0.15 widths aside from
     # the others' is one strip of a mask split along the cable (by a highlight or a dark
     # core as light as the table): its middle lies about a quarter width off the cable's
     strip = good & (width < 0.7 * cable_width_px)
-    if strip.any() and (good & ~strip).sum() >= 5:
+    if strip.any() and np.count_nonzero(good & ~strip) >= 5:
         ref = float(median(off[good & ~strip]))
         good &= ~(strip & (np.abs(off - ref) > 0.15 * cable_width_px))
     clean = _share(good) if good.size else 0.0
-    if opts.single_width_factor > 0 and good.sum() >= 5:
+    if opts.single_width_factor > 0 and np.count_nonzero(good) >= 5:
         # where another strand touches the cable or crosses it at a shallow angle, the
         # run holds both and its middle lies off the cable's, yet it may be under 1.3
         # widths: runs wider than the cable's own width here (the lower quartile of the
         # runs: a strand beside only adds) are left out where enough samples stay on both
         # sides of the grasp point (else the fit would be extrapolated)
-        own = max(cable_width_px, float(np.sort(width[good])[int(good.sum()) // 4]))
+        own = max(cable_width_px, float(np.sort(width[good])[np.count_nonzero(good) // 4]))
         single = good & (width <= opts.single_width_factor * own + 1.0)
         before, after = s < s_grasp, s > s_grasp
-        if single.sum() >= max(5, 0.5 * good.sum()) and all(
-                (single & side).sum() >= min(3, (good & side).sum())
+        if np.count_nonzero(single) >= max(5, 0.5 * np.count_nonzero(good)) and all(
+                np.count_nonzero(single & side) >= min(3, np.count_nonzero(good & side))
                 for side in (before, after)):
             good = single
-    if good.sum() < 5:
+    if np.count_nonzero(good) < 5:
         good = np.isfinite(off)
-    if good.sum() < 5:
+    if np.count_nonzero(good) < 5:
         return None
-    centred = pts[good] + off[good][:, None] * normals[good]
+    centred = pts[good] + off[good][:, None] * _normals(tan[good])
     sg = s[good]
     grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
                          np.interp(s_grasp, sg, centred[:, 1])])
     t_opts = tangent_options or TangentOptions()
     near = np.abs(sg - s_grasp) <= opts.curved_fit_radius_px
-    if near.sum() >= 5 and near.sum() < len(sg):
+    if 5 <= np.count_nonzero(near) < len(sg):
         _, _, res = fit_line(centred)
         if _rms(res) >= t_opts.straight_tol_px:  # it bends
             centred, sg = centred[near], sg[near]
