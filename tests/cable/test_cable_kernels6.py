@@ -271,3 +271,35 @@ def test_hypot_is_cpythons_to_the_last_bit():
                             [[0.0, 0.0], [3.0, 4.0], [-0.0, 1e-300], [1e308, 1e308]]])
     assert all(_hypot(float(x), float(y)) == math.hypot(x, y) for x, y in pairs)
     assert math.isinf(_hypot(math.inf, math.nan)) and math.isnan(_hypot(1.0, math.nan))
+
+
+def _resample_reference(points, spacing, s_range=None):
+    """resample_polyline as NumPy computed it: linspace, np.interp, hypot."""
+    from sensorimotor.cable.trace import arc_length
+    cum = arc_length(points)
+    lo, hi = (0.0, cum[-1]) if s_range is None else s_range
+    lo, hi = max(0.0, lo), min(cum[-1], hi)
+    count = max(2, math.floor((hi - lo) / spacing) + 1)
+    s = np.linspace(lo, hi, count)
+    q = np.clip(np.concatenate([s, s + spacing, s - spacing]), 0.0, cum[-1])
+    at = np.stack([np.interp(q, cum, points[:, 0]), np.interp(q, cum, points[:, 1])], axis=1)
+    t = at[count:2 * count] - at[2 * count:]
+    norm = np.hypot(t[:, 0], t[:, 1])[:, None]
+    return at[:count], s, np.divide(t, norm, out=np.zeros_like(t), where=norm > 1e-12)
+
+
+def test_resampling_is_numpys_linspace_and_interp_to_the_last_bit():
+    from sensorimotor.cable.trace import resample_polyline
+    rng = np.random.default_rng(12)
+    for _ in range(300):
+        n = int(rng.integers(1, 25))
+        points = np.cumsum(rng.normal(0, 4, (n, 2)), axis=0)
+        if n > 3:
+            points[2] = points[1]  # a zero-length segment
+        spacing = float(rng.choice([0.5, 1.0, 1.7]))
+        for s_range in (None, (0.0, 20.0), (-3.0, 500.0), (5.0, 5.0), (3.3, 17.9)):
+            got = resample_polyline(points, spacing, s_range)
+            want = _resample_reference(points, spacing, s_range)
+            assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+    with pytest.raises(ValueError, match="points"):
+        resample_polyline(np.zeros((0, 2)), 1.0)

@@ -1162,7 +1162,7 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     if n % 2:
         return a[k] if axis is not None else float(a[k])
     lo, hi = a[k - 1], a[k]
-    if not np.issubdtype(a.dtype, np.floating):  # like np.mean: integers in float64
+    if a.dtype.kind != "f":  # like np.mean: integers in float64
         lo, hi = np.float64(lo) if axis is None else lo.astype(np.float64), hi
     mid = (lo + hi) / 2
     return mid if axis is not None else float(mid)
@@ -1250,18 +1250,56 @@ def resample_polyline(points: np.ndarray, spacing: float,
     s : ndarray of shape (K,)
     tangents : ndarray of shape (K, 2)
     """
-    cum = arc_length(points)
-    lo, hi = (0.0, cum[-1]) if s_range is None else s_range
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) < 1:
+        raise ValueError(f"points: must have shape (N >= 1, 2), got {points.shape}")
+    lo, hi = (0.0, np.inf) if s_range is None else s_range
+    return _resample(points, float(spacing), float(lo), float(hi))
+
+
+@njit(cache=True, nogil=True)
+def _interp_at(points: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
+    """The point at arc length ``s`` (clamped), as ``np.interp`` on each coordinate
+    gives it: from the last vertex at or before ``s``, to the last one."""
+    s = min(max(s, 0.0), cum[-1])
+    j = np.searchsorted(cum, s, side="right") - 1
+    if j >= len(cum) - 1 or cum[j] == s:
+        return points[j, 0], points[j, 1]
+    ds = cum[j + 1] - cum[j]
+    x = (points[j + 1, 0] - points[j, 0]) / ds * (s - cum[j]) + points[j, 0]
+    y = (points[j + 1, 1] - points[j, 1]) / ds * (s - cum[j]) + points[j, 1]
+    return x, y
+
+
+@njit(cache=True, nogil=True)
+def _resample(points: np.ndarray, spacing: float, lo: float, hi: float) -> tuple:
+    """:func:`resample_polyline` (compiled: linspace, three interpolations per
+    coordinate and the tangents' norms took 45 us a call, six calls an image; each
+    value is computed as NumPy computes it)."""
+    n = len(points)
+    cum = np.empty(n)
+    cum[0] = 0.0
+    for i in range(1, n):
+        cum[i] = cum[i - 1] + math.hypot(points[i, 0] - points[i - 1, 0],
+                                         points[i, 1] - points[i - 1, 1])
     lo, hi = max(0.0, lo), min(cum[-1], hi)
     count = max(2, math.floor((hi - lo) / spacing) + 1)
-    s = np.linspace(lo, hi, count)
-    # the samples, and one spacing ahead and behind (the tangents), in one pass
-    at = _at_arc_length(points, cum, np.concatenate([s, s + spacing, s - spacing]))
-    samples = at[:count]
-    t = at[count:2 * count] - at[2 * count:]
-    norm = np.hypot(t[:, 0], t[:, 1])[:, None]
-    t = np.divide(t, norm, out=np.zeros_like(t), where=norm > 1e-12)
-    return samples, s, t
+    s = np.empty(count)  # np.linspace(lo, hi, count)
+    step = (hi - lo) / (count - 1)
+    for i in range(count):
+        s[i] = (i / (count - 1)) * (hi - lo) + lo if step == 0.0 else i * step + lo
+    s[count - 1] = hi
+    samples = np.empty((count, 2))
+    tangents = np.zeros((count, 2))
+    for i in range(count):
+        samples[i, 0], samples[i, 1] = _interp_at(points, cum, s[i])
+        ax, ay = _interp_at(points, cum, s[i] + spacing)
+        bx, by = _interp_at(points, cum, s[i] - spacing)
+        tx, ty = ax - bx, ay - by
+        norm = math.hypot(tx, ty)
+        if norm > 1e-12:
+            tangents[i, 0], tangents[i, 1] = tx / norm, ty / norm
+    return samples, s, tangents
 
 
 def cross_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
