@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import cv2
 import numpy as np
+from numba import njit
 
 __all__ = [
     "NoCable",
@@ -562,27 +563,63 @@ def _lift(values: np.ndarray, gain: np.ndarray) -> None:
 
 def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
     """``cv2.resize(image, (w // scale, h // scale), interpolation=cv2.INTER_AREA)``, bit
-    for bit, in two passes where ``scale`` is 4 or 8 and divides both sides.
+    for bit: by :func:`_block_mean_4x4` for a colour image and a factor of 4 that divides
+    both sides, in two passes where ``scale`` is 8 (or the image grey) and divides them.
 
     OpenCV's area mean has a SIMD path for halving only; for a factor of 4 its generic
-    loop takes about a third of a millisecond on a 640x480 colour image. Here the rows
-    of each block are summed by NumPy in uint16 and converted to float32, the columns by
-    the area mean of that (one row per block: its own fast path), and the
-    result scaled by ``1 / scale`` and rounded by ``cv2.convertScaleAbs``: every
-    intermediate value is an integer or a multiple of ``1 / scale`` below 2^24, so all
-    of it is exact, and the one rounding (half to even, as OpenCV's ``saturate_cast``)
-    is the same as in the direct call.
+    loop takes about a third of a millisecond on a 640x480 colour image. In the two
+    passes, the rows of each block are summed by NumPy in uint16 and converted to
+    float32, the columns by the area mean of that (one row per block: its own fast
+    path), and the result scaled by ``1 / scale`` and rounded by ``cv2.convertScaleAbs``:
+    every intermediate value is an integer or a multiple of ``1 / scale`` below 2^24, so
+    all of it is exact, and the one rounding (half to even, as OpenCV's
+    ``saturate_cast``) is the same as in the direct call.
     """
     h, w = image.shape[:2]
     size = (max(1, w // scale), max(1, h // scale))
     if scale not in (4, 8) or h % scale or w % scale:  # (halving: OpenCV rounds half up)
         return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    if scale == 4 and image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
+        small = np.empty((h // 4, w // 4, 3), np.uint8)
+        _block_mean_4x4(image.reshape(h, w * 3), small.reshape(h // 4, -1))
+        return small
     # (NumPy's sum over the middle axis, in uint16, then float32: faster than cv2.add's
     # mixed-type passes)
     rows = image.reshape(h // scale, scale, -1).sum(axis=1, dtype=np.uint16).reshape(
         h // scale, *image.shape[1:]).astype(np.float32)
     mean = cv2.resize(rows, size, interpolation=cv2.INTER_AREA)  # (sum of the block) / scale
     return cv2.convertScaleAbs(mean, alpha=1.0 / scale)
+
+
+_U16 = np.uint16  # (typed constants keep Numba's integer arithmetic in 16-bit lanes)
+
+
+@njit(cache=True, nogil=True)
+def _block_mean_4x4(image: np.ndarray, out: np.ndarray) -> None:
+    """The mean of every 4x4 block of a colour image, rounded half to even (as OpenCV's
+    area mean: the sum times 1/16, then ``cvRound``), into ``out``.
+
+    ``image`` is (h, 3 w) uint8, ``out`` (h / 4, 3 w / 4). A block's sum (at most
+    16 * 255) fits in 16 bits, and every operation is written in uint16 (Numba widens
+    integer arithmetic to 64 bits otherwise), so that the four rows are summed in wide
+    SIMD lanes: about 0.06 ms for 640x480, against 0.27 ms for the two passes of
+    :func:`_downsample_area`.
+    """
+    n = image.shape[1]
+    rows = np.empty(n, _U16)  # the four rows of a block row, summed
+    for y in range(out.shape[0]):
+        r0, r1, r2, r3 = image[4 * y], image[4 * y + 1], image[4 * y + 2], image[4 * y + 3]
+        for i in range(n):
+            rows[i] = _U16(_U16(r0[i]) + _U16(r1[i]) + _U16(r2[i]) + _U16(r3[i]))
+        o = out[y]
+        for x in range(n // 12):
+            for c in range(3):  # the block's four pixels of channel c
+                b = 12 * x + c
+                t = _U16(rows[b] + rows[b + 3] + rows[b + 6] + rows[b + 9])
+                # t / 16 rounded half to even: + 8 where the remainder is past one half,
+                # or one half and the quotient odd
+                o[3 * x + c] = np.uint8(_U16(t + _U16(7) + (_U16(t >> _U16(4)) & _U16(1)))
+                                        >> _U16(4))
 
 
 def score_image(image: np.ndarray, method: str,
