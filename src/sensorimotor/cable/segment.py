@@ -376,11 +376,17 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
 
 
 def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_gain: float,
-                        shade_knee: float) -> np.ndarray:
-    """:func:`background_score` from its down-sampled parts."""
+                        shade_knee: float, smooth: bool = False) -> np.ndarray:
+    """:func:`background_score` from its down-sampled parts; with ``smooth``, blurred as
+    :func:`score_image` blurs it (``cv2.GaussianBlur(residue, (3, 3), 0)``)."""
     h, w = image.shape[:2]
     model, is_bright = parts.model, parts.is_bright
     gain = _shade_gain(model, max_shade_gain, shade_knee) if max_shade_gain > 1.0 else None
+    sh, sw = model.shape[:2]
+    scale = h // sh
+    if scale in (2, 4, 8) and (h, w) == (scale * sh, scale * sw) and min(sh, sw) >= 2 \
+            and image.flags.c_contiguous:
+        return _fused_residue(image, model, is_bright, gain, smooth)
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # one saturating subtraction where every channel has the same polarity (about half
     # the pictures); otherwise the dark channels flipped (x -> 255 - x) so that one
@@ -402,7 +408,151 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
     cv2.max(planes[0], planes[2], dst=planes[0])
     if gain is not None:
         _lift(planes[0], gain)
+    if smooth:
+        cv2.GaussianBlur(planes[0], (3, 3), 0, dst=planes[0])
     return planes[0]
+
+
+def _fused_residue(image: np.ndarray, model: np.ndarray, is_bright: np.ndarray,
+                   gain: np.ndarray | None, smooth: bool) -> np.ndarray:
+    """The residue of :func:`_background_residue` in one pass over the picture, where its
+    sides are 2, 4 or 8 times the model's (:func:`_residue_rows`).
+
+    The model's up-sampling is OpenCV's ``INTER_LINEAR`` for 8-bit images, bit for bit:
+    a horizontal pass with 11-bit weights, then a vertical one in fixed point,
+    ``((b0 * (S0 >> 4)) >> 16) + ((b1 * (S1 >> 4)) >> 16) + 2) >> 2`` (its SIMD
+    arithmetic, which its scalar tail shares). The horizontal pass is OpenCV's own on
+    the model times 128 in 16 bits: its weights are multiples of 1/8 (1/16 for a factor
+    of 8), so every value, ``S >> 4``, is exact in its floating-point arithmetic. The
+    residue, the largest channel, the shade gain and the blur follow row by row, in
+    buffers that stay in the cache: no full-size colour model, residue or planes.
+    """
+    h, w = image.shape[:2]
+    sh = model.shape[0]
+    rows = cv2.resize(np.left_shift(model, 7, dtype=np.uint16), (w, sh),
+                      interpolation=cv2.INTER_LINEAR).reshape(sh, 3 * w)
+    if gain is None:
+        gain_rows, lit = np.zeros((0, 0), np.uint16), np.zeros(sh, np.bool_)
+    else:
+        gain_rows = cv2.resize(np.left_shift(gain, 7, dtype=np.uint16), (w, sh),
+                               interpolation=cv2.INTER_LINEAR)
+        lit = (gain > 32).any(axis=1)  # (a gain of 32, 1, interpolates to 32 exactly)
+    out = np.empty((h, w), np.uint8)
+    _residue_rows(image.reshape(h, 3 * w), rows, _channel_polarity(w, *is_bright.tolist()),
+                  gain_rows, lit, *_vertical_taps(h, sh), smooth, out)
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _vertical_taps(h: int, sh: int) -> tuple[np.ndarray, ...]:
+    """OpenCV's ``INTER_LINEAR`` rows and weights (11 bits) from ``sh`` rows to ``h``:
+    per output row its two source rows (clamped at the sides, where both weights stay
+    as they are: unlike the columns' they are not reset to 1 and 0) and their weights,
+    int32 (read-only: shared between calls)."""
+    f = (np.arange(h) + 0.5) * (sh / h) - 0.5
+    first = np.floor(f)
+    frac = (f - first).astype(np.float32)
+    b0 = np.rint((np.float32(1.0) - frac) * np.float32(2048.0)).astype(np.int32)
+    b1 = np.rint(frac * np.float32(2048.0)).astype(np.int32)
+    first = first.astype(np.int64)
+    y0 = np.clip(first, 0, sh - 1).astype(np.int32)
+    y1 = np.clip(first + 1, 0, sh - 1).astype(np.int32)
+    for a in (y0, y1, b0, b1):
+        a.setflags(write=False)
+    return y0, y1, b0, b1
+
+
+@functools.lru_cache(maxsize=16)
+def _channel_polarity(w: int, *is_bright: bool) -> np.ndarray:
+    """Whether the channel is bright, for every element of a BGR row of ``w`` pixels
+    (read-only: shared between calls)."""
+    bright = np.tile(np.array(is_bright, np.bool_), w)
+    bright.setflags(write=False)
+    return bright
+
+
+_I32 = np.int32  # (typed constants keep Numba's integer arithmetic in narrow SIMD lanes:
+_U16 = np.uint16  # it widens it to 64 bits otherwise)
+_U8 = np.uint8
+
+
+@njit(cache=True, nogil=True)
+def _interpolate(s0: np.ndarray, s1: np.ndarray, b0: np.int32, b1: np.int32,
+                 out: np.ndarray) -> None:
+    """OpenCV's vertical ``INTER_LINEAR`` pass of 8-bit images (see :func:`_fused_residue`)
+    from two rows of the horizontal one, already shifted right by 4."""
+    for i in range(out.shape[0]):
+        p = _I32(_I32(b0 * _I32(s0[i])) >> _I32(16))
+        q = _I32(_I32(b1 * _I32(s1[i])) >> _I32(16))
+        out[i] = _I32(_I32(p + q + _I32(2)) >> _I32(2))
+
+
+@njit(cache=True, nogil=True)
+def _residue_rows(image: np.ndarray, rows: np.ndarray, bright: np.ndarray, gain: np.ndarray,
+                  lit: np.ndarray, y0: np.ndarray, y1: np.ndarray, b0: np.ndarray,
+                  b1: np.ndarray, smooth: bool, out: np.ndarray) -> None:
+    """The background residue (see :func:`_fused_residue`) row by row into ``out``.
+
+    ``image`` is (h, 3 w) uint8; ``rows`` the model's horizontal pass (sh, 3 w) and
+    ``gain`` the shade gain's (sh, w), both shifted right by 4 (an empty ``gain``: no
+    lift); ``bright`` (3 w,) whether each element's channel is bright; ``lit`` (sh,)
+    where a gain row is above 1; ``y0, y1, b0, b1`` the vertical taps
+    (:func:`_vertical_taps`). Per row: the model's row, the saturated residue of every
+    channel in its polarity, their largest, times the gain (``cv2.multiply``'s
+    rounding: half to even), then with ``smooth`` the 3x3 binomial blur of OpenCV's
+    ``GaussianBlur`` (``(sum + 8) >> 4``, exact; the sides reflected,
+    ``BORDER_REFLECT_101``) one row behind.
+    """
+    h, n = image.shape
+    w = out.shape[1]
+    model = np.empty(n, _U8)  # the model's row
+    residue = np.empty(n, _U8)  # every channel's
+    gain_up = np.empty(w, _I32)
+    largest = np.empty(w, _U8)
+    across = np.empty((3, w), _U16)  # the last three rows of that, blurred along the row
+    lifted = gain.shape[0] > 0
+    for y in range(h + 1):
+        if y < h:
+            a, b, wa, wb = y0[y], y1[y], b0[y], b1[y]
+            s0, s1 = rows[a], rows[b]
+            for i in range(n):  # (_interpolate, inlined, into 8 bits)
+                p = _I32(_I32(wa * _I32(s0[i])) >> _I32(16))
+                q = _I32(_I32(wb * _I32(s1[i])) >> _I32(16))
+                model[i] = _U8(_I32(p + q + _I32(2)) >> _I32(2))
+            pixels = image[y]
+            for i in range(n):  # saturated: the larger of the two less the smaller
+                v, m = pixels[i], model[i]
+                residue[i] = _U8((v if bright[i] else m) - min(v, m))
+            for x in range(w):
+                largest[x] = max(max(residue[3 * x], residue[3 * x + 1]), residue[3 * x + 2])
+            if lifted and (lit[a] or lit[b]):
+                _interpolate(gain[a], gain[b], wa, wb, gain_up)
+                for x in range(w):  # residue * gain / 32, rounded half to even
+                    v = _I32(_I32(largest[x]) * gain_up[x])
+                    v = _I32(_I32(v + _I32(15) + (_I32(v >> _I32(5)) & _I32(1))) >> _I32(5))
+                    largest[x] = min(v, _I32(255))
+            if not smooth:
+                o = out[y]
+                for x in range(w):
+                    o[x] = largest[x]
+                continue
+            t = across[y % 3]
+            t[0] = _U16(_U16(2) * _U16(_U16(largest[1]) + _U16(largest[0])))
+            for x in range(1, w - 1):
+                t[x] = _U16(_U16(largest[x - 1]) + _U16(2) * _U16(largest[x])
+                            + _U16(largest[x + 1]))
+            t[w - 1] = _U16(_U16(2) * _U16(_U16(largest[w - 2]) + _U16(largest[w - 1])))
+        elif not smooth:
+            break
+        if y == 0:
+            continue
+        c = y - 1  # rows c - 1, c and c + 1 are in: blur row c
+        above = across[(c - 1) % 3] if c > 0 else across[(c + 1) % 3]
+        below = across[(c + 1) % 3] if c < h - 1 else across[(c - 1) % 3]
+        middle = across[c % 3]
+        o = out[c]
+        for x in range(w):
+            o[x] = _U8(_U16(above[x] + _U16(2) * middle[x] + below[x] + _U16(8)) >> _U16(4))
 
 
 def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
@@ -589,9 +739,6 @@ def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
         h // scale, *image.shape[1:]).astype(np.float32)
     mean = cv2.resize(rows, size, interpolation=cv2.INTER_AREA)  # (sum of the block) / scale
     return cv2.convertScaleAbs(mean, alpha=1.0 / scale)
-
-
-_U16 = np.uint16  # (typed constants keep Numba's integer arithmetic in 16-bit lanes)
 
 
 @njit(cache=True, nogil=True)
@@ -952,8 +1099,8 @@ def segment_cable(image: np.ndarray,
         if method == "background":
             parts = _background_model(bgr, opts.background_scale,
                                       opts.background_kernel_per_px, False)
-            values = _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee)
-            cv2.GaussianBlur(values, (3, 3), 0, dst=values)
+            values = _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee,
+                                         smooth=True)
         else:
             values = score_image(bgr, method, opts)
         mask, refusal = binarize(bgr, method, opts, values)
