@@ -248,22 +248,40 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
 
 def _histogram(values: np.ndarray, step: int = 1) -> np.ndarray:
     """The 256-bin histogram of 8-bit values, every ``step``-th row and column (every
-    ``step``-th value of a 1-D array), float64 (OpenCV's: bincount casts to int64).
-
-    Where ``step`` divides both sides, the sample is read in place: the rows of
-    ``step`` pixels, seen as pixels of ``step`` channels, of every ``step``-th row,
-    channel 0 counted (no strided copy to make first).
-    """
+    ``step``-th value of a 1-D array), float64 (:func:`_count_levels` for an 8-bit
+    image: twice as fast as ``cv2.calcHist``; bincount casts to int64)."""
     if values.ndim != 2:
         return np.bincount(values[::step], minlength=256).astype(np.float64)
-    h, w = values.shape
     if values.dtype == np.uint8 and values.size:
-        if step > 1 and h % step == 0 and w % step == 0 and values.flags.c_contiguous:
-            sample = values.reshape(h // step, step, w // step, step)[:, 0]
-        else:
-            sample = np.ascontiguousarray(values[::step, ::step])
-        return cv2.calcHist([sample], [0], None, [256], [0, 256]).ravel().astype(np.float64)
+        counts = np.zeros(256, np.int64)
+        _count_levels(values, step, counts)
+        return counts.astype(np.float64)
     return np.bincount(values[::step, ::step].ravel(), minlength=256).astype(np.float64)
+
+
+@njit(cache=True, nogil=True)
+def _count_levels(values: np.ndarray, step: int, counts: np.ndarray) -> None:
+    """Add the levels of every ``step``-th row and column of an 8-bit image to ``counts``.
+
+    Four histograms take turns along a row: most of a score image is one level (the
+    table's 0), and consecutive increments of one bin wait on each other's stores.
+    """
+    h, w = values.shape
+    part = np.zeros((4, 256), np.int64)
+    for y in range(0, h, step):
+        row = values[y]
+        x = 0
+        while x + 3 * step < w:
+            part[0, row[x]] += 1
+            part[1, row[x + step]] += 1
+            part[2, row[x + 2 * step]] += 1
+            part[3, row[x + 3 * step]] += 1
+            x += 4 * step
+        while x < w:
+            part[0, row[x]] += 1
+            x += step
+    for level in range(256):
+        counts[level] += part[0, level] + part[1, level] + part[2, level] + part[3, level]
 
 
 def colour_score(image: np.ndarray) -> np.ndarray:
@@ -350,29 +368,41 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
     closed = cv2.morphologyEx(small, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
-    bright = cv2.subtract(small, opened)
-    dark = cv2.subtract(closed, small)
     # the 99.5th percentile of every second row and column, by histogram (the k-th
     # smallest value is the first level whose cumulative count exceeds k)
     sh, sw = small.shape[:2]
     k = max(0, int(0.995 * ((sh + 1) // 2) * ((sw + 1) // 2)) - 1)
-
-    def histograms(residue: np.ndarray) -> list[np.ndarray]:  # 256 counts per channel
-        if sh % 2 == 0 and sw % 2 == 0:  # (in place: pixel pairs as 6 channels)
-            sample = residue.reshape(sh // 2, 2, sw // 2, 6)[:, 0]
-        else:
-            sample = np.ascontiguousarray(residue[::2, ::2])
-        return [cv2.calcHist([sample], [c], None, [256], [0, 256]) for c in range(3)]
-
-    # (the six counts in one array: one cumulative sum, not six small NumPy calls)
-    counts = np.cumsum(np.column_stack(histograms(bright) + histograms(dark)), axis=0)
-    kth = np.argmax(counts > k, axis=0)
+    kth = np.zeros(6, np.int64)
+    _residue_levels(small, opened, closed, k, kth)
     is_bright = (kth[:3] >= kth[3:]) != flip
     if is_bright.all() or not is_bright.any():  # (no caller writes into the model)
         model = opened if is_bright[0] else closed
     else:
         model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
     return _BackgroundModel(small, model, is_bright, side)
+
+
+@njit(cache=True, nogil=True)
+def _residue_levels(small: np.ndarray, opened: np.ndarray, closed: np.ndarray, k: int,
+                    kth: np.ndarray) -> None:
+    """The k-th smallest bright residue (``small - opened``, saturated) of every channel
+    and then the k-th smallest dark one (``closed - small``) over every second row and
+    column of the down-sampled image, into ``kth`` (6,): one pass, no residue images."""
+    sh, sw = small.shape[:2]
+    counts = np.zeros((6, 256), np.int64)
+    for y in range(0, sh, 2):
+        for x in range(0, sw, 2):
+            for c in range(3):
+                v = np.int64(small[y, x, c])
+                counts[c, max(v - np.int64(opened[y, x, c]), 0)] += 1
+                counts[3 + c, max(np.int64(closed[y, x, c]) - v, 0)] += 1
+    for channel in range(6):
+        total = 0
+        for level in range(256):
+            total += counts[channel, level]
+            if total > k:
+                kth[channel] = level
+                break
 
 
 def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_gain: float,
