@@ -628,9 +628,9 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
     scale_v, scale_u = h / sh, w / sw
     flip = (*tuple(0.0 if b else 255.0 for b in parts.is_bright), 0.0)
     # every channel as a bright one: the second pass is a closing
-    small, model = parts.small, parts.model
+    model = parts.model
     if not parts.is_bright.all():
-        small, model = cv2.bitwise_xor(small, flip), cv2.bitwise_xor(model, flip)
+        model = cv2.bitwise_xor(model, flip)
     side = round(parts.side * element_factor) | 1
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     lifted = cv2.morphologyEx(model, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
@@ -657,8 +657,9 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
                                      step_u // 2)
     else:
         covered = np.ascontiguousarray(mask[step_v // 2::step_v, step_u // 2::step_u][:sh, :sw])
-    found = cv2.bitwise_and(covered, is_table(small, model, lifted))
-    if not cv2.countNonZero(found):
+    found = np.empty((sh, sw), np.uint8)
+    flips = np.array(flip[:3], np.uint8)
+    if not _table_samples(covered, parts.small, flips, model, lifted, times[0], found):
         return None
     # then at full resolution, in the box around those pixels
     c0, r0, cw, ch = cv2.boundingRect(found.view(np.uint8))
@@ -679,6 +680,39 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
     if not gaps.any():
         return None
     return (u0, v0, u1 - u0, v1 - v0), gaps
+
+
+@njit(cache=True, nogil=True)
+def _table_samples(covered: np.ndarray, small: np.ndarray, flip: np.ndarray,
+                   model: np.ndarray, lifted: np.ndarray, times: np.ndarray,
+                   found: np.ndarray) -> int:
+    """:func:`table_gaps`' test in the down-sampled picture: 255 in ``found`` where
+    ``covered`` (the mask at the pixel's centre) is not 0 and the pixel is table, else
+    0; returns how many are.
+
+    The pixel, its channels flipped by ``flip`` (0 or 255 each), is table where its
+    largest distance from ``lifted`` is below ``times`` (the share, as a table) of its
+    largest saturated residue against ``model`` (both flipped): ``is_table`` of the
+    down-sampled images, at the covered pixels only (a mask covers a few per cent of
+    the picture), with no image of each intermediate.
+    """
+    sh, sw = covered.shape
+    n = 0
+    for r in range(sh):
+        for c in range(sw):
+            found[r, c] = 0
+            if covered[r, c] == 0:
+                continue
+            plain = 0  # (max(0, ...): the largest of the saturated residues)
+            near = 0
+            for k in range(3):
+                v = np.int64(small[r, c, k] ^ flip[k])
+                plain = max(plain, v - np.int64(model[r, c, k]))
+                near = max(near, abs(v - np.int64(lifted[r, c, k])))
+            if near < np.int64(times[plain]):
+                found[r, c] = 255
+                n += 1
+    return n
 
 
 @functools.lru_cache(maxsize=8)
