@@ -880,6 +880,16 @@ def binarize(image: np.ndarray, method: str = "otsu",
     refusal : str or None
         Why the threshold is not trusted (histogram not bimodal, no contrast), or None.
     """
+    mask, refusal, _ = _binarize(image, method, options, values)
+    return mask, refusal
+
+
+def _binarize(image: np.ndarray, method: str, options: SegmentOptions | None,
+              values: np.ndarray | None
+              ) -> tuple[np.ndarray, str | None, tuple[int, int, int, int] | None]:
+    """:func:`binarize`, and the box ``(u0, v0, width, height)`` around the mask's
+    non-zero pixels (``cv2.boundingRect`` of it) where the thresholding gave it on the
+    way, else None."""
     opts = options or SegmentOptions()
     if values is None:
         values = score_image(image, method, opts)
@@ -903,23 +913,75 @@ def binarize(image: np.ndarray, method: str = "otsu",
         strong = None
     if gap < opts.min_contrast:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: no contrast (class means {gap:.1f} grey levels apart)")
+                f"{method}: no contrast (class means {gap:.1f} grey levels apart)", None)
     if eta < opts.min_eta:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})")
+                f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})", None)
     # weak pixels 128, strong ones 128 + 127 (see select_cable; strong ones are weak too)
-    _, mask = cv2.threshold(values, threshold, 255 if strong is None else 128,
-                            cv2.THRESH_BINARY)
-    upper = cv2.countNonZero(mask) / mask.size
+    box = None
+    # (an 8-bit threshold is cv2.threshold's: value > floor(threshold), so value >= the
+    # level after it)
+    weak = math.floor(threshold) + 1
+    top = weak if strong is None else math.floor(strong) + 1
+    if values.ndim == 2 and values.dtype == np.uint8 and values.size and max(weak, top) < 256:
+        # (one pass: both thresholds, the count and the box)
+        mask = np.empty(values.shape, np.uint8)
+        count, u0, v0, u1, v1 = _threshold(values, max(weak, 0), max(top, 0), mask)
+        upper = count / mask.size
+        box = (u0, v0, u1 - u0, v1 - v0) if count else (0, 0, 0, 0)
+        strong = None  # (in the mask already)
+    else:
+        _, mask = cv2.threshold(values, threshold, 255 if strong is None else 128,
+                                cv2.THRESH_BINARY)
+        upper = cv2.countNonZero(mask) / mask.size
     if method == "otsu" and upper > 0.5:  # the cable is the minority class
         mask = cv2.bitwise_not(mask)
         upper = 1.0 - upper
+        box = None
     if upper > opts.max_foreground:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: foreground covers {upper:.0%} of the image")
+                f"{method}: foreground covers {upper:.0%} of the image", None)
     if strong is not None:
         cv2.add(mask, cv2.threshold(values, strong, 127, cv2.THRESH_BINARY)[1], dst=mask)
-    return mask, None
+    return mask, None, box
+
+
+@njit(cache=True, nogil=True)
+def _threshold(values: np.ndarray, weak: int, strong: int,
+               mask: np.ndarray) -> tuple[int, int, int, int, int]:
+    """``mask`` 128 where ``values`` reach ``weak``, 255 where they reach ``strong`` too,
+    else 0 (both levels in [0, 255]); returns the count of non-zero pixels and their box
+    ``u0, v0, u1, v1`` (ends excluded; all 0 where there are none).
+
+    The mask in 8-bit lanes first, then its count and its columns' union from it (in
+    one loop, the count's wider sum kept the row from vectorising).
+    """
+    h, w = values.shape
+    lo, hi = _U8(weak), _U8(strong)
+    columns = np.zeros(w, _U8)  # non-zero where a column holds a non-zero pixel
+    count, v0, v1 = 0, h, 0
+    for y in range(h):
+        row, out = values[y], mask[y]
+        for x in range(w):
+            v = row[x]
+            out[x] = _U8((_U8(128) if v >= lo else _U8(0)) + (_U8(127) if v >= hi else _U8(0)))
+        n = _I32(0)
+        for x in range(w):
+            n += _I32(out[x] >> _U8(7))
+        for x in range(w):
+            columns[x] = _U8(columns[x] | out[x])
+        if n:
+            count += n
+            v0 = min(v0, y)
+            v1 = y + 1
+    if not count:
+        return 0, 0, 0, 0, 0
+    u0, u1 = 0, w
+    while not columns[u0]:
+        u0 += 1
+    while not columns[u1 - 1]:
+        u1 -= 1
+    return count, u0, v0, u1, v1
 
 
 def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
@@ -934,9 +996,10 @@ def _ellipse_element(side: int) -> np.ndarray:
     return element
 
 
-def _clean(mask: np.ndarray, kernel: np.ndarray) -> tuple[int, int, int, int]:
+def _clean(mask: np.ndarray, kernel: np.ndarray,
+           box: tuple[int, int, int, int] | None = None) -> tuple[int, int, int, int]:
     """Open, then close ``mask`` in place; returns a box ``(u0, v0, width, height)``
-    outside which it is all zero.
+    outside which it is all zero. ``box``, where given, is ``cv2.boundingRect(mask)``.
 
     Both run on the box around the mask's non-zero pixels widened by twice the
     element's side, not on the whole picture: outside that box the mask is zero and
@@ -945,7 +1008,7 @@ def _clean(mask: np.ndarray, kernel: np.ndarray) -> tuple[int, int, int, int]:
     box's side is zero before and after, so the box's own border handling changes
     nothing. The blobs of a thresholded score usually cover a fraction of the picture.
     """
-    x0, y0, bw, bh = cv2.boundingRect(mask)
+    x0, y0, bw, bh = cv2.boundingRect(mask) if box is None else box
     if bw == 0 or bh == 0:
         return 0, 0, 0, 0
     margin = 2 * max(kernel.shape)
@@ -1167,7 +1230,7 @@ def segment_cable(image: np.ndarray,
                                          smooth=True)
         else:
             values = score_image(bgr, method, opts)
-        mask, refusal = binarize(bgr, method, opts, values)
+        mask, refusal, box = _binarize(bgr, method, opts, values)
         if refusal is not None:
             reasons.append(refusal)
             continue
@@ -1178,7 +1241,8 @@ def segment_cable(image: np.ndarray,
             if gaps is not None:
                 (u0, v0, gw, gh), where = gaps
                 mask[v0:v0 + gh, u0:u0 + gw][where] = 0
-        roi = _clean(mask, kernel)
+                box = None  # (the mask's box may have shrunk)
+        roi = _clean(mask, kernel, box)
         result = select_cable(mask, opts, method, bgr, roi)
         if result and method == "background" and \
                 result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
