@@ -226,24 +226,54 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     """
     step = 2 if values.size > 40000 else 1  # a quarter of the pixels is plenty
     hist = _histogram(values, step)
-    total = hist.sum()
-    p = hist / total
-    levels = _LEVELS
-    omega = np.cumsum(p)
-    mu = np.cumsum(p * levels)
+    # (the element-wise passes and cumulative sums by Numba, in NumPy's order of
+    # operations; the dot product stays NumPy's, whose summation order is BLAS')
+    p, omega, mu = np.empty(256), np.empty(256), np.empty(256)
+    _otsu_moments(hist, p, omega, mu)
     mu_t = mu[-1]
-    sigma_t = float(np.dot(p, (levels - mu_t) ** 2))
-    denom = omega * (1.0 - omega)
-    # (divided only where the denominator is positive: no errstate context to enter)
-    sigma_b = np.divide((mu_t * omega - mu) ** 2, denom, out=np.zeros_like(denom),
-                        where=denom > 1e-12)
-    k = int(np.argmax(sigma_b))
+    sigma_t = float(np.dot(p, (_LEVELS - mu_t) ** 2))
+    sigma_b = np.empty(256)
+    k = _otsu_between(omega, mu, sigma_b)
     if sigma_t <= 1e-12:
         return float(k), 0.0, 0.0
     w0 = omega[k]
     mean0 = mu[k] / w0 if w0 > 0 else 0.0
     mean1 = (mu_t - mu[k]) / (1.0 - w0) if w0 < 1 else 0.0
     return float(k), float(sigma_b[k] / sigma_t), float(mean1 - mean0)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")  # (0 / 0 is NaN, as NumPy's)
+def _otsu_moments(hist: np.ndarray, p: np.ndarray, omega: np.ndarray,
+                  mu: np.ndarray) -> None:
+    """Otsu's class probabilities: ``p = hist / hist.sum()``, ``omega = cumsum(p)``,
+    ``mu = cumsum(p * levels)`` (a sum of counts is exact in any order; the cumulative
+    sums run in order, as NumPy's)."""
+    total = 0.0
+    for i in range(256):
+        total += hist[i]
+    w = m = 0.0
+    for i in range(256):
+        p[i] = hist[i] / total
+        w += p[i]
+        omega[i] = w
+        m += p[i] * float(i)
+        mu[i] = m
+
+
+@njit(cache=True, nogil=True)
+def _otsu_between(omega: np.ndarray, mu: np.ndarray, sigma_b: np.ndarray) -> int:
+    """Otsu's between-class variance ``(mu_t omega - mu)^2 / (omega (1 - omega))`` (0
+    where the denominator is not above 1e-12) into ``sigma_b``; returns the first level
+    of its maximum (``np.argmax``)."""
+    mu_t = mu[255]
+    k = 0
+    for i in range(256):
+        denom = omega[i] * (1.0 - omega[i])
+        d = mu_t * omega[i] - mu[i]
+        sigma_b[i] = d * d / denom if denom > 1e-12 else 0.0
+        if sigma_b[i] > sigma_b[k]:
+            k = i
+    return k
 
 
 def _histogram(values: np.ndarray, step: int = 1) -> np.ndarray:
