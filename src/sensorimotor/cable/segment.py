@@ -407,8 +407,10 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
     is_bright = (kth[:3] >= kth[3:]) != flip
     if is_bright.all() or not is_bright.any():  # (no caller writes into the model)
         model = opened if is_bright[0] else closed
-    else:
-        model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
+    else:  # each channel from its own (a merge of channel views copied each first)
+        keep = tuple(255.0 if b else 0.0 for b in is_bright)
+        model = cv2.bitwise_or(cv2.bitwise_and(opened, (*keep, 0.0)),
+                               cv2.bitwise_and(closed, (*(255.0 - x for x in keep), 0.0)))
     return _BackgroundModel(small, model, is_bright, side)
 
 
