@@ -228,12 +228,10 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     hist = _histogram(values, step)
     # (the element-wise passes and cumulative sums by Numba, in NumPy's order of
     # operations; the dot product stays NumPy's, whose summation order is BLAS')
-    p, omega, mu = np.empty(256), np.empty(256), np.empty(256)
-    _otsu_moments(hist, p, omega, mu)
+    p, omega, mu, sigma_b = (np.empty(256) for _ in range(4))
+    k = _otsu_terms(hist, p, omega, mu, sigma_b)
     mu_t = mu[-1]
     sigma_t = float(np.dot(p, (_LEVELS - mu_t) ** 2))
-    sigma_b = np.empty(256)
-    k = _otsu_between(omega, mu, sigma_b)
     if sigma_t <= 1e-12:
         return float(k), 0.0, 0.0
     w0 = omega[k]
@@ -243,11 +241,17 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # (0 / 0 is NaN, as NumPy's)
-def _otsu_moments(hist: np.ndarray, p: np.ndarray, omega: np.ndarray,
-                  mu: np.ndarray) -> None:
-    """Otsu's class probabilities: ``p = hist / hist.sum()``, ``omega = cumsum(p)``,
-    ``mu = cumsum(p * levels)`` (a sum of counts is exact in any order; the cumulative
-    sums run in order, as NumPy's)."""
+def _otsu_terms(hist: np.ndarray, p: np.ndarray, omega: np.ndarray, mu: np.ndarray,
+                sigma_b: np.ndarray) -> int:
+    """Otsu's class probabilities and between-class variance as NumPy computed them:
+    ``p = hist / hist.sum()``, ``omega = cumsum(p)``, ``mu = cumsum(p * levels)``,
+    ``sigma_b = (mu_t omega - mu)^2 / (omega (1 - omega))`` (0 where the denominator is
+    not above 1e-12); returns the first level of its maximum (``np.argmax``).
+
+    A sum of counts is exact in any order; the cumulative sums run in order, as NumPy's;
+    every product, difference and quotient is rounded on its own (no fastmath: no
+    fused multiply-add).
+    """
     total = 0.0
     for i in range(256):
         total += hist[i]
@@ -258,18 +262,10 @@ def _otsu_moments(hist: np.ndarray, p: np.ndarray, omega: np.ndarray,
         omega[i] = w
         m += p[i] * float(i)
         mu[i] = m
-
-
-@njit(cache=True, nogil=True)
-def _otsu_between(omega: np.ndarray, mu: np.ndarray, sigma_b: np.ndarray) -> int:
-    """Otsu's between-class variance ``(mu_t omega - mu)^2 / (omega (1 - omega))`` (0
-    where the denominator is not above 1e-12) into ``sigma_b``; returns the first level
-    of its maximum (``np.argmax``)."""
-    mu_t = mu[255]
     k = 0
     for i in range(256):
         denom = omega[i] * (1.0 - omega[i])
-        d = mu_t * omega[i] - mu[i]
+        d = m * omega[i] - mu[i]  # (m: mu_t, the last of mu)
         sigma_b[i] = d * d / denom if denom > 1e-12 else 0.0
         if sigma_b[i] > sigma_b[k]:
             k = i
@@ -483,11 +479,12 @@ def _fused_residue(image: np.ndarray, model: np.ndarray, is_bright: np.ndarray,
     The model's up-sampling is OpenCV's ``INTER_LINEAR`` for 8-bit images, bit for bit:
     a horizontal pass with 11-bit weights, then a vertical one in fixed point,
     ``((b0 * (S0 >> 4)) >> 16) + ((b1 * (S1 >> 4)) >> 16) + 2) >> 2`` (its SIMD
-    arithmetic, which its scalar tail shares). The horizontal pass is OpenCV's own on
-    the model times 128 in 16 bits: its weights are multiples of 1/8 (1/16 for a factor
-    of 8), so every value, ``S >> 4``, is exact in its floating-point arithmetic. The
-    residue, the largest channel, the shade gain and the blur follow row by row, in
-    buffers that stay in the cache: no full-size colour model, residue or planes.
+    arithmetic; the same for every row width, tails included). The horizontal pass is
+    OpenCV's own on the model times 128 in 16 bits: its weights are multiples of 1/8
+    (1/16 for a factor of 8), so every value, ``S >> 4``, is exact in its floating-point
+    arithmetic. The residue, the largest channel, the shade gain and the blur follow
+    row by row, in buffers that stay in the cache: no full-size colour model, residue
+    or planes.
     """
     h, w = image.shape[:2]
     sh = model.shape[0]
