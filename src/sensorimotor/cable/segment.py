@@ -442,7 +442,7 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
     gain = _shade_gain(model, max_shade_gain, shade_knee) if max_shade_gain > 1.0 else None
     sh, sw = model.shape[:2]
     scale = h // sh
-    if scale in (2, 4, 8) and (h, w) == (scale * sh, scale * sw) and min(sh, sw) >= 2 \
+    if scale in (2, 4) and (h, w) == (scale * sh, scale * sw) and min(sh, sw) >= 2 \
             and image.flags.c_contiguous:
         return _fused_residue(image, model, is_bright, gain, smooth)
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
@@ -474,51 +474,63 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
 def _fused_residue(image: np.ndarray, model: np.ndarray, is_bright: np.ndarray,
                    gain: np.ndarray | None, smooth: bool) -> np.ndarray:
     """The residue of :func:`_background_residue` in one pass over the picture, where its
-    sides are 2, 4 or 8 times the model's (:func:`_residue_rows`).
+    sides are 2 or 4 times the model's (:func:`_residue_rows`).
 
     The model's up-sampling is OpenCV's ``INTER_LINEAR`` for 8-bit images, bit for bit:
-    a horizontal pass with 11-bit weights, then a vertical one in fixed point,
-    ``((b0 * (S0 >> 4)) >> 16) + ((b1 * (S1 >> 4)) >> 16) + 2) >> 2`` (its SIMD
-    arithmetic; the same for every row width, tails included). The horizontal pass is
-    OpenCV's own on the model times 128 in 16 bits: its weights are multiples of 1/8
-    (1/16 for a factor of 8), so every value, ``S >> 4``, is exact in its floating-point
-    arithmetic. The residue, the largest channel, the shade gain and the blur follow
-    row by row, in buffers that stay in the cache: no full-size colour model, residue
-    or planes.
+    a horizontal pass with 11-bit weights ``c``, ``S = (c0 m0 + c1 m1) >> 4``, then a
+    vertical one with weights ``b`` in fixed point,
+    ``(((b0 * S0) >> 16) + ((b1 * S1) >> 16) + 2) >> 2`` (its SIMD arithmetic; the same
+    for every row width, tails included). For a factor ``s`` of 2 or 4 the weights are
+    multiples of ``1024 / s``, so ``S = (64 / s) T`` with ``T = 2 s (m0 (1 - f) + m1 f)``
+    (at most 2040) and ``(b S) >> 16 = (k T) >> 4`` with ``k = b / (64 s)`` (at most 16):
+    all of it fits in 16 bits, twice the SIMD lanes of 32. ``T`` is OpenCV's own
+    horizontal pass of the model times ``2 s`` in 16 bits (exact: ``2 s f`` is an
+    integer). The residue, the largest channel, the shade gain and the blur follow row
+    by row, in buffers that stay in the cache: no full-size colour model, residue or
+    planes.
     """
     h, w = image.shape[:2]
     sh = model.shape[0]
-    rows = cv2.resize(np.left_shift(model, 7, dtype=np.uint16), (w, sh),
-                      interpolation=cv2.INTER_LINEAR).reshape(sh, 3 * w)
+    times = (2 * h // sh).bit_length() - 1  # log2(2 s)
+
+    def across(low: np.ndarray) -> np.ndarray:  # T, the horizontal pass
+        return cv2.resize(np.left_shift(low, times, dtype=np.uint16), (w, sh),
+                          interpolation=cv2.INTER_LINEAR)
+
     if gain is None:
         gain_rows, lit = np.zeros((0, 0), np.uint16), np.zeros(sh, np.bool_)
     else:
-        gain_rows = cv2.resize(np.left_shift(gain, 7, dtype=np.uint16), (w, sh),
-                               interpolation=cv2.INTER_LINEAR)
+        gain_rows = across(gain)
         lit = (gain > 32).any(axis=1)  # (a gain of 32, 1, interpolates to 32 exactly)
     out = np.empty((h, w), np.uint8)
-    _residue_rows(image.reshape(h, 3 * w), rows, _channel_polarity(w, *is_bright.tolist()),
-                  gain_rows, lit, *_vertical_taps(h, sh), smooth, out)
+    _residue_rows(image.reshape(h, 3 * w), across(model).reshape(sh, 3 * w),
+                  _channel_polarity(w, *is_bright.tolist()), gain_rows, lit,
+                  *_vertical_taps(h, sh), smooth, out)
     return out
 
 
 @functools.lru_cache(maxsize=8)
 def _vertical_taps(h: int, sh: int) -> tuple[np.ndarray, ...]:
-    """OpenCV's ``INTER_LINEAR`` rows and weights (11 bits) from ``sh`` rows to ``h``:
-    per output row its two source rows (clamped at the sides, where both weights stay
-    as they are: unlike the columns' they are not reset to 1 and 0) and their weights,
-    int32 (read-only: shared between calls)."""
+    """OpenCV's ``INTER_LINEAR`` rows and weights from ``sh`` rows to ``h = s sh`` (s 2 or
+    4): per output row its two source rows (clamped at the sides, where both weights
+    stay as they are: unlike the columns' they are not reset to 1 and 0) and their
+    11-bit weights over ``64 s`` (see :func:`_fused_residue`), uint16 (read-only: shared
+    between calls)."""
     f = (np.arange(h) + 0.5) * (sh / h) - 0.5
     first = np.floor(f)
     frac = (f - first).astype(np.float32)
-    b0 = np.rint((np.float32(1.0) - frac) * np.float32(2048.0)).astype(np.int32)
-    b1 = np.rint(frac * np.float32(2048.0)).astype(np.int32)
+    b0 = np.rint((np.float32(1.0) - frac) * np.float32(2048.0)).astype(np.int64)
+    b1 = np.rint(frac * np.float32(2048.0)).astype(np.int64)
+    unit = 64 * (h // sh)
+    if (b0 % unit).any() or (b1 % unit).any():
+        raise ValueError(f"h: must be 2 or 4 times sh, got {h} and {sh}")
     first = first.astype(np.int64)
-    y0 = np.clip(first, 0, sh - 1).astype(np.int32)
-    y1 = np.clip(first + 1, 0, sh - 1).astype(np.int32)
-    for a in (y0, y1, b0, b1):
+    taps = (np.clip(first, 0, sh - 1).astype(np.int32),
+            np.clip(first + 1, 0, sh - 1).astype(np.int32),
+            (b0 // unit).astype(np.uint16), (b1 // unit).astype(np.uint16))
+    for a in taps:
         a.setflags(write=False)
-    return y0, y1, b0, b1
+    return taps
 
 
 @functools.lru_cache(maxsize=16)
@@ -536,14 +548,15 @@ _U8 = np.uint8
 
 
 @njit(cache=True, nogil=True)
-def _interpolate(s0: np.ndarray, s1: np.ndarray, b0: np.int32, b1: np.int32,
+def _interpolate(t0: np.ndarray, t1: np.ndarray, k0: np.uint16, k1: np.uint16,
                  out: np.ndarray) -> None:
-    """OpenCV's vertical ``INTER_LINEAR`` pass of 8-bit images (see :func:`_fused_residue`)
-    from two rows of the horizontal one, already shifted right by 4."""
+    """OpenCV's vertical ``INTER_LINEAR`` pass of 8-bit images from two rows ``T`` of the
+    horizontal one and their weights ``k`` (see :func:`_fused_residue`), in 16 bits (the
+    shifts by constants: by a variable, they kept the loop from vectorising)."""
     for i in range(out.shape[0]):
-        p = _I32(_I32(b0 * _I32(s0[i])) >> _I32(16))
-        q = _I32(_I32(b1 * _I32(s1[i])) >> _I32(16))
-        out[i] = _I32(_I32(p + q + _I32(2)) >> _I32(2))
+        p = _U16(_U16(k0 * t0[i]) >> _U16(4))
+        q = _U16(_U16(k1 * t1[i]) >> _U16(4))
+        out[i] = _U16(p + q + _U16(2)) >> _U16(2)
 
 
 @njit(cache=True, nogil=True)
@@ -552,32 +565,31 @@ def _residue_rows(image: np.ndarray, rows: np.ndarray, bright: np.ndarray, gain:
                   b1: np.ndarray, smooth: bool, out: np.ndarray) -> None:
     """The background residue (see :func:`_fused_residue`) row by row into ``out``.
 
-    ``image`` is (h, 3 w) uint8; ``rows`` the model's horizontal pass (sh, 3 w) and
-    ``gain`` the shade gain's (sh, w), both shifted right by 4 (an empty ``gain``: no
-    lift); ``bright`` (3 w,) whether each element's channel is bright; ``lit`` (sh,)
-    where a gain row is above 1; ``y0, y1, b0, b1`` the vertical taps
-    (:func:`_vertical_taps`). Per row: the model's row, the saturated residue of every
-    channel in its polarity, their largest, times the gain (``cv2.multiply``'s
-    rounding: half to even), then with ``smooth`` the 3x3 binomial blur of OpenCV's
-    ``GaussianBlur`` (``(sum + 8) >> 4``, exact; the sides reflected,
-    ``BORDER_REFLECT_101``) one row behind.
+    ``image`` is (h, 3 w) uint8; ``rows`` the model's horizontal pass ``T`` (sh, 3 w) and
+    ``gain`` the shade gain's (sh, w) (an empty ``gain``: no lift); ``bright`` (3 w,)
+    whether each element's channel is bright; ``lit`` (sh,) where a gain row is above
+    1; ``y0, y1, b0, b1`` the vertical taps (:func:`_vertical_taps`). Per row: the
+    model's row, the saturated residue of every channel in its polarity, their largest,
+    times the gain (``cv2.multiply``'s rounding: half to even), then with ``smooth`` the
+    3x3 binomial blur of OpenCV's ``GaussianBlur`` (``(sum + 8) >> 4``, exact; the sides
+    reflected, ``BORDER_REFLECT_101``) one row behind.
     """
     h, n = image.shape
     w = out.shape[1]
     model = np.empty(n, _U8)  # the model's row
     residue = np.empty(n, _U8)  # every channel's
-    gain_up = np.empty(w, _I32)
+    gain_up = np.empty(w, _U16)
     largest = np.empty(w, _U8)
     across = np.empty((3, w), _U16)  # the last three rows of that, blurred along the row
     lifted = gain.shape[0] > 0
     for y in range(h + 1):
         if y < h:
             a, b, wa, wb = y0[y], y1[y], b0[y], b1[y]
-            s0, s1 = rows[a], rows[b]
+            t0, t1 = rows[a], rows[b]
             for i in range(n):  # (_interpolate, inlined, into 8 bits)
-                p = _I32(_I32(wa * _I32(s0[i])) >> _I32(16))
-                q = _I32(_I32(wb * _I32(s1[i])) >> _I32(16))
-                model[i] = _U8(_I32(p + q + _I32(2)) >> _I32(2))
+                p = _U16(_U16(wa * t0[i]) >> _U16(4))
+                q = _U16(_U16(wb * t1[i]) >> _U16(4))
+                model[i] = _U8(_U16(p + q + _U16(2)) >> _U16(2))
             pixels = image[y]
             for i in range(n):  # saturated: the larger of the two less the smaller
                 v, m = pixels[i], model[i]
@@ -587,7 +599,7 @@ def _residue_rows(image: np.ndarray, rows: np.ndarray, bright: np.ndarray, gain:
             if lifted and (lit[a] or lit[b]):
                 _interpolate(gain[a], gain[b], wa, wb, gain_up)
                 for x in range(w):  # residue * gain / 32, rounded half to even
-                    v = _I32(_I32(largest[x]) * gain_up[x])
+                    v = _I32(_I32(largest[x]) * _I32(gain_up[x]))
                     v = _I32(_I32(v + _I32(15) + (_I32(v >> _I32(5)) & _I32(1))) >> _I32(5))
                     largest[x] = min(v, _I32(255))
             if not smooth:
