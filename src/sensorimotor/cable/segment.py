@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import cv2
 import numpy as np
+from numba import njit
 
 __all__ = [
     "NoCable",
@@ -225,18 +226,12 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     """
     step = 2 if values.size > 40000 else 1  # a quarter of the pixels is plenty
     hist = _histogram(values, step)
-    total = hist.sum()
-    p = hist / total
-    levels = _LEVELS
-    omega = np.cumsum(p)
-    mu = np.cumsum(p * levels)
+    # (the element-wise passes and cumulative sums by Numba, in NumPy's order of
+    # operations; the dot product stays NumPy's, whose summation order is BLAS')
+    p, omega, mu, sigma_b = (np.empty(256) for _ in range(4))
+    k = _otsu_terms(hist, p, omega, mu, sigma_b)
     mu_t = mu[-1]
-    sigma_t = float(np.dot(p, (levels - mu_t) ** 2))
-    denom = omega * (1.0 - omega)
-    # (divided only where the denominator is positive: no errstate context to enter)
-    sigma_b = np.divide((mu_t * omega - mu) ** 2, denom, out=np.zeros_like(denom),
-                        where=denom > 1e-12)
-    k = int(np.argmax(sigma_b))
+    sigma_t = float(np.dot(p, (_LEVELS - mu_t) ** 2))
     if sigma_t <= 1e-12:
         return float(k), 0.0, 0.0
     w0 = omega[k]
@@ -245,24 +240,74 @@ def otsu_bimodality(values: np.ndarray) -> tuple[float, float, float]:
     return float(k), float(sigma_b[k] / sigma_t), float(mean1 - mean0)
 
 
+@njit(cache=True, nogil=True, error_model="numpy")  # (0 / 0 is NaN, as NumPy's)
+def _otsu_terms(hist: np.ndarray, p: np.ndarray, omega: np.ndarray, mu: np.ndarray,
+                sigma_b: np.ndarray) -> int:
+    """Otsu's class probabilities and between-class variance as NumPy computed them:
+    ``p = hist / hist.sum()``, ``omega = cumsum(p)``, ``mu = cumsum(p * levels)``,
+    ``sigma_b = (mu_t omega - mu)^2 / (omega (1 - omega))`` (0 where the denominator is
+    not above 1e-12); returns the first level of its maximum (``np.argmax``).
+
+    A sum of counts is exact in any order; the cumulative sums run in order, as NumPy's;
+    every product, difference and quotient is rounded on its own (no fastmath: no
+    fused multiply-add).
+    """
+    total = 0.0
+    for i in range(256):
+        total += hist[i]
+    w = m = 0.0
+    for i in range(256):
+        p[i] = hist[i] / total
+        w += p[i]
+        omega[i] = w
+        m += p[i] * float(i)
+        mu[i] = m
+    k = 0
+    for i in range(256):
+        denom = omega[i] * (1.0 - omega[i])
+        d = m * omega[i] - mu[i]  # (m: mu_t, the last of mu)
+        sigma_b[i] = d * d / denom if denom > 1e-12 else 0.0
+        if sigma_b[i] > sigma_b[k]:
+            k = i
+    return k
+
+
 def _histogram(values: np.ndarray, step: int = 1) -> np.ndarray:
     """The 256-bin histogram of 8-bit values, every ``step``-th row and column (every
-    ``step``-th value of a 1-D array), float64 (OpenCV's: bincount casts to int64).
-
-    Where ``step`` divides both sides, the sample is read in place: the rows of
-    ``step`` pixels, seen as pixels of ``step`` channels, of every ``step``-th row,
-    channel 0 counted (no strided copy to make first).
-    """
+    ``step``-th value of a 1-D array), float64 (:func:`_count_levels` for an 8-bit
+    image: twice as fast as ``cv2.calcHist``; bincount casts to int64)."""
     if values.ndim != 2:
         return np.bincount(values[::step], minlength=256).astype(np.float64)
-    h, w = values.shape
     if values.dtype == np.uint8 and values.size:
-        if step > 1 and h % step == 0 and w % step == 0 and values.flags.c_contiguous:
-            sample = values.reshape(h // step, step, w // step, step)[:, 0]
-        else:
-            sample = np.ascontiguousarray(values[::step, ::step])
-        return cv2.calcHist([sample], [0], None, [256], [0, 256]).ravel().astype(np.float64)
+        counts = np.zeros(256, np.int64)
+        _count_levels(values, step, counts)
+        return counts.astype(np.float64)
     return np.bincount(values[::step, ::step].ravel(), minlength=256).astype(np.float64)
+
+
+@njit(cache=True, nogil=True)
+def _count_levels(values: np.ndarray, step: int, counts: np.ndarray) -> None:
+    """Add the levels of every ``step``-th row and column of an 8-bit image to ``counts``.
+
+    Four histograms take turns along a row: most of a score image is one level (the
+    table's 0), and consecutive increments of one bin wait on each other's stores.
+    """
+    h, w = values.shape
+    part = np.zeros((4, 256), np.int64)
+    for y in range(0, h, step):
+        row = values[y]
+        x = 0
+        while x + 3 * step < w:
+            part[0, row[x]] += 1
+            part[1, row[x + step]] += 1
+            part[2, row[x + 2 * step]] += 1
+            part[3, row[x + 3 * step]] += 1
+            x += 4 * step
+        while x < w:
+            part[0, row[x]] += 1
+            x += step
+    for level in range(256):
+        counts[level] += part[0, level] + part[1, level] + part[2, level] + part[3, level]
 
 
 def colour_score(image: np.ndarray) -> np.ndarray:
@@ -349,37 +394,57 @@ def _background_model(image: np.ndarray, scale: int, kernel_per_px: float,
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, element, borderType=cv2.BORDER_REFLECT)
     closed = cv2.morphologyEx(small, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
-    bright = cv2.subtract(small, opened)
-    dark = cv2.subtract(closed, small)
     # the 99.5th percentile of every second row and column, by histogram (the k-th
     # smallest value is the first level whose cumulative count exceeds k)
     sh, sw = small.shape[:2]
     k = max(0, int(0.995 * ((sh + 1) // 2) * ((sw + 1) // 2)) - 1)
-
-    def histograms(residue: np.ndarray) -> list[np.ndarray]:  # 256 counts per channel
-        if sh % 2 == 0 and sw % 2 == 0:  # (in place: pixel pairs as 6 channels)
-            sample = residue.reshape(sh // 2, 2, sw // 2, 6)[:, 0]
-        else:
-            sample = np.ascontiguousarray(residue[::2, ::2])
-        return [cv2.calcHist([sample], [c], None, [256], [0, 256]) for c in range(3)]
-
-    # (the six counts in one array: one cumulative sum, not six small NumPy calls)
-    counts = np.cumsum(np.column_stack(histograms(bright) + histograms(dark)), axis=0)
-    kth = np.argmax(counts > k, axis=0)
+    kth = np.zeros(6, np.int64)
+    _residue_levels(small, opened, closed, k, kth)
     is_bright = (kth[:3] >= kth[3:]) != flip
     if is_bright.all() or not is_bright.any():  # (no caller writes into the model)
         model = opened if is_bright[0] else closed
-    else:
-        model = cv2.merge([(opened if b else closed)[:, :, c] for c, b in enumerate(is_bright)])
+    else:  # each channel from its own (a merge of channel views copied each first)
+        keep = tuple(255.0 if b else 0.0 for b in is_bright)
+        model = cv2.bitwise_or(cv2.bitwise_and(opened, (*keep, 0.0)),
+                               cv2.bitwise_and(closed, (*(255.0 - x for x in keep), 0.0)))
     return _BackgroundModel(small, model, is_bright, side)
 
 
+@njit(cache=True, nogil=True)
+def _residue_levels(small: np.ndarray, opened: np.ndarray, closed: np.ndarray, k: int,
+                    kth: np.ndarray) -> None:
+    """The k-th smallest bright residue (``small - opened``, saturated) of every channel
+    and then the k-th smallest dark one (``closed - small``) over every second row and
+    column of the down-sampled image, into ``kth`` (6,): one pass, no residue images."""
+    sh, sw = small.shape[:2]
+    counts = np.zeros((6, 256), np.int64)
+    for y in range(0, sh, 2):
+        for x in range(0, sw, 2):
+            for c in range(3):
+                v = np.int64(small[y, x, c])
+                counts[c, max(v - np.int64(opened[y, x, c]), 0)] += 1
+                counts[3 + c, max(np.int64(closed[y, x, c]) - v, 0)] += 1
+    for channel in range(6):
+        total = 0
+        for level in range(256):
+            total += counts[channel, level]
+            if total > k:
+                kth[channel] = level
+                break
+
+
 def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_gain: float,
-                        shade_knee: float) -> np.ndarray:
-    """:func:`background_score` from its down-sampled parts."""
+                        shade_knee: float, smooth: bool = False) -> np.ndarray:
+    """:func:`background_score` from its down-sampled parts; with ``smooth``, blurred as
+    :func:`score_image` blurs it (``cv2.GaussianBlur(residue, (3, 3), 0)``)."""
     h, w = image.shape[:2]
     model, is_bright = parts.model, parts.is_bright
     gain = _shade_gain(model, max_shade_gain, shade_knee) if max_shade_gain > 1.0 else None
+    sh, sw = model.shape[:2]
+    scale = h // sh
+    if scale in (2, 4) and (h, w) == (scale * sh, scale * sw) and min(sh, sw) >= 2 \
+            and image.flags.c_contiguous:
+        return _fused_residue(image, model, is_bright, gain, smooth)
     model = cv2.resize(model, (w, h), interpolation=cv2.INTER_LINEAR)
     # one saturating subtraction where every channel has the same polarity (about half
     # the pictures); otherwise the dark channels flipped (x -> 255 - x) so that one
@@ -401,7 +466,164 @@ def _background_residue(image: np.ndarray, parts: _BackgroundModel, max_shade_ga
     cv2.max(planes[0], planes[2], dst=planes[0])
     if gain is not None:
         _lift(planes[0], gain)
+    if smooth:
+        cv2.GaussianBlur(planes[0], (3, 3), 0, dst=planes[0])
     return planes[0]
+
+
+def _fused_residue(image: np.ndarray, model: np.ndarray, is_bright: np.ndarray,
+                   gain: np.ndarray | None, smooth: bool) -> np.ndarray:
+    """The residue of :func:`_background_residue` in one pass over the picture, where its
+    sides are 2 or 4 times the model's (:func:`_residue_rows`).
+
+    The model's up-sampling is OpenCV's ``INTER_LINEAR`` for 8-bit images, bit for bit:
+    a horizontal pass with 11-bit weights ``c``, ``S = (c0 m0 + c1 m1) >> 4``, then a
+    vertical one with weights ``b`` in fixed point,
+    ``(((b0 * S0) >> 16) + ((b1 * S1) >> 16) + 2) >> 2`` (its SIMD arithmetic; the same
+    for every row width, tails included). For a factor ``s`` of 2 or 4 the weights are
+    multiples of ``1024 / s``, so ``S = (64 / s) T`` with ``T = 2 s (m0 (1 - f) + m1 f)``
+    (at most 2040) and ``(b S) >> 16 = (k T) >> 4`` with ``k = b / (64 s)`` (at most 16):
+    all of it fits in 16 bits, twice the SIMD lanes of 32. ``T`` is OpenCV's own
+    horizontal pass of the model times ``2 s`` in 16 bits (exact: ``2 s f`` is an
+    integer). The residue, the largest channel, the shade gain and the blur follow row
+    by row, in buffers that stay in the cache: no full-size colour model, residue or
+    planes.
+    """
+    h, w = image.shape[:2]
+    sh = model.shape[0]
+    times = (2 * h // sh).bit_length() - 1  # log2(2 s)
+
+    def across(low: np.ndarray) -> np.ndarray:  # T, the horizontal pass
+        return cv2.resize(np.left_shift(low, times, dtype=np.uint16), (w, sh),
+                          interpolation=cv2.INTER_LINEAR)
+
+    if gain is None:
+        gain_rows, lit = np.zeros((0, 0), np.uint16), np.zeros(sh, np.bool_)
+    else:
+        gain_rows = across(gain)
+        lit = (gain > 32).any(axis=1)  # (a gain of 32, 1, interpolates to 32 exactly)
+    out = np.empty((h, w), np.uint8)
+    _residue_rows(image.reshape(h, 3 * w), across(model).reshape(sh, 3 * w),
+                  _channel_polarity(w, *is_bright.tolist()), gain_rows, lit,
+                  *_vertical_taps(h, sh), smooth, out)
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _vertical_taps(h: int, sh: int) -> tuple[np.ndarray, ...]:
+    """OpenCV's ``INTER_LINEAR`` rows and weights from ``sh`` rows to ``h = s sh`` (s 2 or
+    4): per output row its two source rows (clamped at the sides, where both weights
+    stay as they are: unlike the columns' they are not reset to 1 and 0) and their
+    11-bit weights over ``64 s`` (see :func:`_fused_residue`), uint16 (read-only: shared
+    between calls)."""
+    f = (np.arange(h) + 0.5) * (sh / h) - 0.5
+    first = np.floor(f)
+    frac = (f - first).astype(np.float32)
+    b0 = np.rint((np.float32(1.0) - frac) * np.float32(2048.0)).astype(np.int64)
+    b1 = np.rint(frac * np.float32(2048.0)).astype(np.int64)
+    unit = 64 * (h // sh)
+    if (b0 % unit).any() or (b1 % unit).any():
+        raise ValueError(f"h: must be 2 or 4 times sh, got {h} and {sh}")
+    first = first.astype(np.int64)
+    taps = (np.clip(first, 0, sh - 1).astype(np.int32),
+            np.clip(first + 1, 0, sh - 1).astype(np.int32),
+            (b0 // unit).astype(np.uint16), (b1 // unit).astype(np.uint16))
+    for a in taps:
+        a.setflags(write=False)
+    return taps
+
+
+@functools.lru_cache(maxsize=16)
+def _channel_polarity(w: int, *is_bright: bool) -> np.ndarray:
+    """Whether the channel is bright, for every element of a BGR row of ``w`` pixels
+    (read-only: shared between calls)."""
+    bright = np.tile(np.array(is_bright, np.bool_), w)
+    bright.setflags(write=False)
+    return bright
+
+
+_I32 = np.int32  # (typed constants keep Numba's integer arithmetic in narrow SIMD lanes:
+_U16 = np.uint16  # it widens it to 64 bits otherwise)
+_U8 = np.uint8
+
+
+@njit(cache=True, nogil=True)
+def _interpolate(t0: np.ndarray, t1: np.ndarray, k0: np.uint16, k1: np.uint16,
+                 out: np.ndarray) -> None:
+    """OpenCV's vertical ``INTER_LINEAR`` pass of 8-bit images from two rows ``T`` of the
+    horizontal one and their weights ``k`` (see :func:`_fused_residue`), in 16 bits (the
+    shifts by constants: by a variable, they kept the loop from vectorising)."""
+    for i in range(out.shape[0]):
+        p = _U16(_U16(k0 * t0[i]) >> _U16(4))
+        q = _U16(_U16(k1 * t1[i]) >> _U16(4))
+        out[i] = _U16(p + q + _U16(2)) >> _U16(2)
+
+
+@njit(cache=True, nogil=True)
+def _residue_rows(image: np.ndarray, rows: np.ndarray, bright: np.ndarray, gain: np.ndarray,
+                  lit: np.ndarray, y0: np.ndarray, y1: np.ndarray, b0: np.ndarray,
+                  b1: np.ndarray, smooth: bool, out: np.ndarray) -> None:
+    """The background residue (see :func:`_fused_residue`) row by row into ``out``.
+
+    ``image`` is (h, 3 w) uint8; ``rows`` the model's horizontal pass ``T`` (sh, 3 w) and
+    ``gain`` the shade gain's (sh, w) (an empty ``gain``: no lift); ``bright`` (3 w,)
+    whether each element's channel is bright; ``lit`` (sh,) where a gain row is above
+    1; ``y0, y1, b0, b1`` the vertical taps (:func:`_vertical_taps`). Per row: the
+    model's row, the saturated residue of every channel in its polarity, their largest,
+    times the gain (``cv2.multiply``'s rounding: half to even), then with ``smooth`` the
+    3x3 binomial blur of OpenCV's ``GaussianBlur`` (``(sum + 8) >> 4``, exact; the sides
+    reflected, ``BORDER_REFLECT_101``) one row behind.
+    """
+    h, n = image.shape
+    w = out.shape[1]
+    model = np.empty(n, _U8)  # the model's row
+    residue = np.empty(n, _U8)  # every channel's
+    gain_up = np.empty(w, _U16)
+    largest = np.empty(w, _U8)
+    across = np.empty((3, w), _U16)  # the last three rows of that, blurred along the row
+    lifted = gain.shape[0] > 0
+    for y in range(h + 1):
+        if y < h:
+            a, b, wa, wb = y0[y], y1[y], b0[y], b1[y]
+            t0, t1 = rows[a], rows[b]
+            for i in range(n):  # (_interpolate, inlined, into 8 bits)
+                p = _U16(_U16(wa * t0[i]) >> _U16(4))
+                q = _U16(_U16(wb * t1[i]) >> _U16(4))
+                model[i] = _U8(_U16(p + q + _U16(2)) >> _U16(2))
+            pixels = image[y]
+            for i in range(n):  # saturated: the larger of the two less the smaller
+                v, m = pixels[i], model[i]
+                residue[i] = _U8((v if bright[i] else m) - min(v, m))
+            for x in range(w):
+                largest[x] = max(max(residue[3 * x], residue[3 * x + 1]), residue[3 * x + 2])
+            if lifted and (lit[a] or lit[b]):
+                _interpolate(gain[a], gain[b], wa, wb, gain_up)
+                for x in range(w):  # residue * gain / 32, rounded half to even
+                    v = _I32(_I32(largest[x]) * _I32(gain_up[x]))
+                    v = _I32(_I32(v + _I32(15) + (_I32(v >> _I32(5)) & _I32(1))) >> _I32(5))
+                    largest[x] = min(v, _I32(255))
+            if not smooth:
+                o = out[y]
+                for x in range(w):
+                    o[x] = largest[x]
+                continue
+            t = across[y % 3]
+            t[0] = _U16(_U16(2) * _U16(_U16(largest[1]) + _U16(largest[0])))
+            for x in range(1, w - 1):
+                t[x] = _U16(_U16(largest[x - 1]) + _U16(2) * _U16(largest[x])
+                            + _U16(largest[x + 1]))
+            t[w - 1] = _U16(_U16(2) * _U16(_U16(largest[w - 2]) + _U16(largest[w - 1])))
+        elif not smooth:
+            break
+        if y == 0:
+            continue
+        c = y - 1  # rows c - 1, c and c + 1 are in: blur row c
+        above = across[(c - 1) % 3] if c > 0 else across[(c + 1) % 3]
+        below = across[(c + 1) % 3] if c < h - 1 else across[(c - 1) % 3]
+        middle = across[c % 3]
+        o = out[c]
+        for x in range(w):
+            o[x] = _U8(_U16(above[x] + _U16(2) * middle[x] + below[x] + _U16(8)) >> _U16(4))
 
 
 def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
@@ -447,9 +669,9 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
     scale_v, scale_u = h / sh, w / sw
     flip = (*tuple(0.0 if b else 255.0 for b in parts.is_bright), 0.0)
     # every channel as a bright one: the second pass is a closing
-    small, model = parts.small, parts.model
+    model = parts.model
     if not parts.is_bright.all():
-        small, model = cv2.bitwise_xor(small, flip), cv2.bitwise_xor(model, flip)
+        model = cv2.bitwise_xor(model, flip)
     side = round(parts.side * element_factor) | 1
     element = cv2.getStructuringElement(cv2.MORPH_RECT, (side, side))
     lifted = cv2.morphologyEx(model, cv2.MORPH_CLOSE, element, borderType=cv2.BORDER_REFLECT)
@@ -476,8 +698,9 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
                                      step_u // 2)
     else:
         covered = np.ascontiguousarray(mask[step_v // 2::step_v, step_u // 2::step_u][:sh, :sw])
-    found = cv2.bitwise_and(covered, is_table(small, model, lifted))
-    if not cv2.countNonZero(found):
+    found = np.empty((sh, sw), np.uint8)
+    flips = np.array(flip[:3], np.uint8)
+    if not _table_samples(covered, parts.small, flips, model, lifted, times[0], found):
         return None
     # then at full resolution, in the box around those pixels
     c0, r0, cw, ch = cv2.boundingRect(found.view(np.uint8))
@@ -498,6 +721,39 @@ def table_gaps(image: np.ndarray, mask: np.ndarray, parts: _BackgroundModel,
     if not gaps.any():
         return None
     return (u0, v0, u1 - u0, v1 - v0), gaps
+
+
+@njit(cache=True, nogil=True)
+def _table_samples(covered: np.ndarray, small: np.ndarray, flip: np.ndarray,
+                   model: np.ndarray, lifted: np.ndarray, times: np.ndarray,
+                   found: np.ndarray) -> int:
+    """:func:`table_gaps`' test in the down-sampled picture: 255 in ``found`` where
+    ``covered`` (the mask at the pixel's centre) is not 0 and the pixel is table, else
+    0; returns how many are.
+
+    The pixel, its channels flipped by ``flip`` (0 or 255 each), is table where its
+    largest distance from ``lifted`` is below ``times`` (the share, as a table) of its
+    largest saturated residue against ``model`` (both flipped): ``is_table`` of the
+    down-sampled images, at the covered pixels only (a mask covers a few per cent of
+    the picture), with no image of each intermediate.
+    """
+    sh, sw = covered.shape
+    n = 0
+    for r in range(sh):
+        for c in range(sw):
+            found[r, c] = 0
+            if covered[r, c] == 0:
+                continue
+            plain = 0  # (max(0, ...): the largest of the saturated residues)
+            near = 0
+            for k in range(3):
+                v = np.int64(small[r, c, k] ^ flip[k])
+                plain = max(plain, v - np.int64(model[r, c, k]))
+                near = max(near, abs(v - np.int64(lifted[r, c, k])))
+            if near < np.int64(times[plain]):
+                found[r, c] = 255
+                n += 1
+    return n
 
 
 @functools.lru_cache(maxsize=8)
@@ -562,27 +818,60 @@ def _lift(values: np.ndarray, gain: np.ndarray) -> None:
 
 def _downsample_area(image: np.ndarray, scale: int) -> np.ndarray:
     """``cv2.resize(image, (w // scale, h // scale), interpolation=cv2.INTER_AREA)``, bit
-    for bit, in two passes where ``scale`` is 4 or 8 and divides both sides.
+    for bit: by :func:`_block_mean_4x4` for a colour image and a factor of 4 that divides
+    both sides, in two passes where ``scale`` is 8 (or the image grey) and divides them.
 
     OpenCV's area mean has a SIMD path for halving only; for a factor of 4 its generic
-    loop takes about a third of a millisecond on a 640x480 colour image. Here the rows
-    of each block are summed by NumPy in uint16 and converted to float32, the columns by
-    the area mean of that (one row per block: its own fast path), and the
-    result scaled by ``1 / scale`` and rounded by ``cv2.convertScaleAbs``: every
-    intermediate value is an integer or a multiple of ``1 / scale`` below 2^24, so all
-    of it is exact, and the one rounding (half to even, as OpenCV's ``saturate_cast``)
-    is the same as in the direct call.
+    loop takes about a third of a millisecond on a 640x480 colour image. In the two
+    passes, the rows of each block are summed by NumPy in uint16 and converted to
+    float32, the columns by the area mean of that (one row per block: its own fast
+    path), and the result scaled by ``1 / scale`` and rounded by ``cv2.convertScaleAbs``:
+    every intermediate value is an integer or a multiple of ``1 / scale`` below 2^24, so
+    all of it is exact, and the one rounding (half to even, as OpenCV's
+    ``saturate_cast``) is the same as in the direct call.
     """
     h, w = image.shape[:2]
     size = (max(1, w // scale), max(1, h // scale))
     if scale not in (4, 8) or h % scale or w % scale:  # (halving: OpenCV rounds half up)
         return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    if scale == 4 and image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
+        small = np.empty((h // 4, w // 4, 3), np.uint8)
+        _block_mean_4x4(image.reshape(h, w * 3), small.reshape(h // 4, -1))
+        return small
     # (NumPy's sum over the middle axis, in uint16, then float32: faster than cv2.add's
     # mixed-type passes)
     rows = image.reshape(h // scale, scale, -1).sum(axis=1, dtype=np.uint16).reshape(
         h // scale, *image.shape[1:]).astype(np.float32)
     mean = cv2.resize(rows, size, interpolation=cv2.INTER_AREA)  # (sum of the block) / scale
     return cv2.convertScaleAbs(mean, alpha=1.0 / scale)
+
+
+@njit(cache=True, nogil=True)
+def _block_mean_4x4(image: np.ndarray, out: np.ndarray) -> None:
+    """The mean of every 4x4 block of a colour image, rounded half to even (as OpenCV's
+    area mean: the sum times 1/16, then ``cvRound``), into ``out``.
+
+    ``image`` is (h, 3 w) uint8, ``out`` (h / 4, 3 w / 4). A block's sum (at most
+    16 * 255) fits in 16 bits, and every operation is written in uint16 (Numba widens
+    integer arithmetic to 64 bits otherwise), so that the four rows are summed in wide
+    SIMD lanes: about 0.06 ms for 640x480, against 0.27 ms for the two passes of
+    :func:`_downsample_area`.
+    """
+    n = image.shape[1]
+    rows = np.empty(n, _U16)  # the four rows of a block row, summed
+    for y in range(out.shape[0]):
+        r0, r1, r2, r3 = image[4 * y], image[4 * y + 1], image[4 * y + 2], image[4 * y + 3]
+        for i in range(n):
+            rows[i] = _U16(_U16(r0[i]) + _U16(r1[i]) + _U16(r2[i]) + _U16(r3[i]))
+        o = out[y]
+        for x in range(n // 12):
+            for c in range(3):  # the block's four pixels of channel c
+                b = 12 * x + c
+                t = _U16(rows[b] + rows[b + 3] + rows[b + 6] + rows[b + 9])
+                # t / 16 rounded half to even: + 8 where the remainder is past one half,
+                # or one half and the quotient odd
+                o[3 * x + c] = np.uint8(_U16(t + _U16(7) + (_U16(t >> _U16(4)) & _U16(1)))
+                                        >> _U16(4))
 
 
 def score_image(image: np.ndarray, method: str,
@@ -632,6 +921,16 @@ def binarize(image: np.ndarray, method: str = "otsu",
     refusal : str or None
         Why the threshold is not trusted (histogram not bimodal, no contrast), or None.
     """
+    mask, refusal, _ = _binarize(image, method, options, values)
+    return mask, refusal
+
+
+def _binarize(image: np.ndarray, method: str, options: SegmentOptions | None,
+              values: np.ndarray | None
+              ) -> tuple[np.ndarray, str | None, tuple[int, int, int, int] | None]:
+    """:func:`binarize`, and the box ``(u0, v0, width, height)`` around the mask's
+    non-zero pixels (``cv2.boundingRect`` of it) where the thresholding gave it on the
+    way, else None."""
     opts = options or SegmentOptions()
     if values is None:
         values = score_image(image, method, opts)
@@ -655,23 +954,75 @@ def binarize(image: np.ndarray, method: str = "otsu",
         strong = None
     if gap < opts.min_contrast:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: no contrast (class means {gap:.1f} grey levels apart)")
+                f"{method}: no contrast (class means {gap:.1f} grey levels apart)", None)
     if eta < opts.min_eta:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})")
+                f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})", None)
     # weak pixels 128, strong ones 128 + 127 (see select_cable; strong ones are weak too)
-    _, mask = cv2.threshold(values, threshold, 255 if strong is None else 128,
-                            cv2.THRESH_BINARY)
-    upper = cv2.countNonZero(mask) / mask.size
+    box = None
+    # (an 8-bit threshold is cv2.threshold's: value > floor(threshold), so value >= the
+    # level after it)
+    weak = math.floor(threshold) + 1
+    top = weak if strong is None else math.floor(strong) + 1
+    if values.ndim == 2 and values.dtype == np.uint8 and values.size and max(weak, top) < 256:
+        # (one pass: both thresholds, the count and the box)
+        mask = np.empty(values.shape, np.uint8)
+        count, u0, v0, u1, v1 = _threshold(values, max(weak, 0), max(top, 0), mask)
+        upper = count / mask.size
+        box = (u0, v0, u1 - u0, v1 - v0) if count else (0, 0, 0, 0)
+        strong = None  # (in the mask already)
+    else:
+        _, mask = cv2.threshold(values, threshold, 255 if strong is None else 128,
+                                cv2.THRESH_BINARY)
+        upper = cv2.countNonZero(mask) / mask.size
     if method == "otsu" and upper > 0.5:  # the cable is the minority class
         mask = cv2.bitwise_not(mask)
         upper = 1.0 - upper
+        box = None
     if upper > opts.max_foreground:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: foreground covers {upper:.0%} of the image")
+                f"{method}: foreground covers {upper:.0%} of the image", None)
     if strong is not None:
         cv2.add(mask, cv2.threshold(values, strong, 127, cv2.THRESH_BINARY)[1], dst=mask)
-    return mask, None
+    return mask, None, box
+
+
+@njit(cache=True, nogil=True)
+def _threshold(values: np.ndarray, weak: int, strong: int,
+               mask: np.ndarray) -> tuple[int, int, int, int, int]:
+    """``mask`` 128 where ``values`` reach ``weak``, 255 where they reach ``strong`` too,
+    else 0 (both levels in [0, 255]); returns the count of non-zero pixels and their box
+    ``u0, v0, u1, v1`` (ends excluded; all 0 where there are none).
+
+    The mask in 8-bit lanes first, then its count and its columns' union from it (in
+    one loop, the count's wider sum kept the row from vectorising).
+    """
+    h, w = values.shape
+    lo, hi = _U8(weak), _U8(strong)
+    columns = np.zeros(w, _U8)  # non-zero where a column holds a non-zero pixel
+    count, v0, v1 = 0, h, 0
+    for y in range(h):
+        row, out = values[y], mask[y]
+        for x in range(w):
+            v = row[x]
+            out[x] = _U8((_U8(128) if v >= lo else _U8(0)) + (_U8(127) if v >= hi else _U8(0)))
+        n = _I32(0)
+        for x in range(w):
+            n += _I32(out[x] >> _U8(7))
+        for x in range(w):
+            columns[x] = _U8(columns[x] | out[x])
+        if n:
+            count += n
+            v0 = min(v0, y)
+            v1 = y + 1
+    if not count:
+        return 0, 0, 0, 0, 0
+    u0, u1 = 0, w
+    while not columns[u0]:
+        u0 += 1
+    while not columns[u1 - 1]:
+        u1 -= 1
+    return count, u0, v0, u1, v1
 
 
 def _kernel(shape: tuple[int, ...], per_px: float) -> np.ndarray:
@@ -686,9 +1037,10 @@ def _ellipse_element(side: int) -> np.ndarray:
     return element
 
 
-def _clean(mask: np.ndarray, kernel: np.ndarray) -> tuple[int, int, int, int]:
+def _clean(mask: np.ndarray, kernel: np.ndarray,
+           box: tuple[int, int, int, int] | None = None) -> tuple[int, int, int, int]:
     """Open, then close ``mask`` in place; returns a box ``(u0, v0, width, height)``
-    outside which it is all zero.
+    outside which it is all zero. ``box``, where given, is ``cv2.boundingRect(mask)``.
 
     Both run on the box around the mask's non-zero pixels widened by twice the
     element's side, not on the whole picture: outside that box the mask is zero and
@@ -697,7 +1049,7 @@ def _clean(mask: np.ndarray, kernel: np.ndarray) -> tuple[int, int, int, int]:
     box's side is zero before and after, so the box's own border handling changes
     nothing. The blobs of a thresholded score usually cover a fraction of the picture.
     """
-    x0, y0, bw, bh = cv2.boundingRect(mask)
+    x0, y0, bw, bh = cv2.boundingRect(mask) if box is None else box
     if bw == 0 or bh == 0:
         return 0, 0, 0, 0
     margin = 2 * max(kernel.shape)
@@ -915,11 +1267,11 @@ def segment_cable(image: np.ndarray,
         if method == "background":
             parts = _background_model(bgr, opts.background_scale,
                                       opts.background_kernel_per_px, False)
-            values = _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee)
-            cv2.GaussianBlur(values, (3, 3), 0, dst=values)
+            values = _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee,
+                                         smooth=True)
         else:
             values = score_image(bgr, method, opts)
-        mask, refusal = binarize(bgr, method, opts, values)
+        mask, refusal, box = _binarize(bgr, method, opts, values)
         if refusal is not None:
             reasons.append(refusal)
             continue
@@ -930,7 +1282,8 @@ def segment_cable(image: np.ndarray,
             if gaps is not None:
                 (u0, v0, gw, gh), where = gaps
                 mask[v0:v0 + gh, u0:u0 + gw][where] = 0
-        roi = _clean(mask, kernel)
+                box = None  # (the mask's box may have shrunk)
+        roi = _clean(mask, kernel, box)
         result = select_cable(mask, opts, method, bgr, roi)
         if result and method == "background" and \
                 result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
