@@ -384,6 +384,58 @@ def _untraced_strand(mask: np.ndarray, centerline: np.ndarray, width: float,
     return longest
 
 
+def _flipped(trace: Trace) -> Trace:
+    """The same trace run from its end B to its end A."""
+    return replace(trace, centerline=trace.centerline[::-1].copy(),
+                   widths=trace.widths[::-1].copy(), wide=trace.wide[::-1].copy(),
+                   truncated=trace.truncated[::-1].copy())
+
+
+def _stitched(traces: list[Trace], mask: np.ndarray, width: float,
+              bbox: tuple[int, int, int, int]) -> Trace | None:
+    """Two traces that each got stuck in the same knot (a loop about as tight as the
+    cable is wide, which the windows cannot follow) from its two sides, joined there.
+
+    Each covers the cable from one true end into the knot and leaves the other side out;
+    they are joined where an end of one lies within four widths of an end of the other,
+    their other ends lie apart, they share little (less than a third of either lies
+    within a width of the other), and together they leave no long strand out. The
+    knot's own shape is lost (the join is straight), not the ends, which are what the
+    grasps need. Returns the longest such join, or None.
+    """
+    best, best_len = None, 0.0
+    for i in range(len(traces)):
+        for j in range(i + 1, len(traces)):
+            a, b = traces[i].centerline, traces[j].centerline
+            if len(a) < 2 or len(b) < 2:
+                continue
+            d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)
+            near = d2 < width * width
+            if near.any(axis=1).mean() > 1 / 3 or near.any(axis=0).mean() > 1 / 3:
+                continue  # the two traced the same stretch
+            for ea, eb in ((-1, 0), (-1, -1), (0, 0), (0, -1)):
+                if math.dist(a[ea], b[eb]) > 4.0 * width \
+                        or math.dist(a[-1 - ea], b[-1 - eb]) <= 4.0 * width:
+                    continue
+                first = traces[i] if ea == -1 else _flipped(traces[i])
+                second = traces[j] if eb == 0 else _flipped(traces[j])
+                line = np.vstack([first.centerline, second.centerline])
+                length = float(arc_length(line)[-1])
+                if length <= best_len or _untraced_strand(mask, line, width, bbox) \
+                        >= STRAND_WIDTHS:
+                    continue
+                best_len = length
+                best = replace(
+                    first, centerline=line,
+                    widths=np.concatenate([first.widths, second.widths]),
+                    wide=np.concatenate([first.wide, second.wide]),
+                    window_centers=np.vstack([first.window_centers, second.window_centers]),
+                    window_directions=np.vstack([first.window_directions,
+                                                 second.window_directions]),
+                    truncated=np.array([first.truncated[0], second.truncated[1]]))
+    return best
+
+
 def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
                     camera: Any = None, table_z: float | None = None,
                     cam2world: np.ndarray | None = None) -> CableGrasps | NoCable:
@@ -479,6 +531,8 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
                                          seg.bbox))
     best = min(range(len(traces)), key=lambda k: (left[k] >= STRAND_WIDTHS, -lengths[k]))
     trace = traces[best]
+    if left[best] >= STRAND_WIDTHS and len(traces) > 1:  # every one got stuck somewhere
+        trace = _stitched(traces, seg.mask, seg.width_px, seg.bbox) or trace
     t2 = time.perf_counter()
     timings["trace"] = t2 - t1
     length = float(arc_length(trace.centerline)[-1])
