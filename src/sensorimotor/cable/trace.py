@@ -347,8 +347,13 @@ def _window_kernel(buf: np.ndarray, pw: int, ox: int, oy: int, x: float, y: floa
             count += 1
     if count == 0:
         return 0.0, 0.0
-    got = np.sort(widths[:count])
-    return total / count, float(got[count // 2])
+    for i in range(1, count):  # an insertion sort of a few widths (np.sort compiles in 2 s)
+        v, j = widths[i], i
+        while j > 0 and widths[j - 1] > v:
+            widths[j] = widths[j - 1]
+            j -= 1
+        widths[j] = v
+    return total / count, float(widths[count // 2])
 
 
 def _window(m: _Mask, x: float, y: float, dx: float, dy: float, step: float, r: int,
@@ -644,7 +649,8 @@ def _forget(vis: np.ndarray, n_vis: int, side: int, index: int) -> int:
     kept = 0
     for i in range(n_vis):
         if vis[i, 4] != side or vis[i, 5] < index:
-            vis[kept] = vis[i]
+            for c in range(6):  # (element by element: a row assignment compiles in 2 s)
+                vis[kept, c] = vis[i, c]
             kept += 1
     return kept
 
@@ -863,7 +869,8 @@ def _trace_side_kernel(mk: tuple, x: float, y: float, dx: float, dy: float, widt
                 n_vis = _forget(vis, n_vis, side, snap_pts)
                 n_pts, n_win, n_turns = snap_pts, snap_win, snap_turns
                 has_override, override = True, alternatives[0]
-                alternatives[:n_alt - 1] = alternatives[1:n_alt].copy()
+                for i in range(n_alt - 1):
+                    alternatives[i] = alternatives[i + 1]
                 n_alt -= 1
                 in_crossing = 0
                 retraced = 0
