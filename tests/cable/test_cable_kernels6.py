@@ -303,3 +303,18 @@ def test_resampling_is_numpys_linspace_and_interp_to_the_last_bit():
             assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
     with pytest.raises(ValueError, match="points"):
         resample_polyline(np.zeros((0, 2)), 1.0)
+
+
+def test_find_start_keeps_two_widths_off_the_traces_to_avoid():
+    from sensorimotor.cable.trace import find_start
+    mask = np.zeros((60, 300), np.uint8)
+    cv2.line(mask, (20, 30), (280, 30), 1, thickness=9)
+    contour = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0][0][:, 0, :]
+    mask = mask.astype(bool)
+    start, direction = find_start(mask, contour, 9.0)
+    assert abs(start[1] - 30.0) <= 1.0 and abs(abs(direction[0]) - 1.0) < 1e-6
+    left = np.column_stack([np.arange(0.0, 200.0), np.full(200, 30.0)])
+    again = find_start(mask, contour, 9.0, avoid=[left])
+    assert again is not None and again[0][0] >= 199.0 + 18.0  # beyond 2 widths of it
+    everywhere = np.column_stack([np.arange(0.0, 300.0), np.full(300, 30.0)])
+    assert find_start(mask, contour, 9.0, avoid=[left, everywhere]) is None

@@ -1010,50 +1010,72 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
         return None
     fractions = [0.25, 0.75, 0.5, 0.0, 0.125, 0.375, 0.625, 0.875]
     fractions += [i / 32 for i in range(1, 32, 2)]
-    c = contour.astype(np.float64)
-    fallback = None  # the first candidate of plain width, if none is plain around too
-    straight = 0.25 * width_px + 1.0  # off the tangent two widths away: straight, px
-    best = None  # (deviation, start, direction) of the straightest plain candidate
+    near = np.concatenate([np.asarray(p, np.float64).reshape(-1, 2) for p in avoid]) \
+        if avoid else np.empty((0, 2))
+    kind, sx, sy, tx, ty = _start_search(
+        _reader(m), np.ascontiguousarray(contour, dtype=np.float64), k, r, opts.rows,
+        float(width_px), max(opts.min_step_px, width_px), np.array(fractions), near)
+    return None if kind == 0 else (np.array([sx, sy]), np.array([tx, ty]))
+
+
+@njit(cache=True, nogil=True)
+def _start_search(mk: tuple, c: np.ndarray, k: int, r: int, rows: int, width: float,
+                  step: float, fractions: np.ndarray, avoid: np.ndarray) -> tuple:
+    """:func:`find_start`'s search over the contour's candidates (compiled: three
+    windows and a few NumPy calls a candidate were 0.1 ms an image of Python).
+
+    Returns ``(kind, sx, sy, tx, ty)``: kind 0 for no candidate on a plain stretch,
+    else the start and the direction there.
+    """
+    n = len(c)
+    straight = 0.25 * width + 1.0  # off the tangent two widths away: straight, px
+    # the straightest plain candidate, and the first of plain width (if none is plain
+    # around too)
+    has_best, best = False, (0.0, 0.0, 0.0, 0.0, 0.0)
+    has_first, first = False, (0.0, 0.0, 0.0, 0.0)
     for f in fractions:
         i = int(f * n) % n
-        t = c[(i + k) % n] - c[(i - k) % n]
-        norm = float(np.hypot(*t))
+        t0, t1 = c[(i + k) % n, 0] - c[(i - k) % n, 0], c[(i + k) % n, 1] - c[(i - k) % n, 1]
+        norm = math.hypot(t0, t1)
         if norm < 1e-9:
             continue
-        tx, ty = t / norm
+        tx, ty = t0 / norm, t1 / norm
         for sgn in (1.0, -1.0):
             nx, ny = -ty * sgn, tx * sgn
-            px, py = c[i, 0] + nx * 0.5 * width_px, c[i, 1] + ny * 0.5 * width_px
-            if not m.at(px, py):
+            px, py = c[i, 0] + nx * 0.5 * width, c[i, 1] + ny * 0.5 * width
+            if not _at(mk, px, py):
                 continue
-            sec = _window(m, px, py, tx, ty, max(opts.min_step_px, width_px), r, opts.rows)
-            if sec is None:
+            off, wid = _window_at(mk, px, py, tx, ty, step, r, rows)
+            if wid == 0.0 or not 0.5 * width <= wid <= 1.4 * width + 1.0:
                 continue
-            off, wid = sec
-            if 0.5 * width_px <= wid <= 1.4 * width_px + 1.0:
-                sx, sy = px - off * ty, py + off * tx
-                if avoid and any(float(np.min(np.hypot(line[:, 0] - sx, line[:, 1] - sy)))
-                                 < 2.0 * width_px for line in avoid):
-                    continue
-                # plain a little way both sides too: not on the edge of a crossing
-                plain = True
-                dev = 0.0  # how far the cable there lies off the start's tangent
-                for a in (-2.0 * width_px, 2.0 * width_px):
-                    near = _window(m, sx + a * tx, sy + a * ty, tx, ty,
-                                   max(opts.min_step_px, width_px), r, opts.rows)
-                    if near is None or near[1] > 1.4 * width_px + 1.0:
-                        plain = False
-                    else:
-                        dev = max(dev, abs(near[0]))
-                if plain and dev <= straight:
-                    return np.array([sx, sy]), np.array([tx, ty])
-                if plain and (best is None or dev < best[0]):
-                    best = (dev, np.array([sx, sy]), np.array([tx, ty]))
-                if fallback is None:
-                    fallback = (np.array([sx, sy]), np.array([tx, ty]))
-    if best is not None:
-        return best[1], best[2]
-    return fallback
+            sx, sy = px - off * ty, py + off * tx
+            taken = False  # near an earlier trace (within two widths): no candidate
+            for j in range(len(avoid)):
+                if math.hypot(avoid[j, 0] - sx, avoid[j, 1] - sy) < 2.0 * width:
+                    taken = True
+                    break
+            if taken:
+                continue
+            # plain a little way both sides too: not on the edge of a crossing
+            plain = True
+            dev = 0.0  # how far the cable there lies off the start's tangent
+            for a in (-2.0 * width, 2.0 * width):
+                o, wd = _window_at(mk, sx + a * tx, sy + a * ty, tx, ty, step, r, rows)
+                if wd == 0.0 or wd > 1.4 * width + 1.0:
+                    plain = False
+                else:
+                    dev = max(dev, abs(o))
+            if plain and dev <= straight:
+                return 1, sx, sy, tx, ty
+            if plain and (not has_best or dev < best[0]):
+                has_best, best = True, (dev, sx, sy, tx, ty)
+            if not has_first:
+                has_first, first = True, (sx, sy, tx, ty)
+    if has_best:
+        return 1, best[1], best[2], best[3], best[4]
+    if has_first:
+        return 1, first[0], first[1], first[2], first[3]
+    return 0, 0.0, 0.0, 0.0, 0.0
 
 
 def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
