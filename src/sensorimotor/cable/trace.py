@@ -902,9 +902,10 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
                 opts: TraceOptions, max_steps: int, visited: _Visited,
                 side: int = 0, halve: bool = False) -> tuple:
     """One side of the trace from (x, y) along (dx, dy): ``(points, widths, wide,
-    windows, truncated)``, lists of (x, y), widths, crossing flags and (x, y, dx, dy)
-    windows, and whether the border cut it. ``visited`` holds both sides' points
-    (this side's are added); the steps themselves are :func:`_trace_side_kernel`."""
+    windows, truncated)``, arrays of (x, y) (N, 2), widths and crossing flags (N,) and
+    (x, y, dx, dy) windows (K, 4), and whether the border cut it. ``visited`` holds
+    both sides' points (this side's are added); the steps themselves are
+    :func:`_trace_side_kernel`."""
     step = max(opts.min_step_px, opts.step_per_width * width)
     r = math.ceil(opts.window_per_width * width) + 1
     max_turn = math.radians(opts.max_turn_deg)
@@ -926,8 +927,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
         _reader(m), x, y, dx, dy, width, step, r, opts.rows, opts.wide_factor, max_turn,
         opts.slant_bends, max_steps, visited.points, visited.n, visited.radius2, side,
         halve, turn_cos, turn_sin, fracs, len(tries), len(far), pts, wids, wides, wins)
-    return (pts[:n_pts].tolist(), wids[:n_pts].tolist(), wides[:n_pts].tolist(),
-            wins[:n_win].tolist(), bool(truncated))
+    return pts[:n_pts], wids[:n_pts], wides[:n_pts], wins[:n_win], bool(truncated)
 
 
 def _trace_both(m: _Mask, x0: float, y0: float, dx: float, dy: float, width: float,
@@ -939,28 +939,33 @@ def _trace_both(m: _Mask, x0: float, y0: float, dx: float, dy: float, width: flo
     return fwd, bwd
 
 
-def _side_length(m: _Mask, points: list[tuple[float, float]], x0: float,
+def _side_length(m: _Mask, points: np.ndarray | list, x0: float,
                  y0: float) -> float:
     """Length of a side's polyline from the start (x0, y0) on the mask: steps to a point
     off it (a trace drifting beside the cable) do not count; the tip's does."""
     total, px, py = 0.0, x0, y0
     last = len(points) - 1
-    for k, (x, y) in enumerate(points):
+    for k, (x, y) in enumerate(np.asarray(points, dtype=np.float64).tolist()):
         if k == last or m.at(x, y):
             total += math.hypot(x - px, y - py)
         px, py = x, y
     return total
 
 
-def _off_mask(m: _Mask, points: list[tuple[float, float]]) -> int:
-    """How many of a side's points lie off the mask (the last, the tip, which may lie a
-    fraction of a pixel past the end face, read a pixel back towards its neighbour)."""
-    off = sum(1 for x, y in points[:-1] if not m.at(x, y))
-    if len(points) >= 2:
-        (px, py), (x, y) = points[-2], points[-1]
-        d = math.hypot(x - px, y - py)
+@njit(cache=True, nogil=True)
+def _off_mask(mk: tuple, points: np.ndarray) -> int:
+    """How many of a side's points (N, 2) lie off the mask (the last, the tip, which may
+    lie a fraction of a pixel past the end face, read a pixel back towards its
+    neighbour)."""
+    n = len(points)
+    off = 0
+    for i in range(n - 1):
+        off += not _at(mk, points[i, 0], points[i, 1])
+    if n >= 2:
+        px, py, x, y = points[n - 2, 0], points[n - 2, 1], points[n - 1, 0], points[n - 1, 1]
+        d = _hypot(x - px, y - py)
         f = min(1.0, 1.0 / d) if d > 1e-9 else 0.0
-        off += not m.at(x + f * (px - x), y + f * (py - y))
+        off += not _at(mk, x + f * (px - x), y + f * (py - y))
     return off
 
 
@@ -1119,7 +1124,8 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     fwd, bwd = _trace_both(m, x0, y0, float(d[0]), float(d[1]), width_px, opts, max_steps,
                            False)
     if opts.halve_off_mask:
-        off = _off_mask(m, fwd[0]) + _off_mask(m, bwd[0])
+        mk = _reader(m)
+        off = _off_mask(mk, fwd[0]) + _off_mask(mk, bwd[0])
         if off:
             # the windows left the cable somewhere (a bend tighter than they follow):
             # again with half steps there, kept where fewer points lie off the mask and
@@ -1127,24 +1133,21 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
             again = _trace_both(m, x0, y0, float(d[0]), float(d[1]), width_px, opts,
                                 max_steps, True)
             # (lengths on the mask: a trace that drifted off the cable is not longer)
-            if _off_mask(m, again[0][0]) + _off_mask(m, again[1][0]) < off \
+            if _off_mask(mk, again[0][0]) + _off_mask(mk, again[1][0]) < off \
                     and _side_length(m, again[0][0], x0, y0) \
                     + _side_length(m, again[1][0], x0, y0) \
                     >= _side_length(m, fwd[0], x0, y0) + _side_length(m, bwd[0], x0, y0) - step:
                 fwd, bwd = again
-    pts = bwd[0][::-1] + [(x0, y0)] + fwd[0]
-    wid = bwd[1][::-1] + [width_px] + fwd[1]
-    wide = bwd[2][::-1] + [False] + fwd[2]
-    windows = bwd[3][::-1] + fwd[3]
-    win = np.asarray(windows, dtype=np.float64).reshape(-1, 4)
-    centerline = np.asarray(pts, dtype=np.float64)
+    centerline = np.vstack([bwd[0][::-1], [(x0, y0)], fwd[0]])
+    wid = np.concatenate([bwd[1][::-1], [width_px], fwd[1]])
+    wide = np.concatenate([bwd[2][::-1], [False], fwd[2]])
+    win = np.vstack([bwd[3][::-1], fwd[3]])
     if len(centerline) < 2:
         centerline = np.vstack([centerline, centerline])
-        wid = wid * 2
-        wide = wide * 2
+        wid = np.concatenate([wid, wid])
+        wide = np.concatenate([wide, wide])
     r = math.ceil(opts.window_per_width * width_px) + 1
-    return Trace(centerline=centerline, widths=np.asarray(wid, dtype=np.float64),
-                 wide=np.asarray(wide, dtype=bool), window_centers=win[:, :2],
+    return Trace(centerline=centerline, widths=wid, wide=wide, window_centers=win[:, :2],
                  window_directions=win[:, 2:], window_size=(step, 2.0 * r + 1.0),
                  start_uv=start, truncated=np.array([bwd[4], fwd[4]]))
 
