@@ -131,44 +131,35 @@ class Trace:
 
 
 class _Mask:
-    """A bool mask as a flat byte string: fast single-pixel reads from Python.
+    """A mask as the compiled trace reads it: its box of on-pixels, padded, as flat bytes.
 
-    ``pbuf`` holds the mask's bounding box of on-pixels (the rest of the mask is off)
+    ``flat`` holds the mask's bounding box of on-pixels (the rest of the mask is off)
     inside a border of ``pad`` zeros, ``pw`` bytes a row; pixel ``(u, v)`` of the mask
     is byte ``(v + oy) * pw + u + ox``. A read reaching at most ``pad - 1`` px beyond
     the box (or the picture) needs no bounds check. (Only the box is copied: copying
     and padding a whole 640x480 mask took longer than a trace's reads.)
     """
 
-    __slots__ = ("bytes", "flat", "h", "ox", "oy", "pbuf", "ph", "pw", "w")
+    __slots__ = ("bytes", "flat", "h", "ox", "oy", "ph", "pw", "w")
 
     def __init__(self, mask: np.ndarray, pad: int = 0,
                  box: tuple[int, int, int, int] | None = None) -> None:
         self.h, self.w = mask.shape
         pad = int(pad)
-        bytes_ = np.ascontiguousarray(mask).view(np.uint8) if mask.dtype == bool else \
-            (mask != 0).view(np.uint8)
-        self.bytes = bytes_  # the mask as 0/1 bytes, (H, W)
+        bytes_ = _mask_bytes(mask)
+        self.bytes = bytes_  # the mask as bytes, non-zero on, (H, W)
         # (the caller's box of the on-pixels spares a scan of the whole mask, 50 us)
         u0, v0, bw, bh = cv2.boundingRect(bytes_) if box is None else _clipped(box, mask.shape)
         if bw == 0 or bh == 0:
             u0, v0, bw, bh = 0, 0, 1, 1
         self.ox, self.oy = pad - u0, pad - v0
         self.pw, self.ph = bw + 2 * pad, bh + 2 * pad
-        padded = cv2.copyMakeBorder(bytes_[v0:v0 + bh, u0:u0 + bw], pad, pad, pad, pad,
-                                    cv2.BORDER_CONSTANT, value=0)
-        self.pbuf = padded.tobytes()  # (indexing bytes from Python beats a NumPy array)
-        self.flat = padded.ravel()  # the same bytes for the compiled kernels
+        self.flat = cv2.copyMakeBorder(bytes_[v0:v0 + bh, u0:u0 + bw], pad, pad, pad, pad,
+                                       cv2.BORDER_CONSTANT, value=0).ravel()
 
     def at(self, x: float, y: float) -> bool:
-        u = math.floor(x + 0.5)
-        v = math.floor(y + 0.5)
-        bu, bv = u + self.ox, v + self.oy
-        return 0 <= u < self.w and 0 <= v < self.h and 0 <= bu < self.pw \
-            and 0 <= bv < self.ph and self.pbuf[bv * self.pw + bu] != 0
-
-    def inside(self, x: float, y: float) -> bool:
-        return -0.5 <= x <= self.w - 0.5 and -0.5 <= y <= self.h - 0.5
+        """Whether the pixel nearest (x, y) is on (:func:`_at`)."""
+        return _at(_reader(self), x, y)
 
 
 def _clipped(box: tuple[int, int, int, int], shape: tuple[int, int]
