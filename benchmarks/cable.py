@@ -28,6 +28,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import scipy.stats
 
 from sensorimotor.cable import (
     ELLIPSE_METHODS,
@@ -54,6 +55,7 @@ CONDITIONS = {  # name: (scene options, number of images in the full run)
 TARGETS = {"normal": 0.99, "low light": 0.97, "high light": 0.97, "clutter": 0.97}
 END_TOL_PX = 5.0
 ANGLE_TOL_DEG = 5.0
+CONFIDENT = 0.9  # the confidence a robot might ask of an end before grasping it
 
 
 # ---- skeleton: ground truth of the real photos and the baseline ------------------------
@@ -181,6 +183,33 @@ def _match(pred: np.ndarray, truth: np.ndarray) -> list[int]:
     return [0, 1] if straight <= crossed else [1, 0]
 
 
+def score_end(end, scene, k: int, truth) -> tuple[bool, str | None, float, float]:
+    """Whether ``end`` (a ``CableEnd``) is right against the scene's true end ``k``:
+    ``(right, why not: "end", "connector", "angle" or None, tip error px, angle error
+    deg)``."""
+    end_err = float(np.hypot(*(end.end_uv - scene.ends_uv[k])))
+    if np.isfinite(scene.connector_uv[k, 0]):
+        conn_ok = end.has_connector and float(np.hypot(
+            *(end.connector_uv - scene.connector_uv[k]))) <= END_TOL_PX
+    else:
+        conn_ok = not end.has_connector
+    angle = float(angle_difference_deg(end.cable_angle_deg, truth.angle_deg[k]))
+    why = ("end" if end_err > END_TOL_PX else "connector" if not conn_ok
+           else "angle" if angle > ANGLE_TOL_DEG else None)
+    return why is None, why, end_err, angle
+
+
+def auroc(score: np.ndarray, right: np.ndarray) -> float | None:
+    """The area under the ROC curve of ``score`` for telling right ends from wrong ones:
+    the chance that a right end scores above a wrong one (ties count half)."""
+    right = np.asarray(right, bool)
+    n1, n0 = int(right.sum()), int((~right).sum())
+    if not n1 or not n0:
+        return None
+    ranks = scipy.stats.rankdata(np.concatenate([score[right], score[~right]]))
+    return float((ranks[:n1].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
+
+
 def _simulated(quick: bool, seed: int) -> dict:
     opts = CableOptions()
     out = {}
@@ -188,6 +217,7 @@ def _simulated(quick: bool, seed: int) -> dict:
         n = 4 if quick else count
         rng = np.random.default_rng([seed, ci])
         ok, ok_noconn, base_ok, base_noconn, errs, base_errs = [], [], [], [], [], []
+        confidence, found_ok = [], []  # each found end's confidence, and whether it is right
         methods: dict[str, int] = {}
         misses: dict[str, int] = {}
         failed: list[dict] = []  # every failed end, to find it again (image index, end)
@@ -206,29 +236,21 @@ def _simulated(quick: bool, seed: int) -> dict:
                 pred = np.array([e.end_uv for e in result.ends])
                 for j, k in enumerate(_match(pred, scene.ends_uv)):
                     e = result.ends[j]
-                    end_err = float(np.hypot(*(e.end_uv - scene.ends_uv[k])))
-                    has_truth = bool(np.isfinite(scene.connector_uv[k, 0]))
-                    if has_truth:
-                        conn_ok = e.has_connector and float(np.hypot(
-                            *(e.connector_uv - scene.connector_uv[k]))) <= END_TOL_PX
-                    else:
-                        conn_ok = not e.has_connector
-                    angle = float(angle_difference_deg(e.cable_angle_deg, truth.angle_deg[k]))
-                    good_end = end_err <= END_TOL_PX
-                    good_angle = angle <= ANGLE_TOL_DEG
-                    ok.append(good_end and conn_ok and good_angle)
-                    ok_noconn.append(good_end and good_angle)
-                    if good_end:
+                    right, why, end_err, angle = score_end(e, scene, k, truth)
+                    ok.append(right)
+                    ok_noconn.append(end_err <= END_TOL_PX and angle <= ANGLE_TOL_DEG)
+                    confidence.append(e.confidence)
+                    found_ok.append(right)
+                    if end_err <= END_TOL_PX:
                         errs.append(angle)
                     methods[e.tangent_method] = methods.get(e.tangent_method, 0) + 1
-                    why = ("end" if not good_end else "connector" if not conn_ok
-                           else "angle" if not good_angle else None)
                     if why:
                         misses[why] = misses.get(why, 0) + 1
                         failed.append({"image": i, "end": k, "why": why,
                                        "end_err_px": round(end_err, 2),
                                        "angle_err_deg": round(angle, 2),
-                                       "tangent": e.tangent_method})
+                                       "tangent": e.tangent_method,
+                                       "confidence": round(e.confidence, 3)})
             b_ends, b_angles = baseline(scene.image, opts.grasp.grasp_distance_px)
             if b_ends is None:
                 base_ok += [False, False]
@@ -244,6 +266,8 @@ def _simulated(quick: bool, seed: int) -> dict:
                 if end_err <= END_TOL_PX:
                     base_errs.append(angle)
         total = sum(methods.values())
+        conf, found_ok = np.array(confidence), np.array(found_ok, bool)
+        sure = conf >= CONFIDENT
         out[name] = {
             "images": n, "ends": 2 * n, "no_cable": nocable,
             "success": float(np.mean(ok)), "success_without_connector": float(np.mean(ok_noconn)),
@@ -252,6 +276,13 @@ def _simulated(quick: bool, seed: int) -> dict:
             "angle_p95_deg": float(np.percentile(errs, 95)) if errs else None,
             "tangent_share": {m: c / total for m, c in sorted(methods.items())} if total else {},
             "misses": misses, "failed_ends": failed,
+            # how well the confidence flags the wrong ends: its ROC area, and the ends at
+            # or above CONFIDENT (their share of the ends found, and the share right)
+            "confidence_auroc": auroc(conf, found_ok),
+            "confident_share": float(np.mean(sure)) if conf.size else None,
+            "confident_success": float(np.mean(found_ok[sure])) if sure.any() else None,
+            "wrong_ends_flagged": (int(np.count_nonzero(~found_ok & ~sure)),
+                                   int(np.count_nonzero(~found_ok))),
             "baseline_success": float(np.mean(base_ok)),
             "baseline_success_without_connector": float(np.mean(base_noconn)),
             "baseline_angle_median_deg": float(np.median(base_errs)) if base_errs else None,
@@ -420,6 +451,14 @@ def _table(sim: dict, real: dict | None, speed: dict, fitters: dict) -> str:
             f"{m.get('connector', 0)}, {m.get('angle', 0)}, {m.get('no cable', 0)} | "
             f"{_fmt(r['baseline_success'], True)} | "
             f"{_fmt(r['baseline_success_without_connector'], True)} |")
+    lines += ["", f"## Confidence (ends found; confident: confidence >= {CONFIDENT})", "",
+              "| condition | ROC area | confident ends | success of confident ends | "
+              "wrong ends below it |", "|---|---|---|---|---|"]
+    for name, r in sim.items():
+        flagged, wrong = r["wrong_ends_flagged"]
+        lines.append(f"| {name} | {_fmt(r['confidence_auroc'], nd=3)} | "
+                     f"{_fmt(r['confident_share'], True)} | "
+                     f"{_fmt(r['confident_success'], True)} | {flagged} of {wrong} |")
     lines += ["", "## Real photos (cables-real, truth from the masks' skeletons)", ""]
     if real is None:
         lines.append("(../shared/data/cables-real is absent: skipped)")

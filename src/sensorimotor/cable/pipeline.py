@@ -48,7 +48,8 @@ from sensorimotor.cable.trace import (
     trace_cable,
 )
 
-__all__ = ["CableEnd", "CableGrasps", "CableOptions", "NoCable", "estimate_grasps"]
+__all__ = ["CableEnd", "CableGrasps", "CableOptions", "EndCues", "NoCable", "end_confidence",
+           "estimate_grasps"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,73 @@ class CableOptions:
                            ("grasp", GraspOptions), ("tangent", TangentOptions)):
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name}: must be a {kind.__name__}")
+
+
+@dataclass(frozen=True)
+class EndCues:
+    """What an end's confidence is computed from (:func:`end_confidence`).
+
+    Attributes
+    ----------
+    clean_share : float
+        The share of clean cross-sections (one cable wide, off any crossing) around
+        the grasp point.
+    residual_px : float
+        RMS distance of the centerline samples to the fitted tangent curve.
+    against_strand_widths : float
+        Distance from the end to the rest of the centerline (more than four widths
+        along it), in cable widths: an end lying against another strand of the cable
+        is where traces most often go wrong (a tip butting against a strand reads as a
+        junction).
+    truncated : bool
+        The border cuts this end.
+    missed_widths : float
+        How far, in cable widths, mask the trace did not cover reaches on from the end
+        (:func:`_missed_tips`): a trace that stopped short of the tip leaves it.
+    untraced_strand_widths : float
+        The longest strand of the mask the whole trace left out
+        (:func:`_untraced_strand`).
+    """
+
+    clean_share: float
+    residual_px: float
+    against_strand_widths: float
+    truncated: bool
+    missed_widths: float
+    untraced_strand_widths: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"clean_share": round(self.clean_share, 3),
+                "residual_px": round(self.residual_px, 3),
+                "against_strand_widths": round(self.against_strand_widths, 2),
+                "truncated": bool(self.truncated),
+                "missed_widths": round(self.missed_widths, 2),
+                "untraced_strand_widths": round(self.untraced_strand_widths, 2)}
+
+
+# A logistic model of an end being right (tip and connector within 5 px, direction within
+# 5 degrees): intercept, then the weights of log(clean_share), residual_px (up to 3),
+# against_strand_widths (up to 2.5), truncated, missed_widths (up to 4) and
+# untraced_strand_widths (up to 10). Fitted by maximum likelihood on the simulated bench
+# draws of seeds 0-7, all six conditions (15 998 ends); `python benchmarks/cable_confidence.py`
+# fits it again. (A truncated end is right more often: its tip is where the border cuts it.)
+CONFIDENCE_WEIGHTS = (-0.99, 9.44, -0.12, 2.36, 2.63, -0.36, -0.22)
+
+
+def end_confidence(cues: EndCues, weights: tuple[float, ...] = CONFIDENCE_WEIGHTS) -> float:
+    """How likely an end is right, in [0, 1], from its cues (:data:`CONFIDENCE_WEIGHTS`).
+
+    On the bench draws of seeds 8-15, held out from the fit, ranking ends by it puts a
+    failed end below a right one 86 % of the time (the area under the ROC curve; 62 % for
+    the share of clean samples times ``exp(-residual)`` it replaced).
+    """
+    z = (weights[0] + weights[1] * math.log(min(max(cues.clean_share, 1e-3), 1.0))
+         + weights[2] * min(cues.residual_px, 3.0)
+         + weights[3] * min(cues.against_strand_widths, 2.5)
+         + weights[4] * float(cues.truncated)
+         + weights[5] * min(max(cues.missed_widths, 0.0), 4.0)
+         + weights[6] * min(cues.untraced_strand_widths, 10.0))
+    return 1.0 / (1.0 + math.exp(-z)) if z > -700.0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -94,14 +162,17 @@ class CableEnd:
     fit_residual_px : float
         RMS distance of the fitted centerline samples to the curve used.
     confidence : float
-        In [0, 1]: the share of clean cross-sections around the grasp point, times
-        ``exp(-residual / 1 px)``, halved for a truncated end.
+        In [0, 1]: how likely this end is right (its tip and connector within 5 px,
+        its direction within 5 degrees) from the cues in ``cues``
+        (:func:`end_confidence`).
     ellipse : Ellipse or None
         The fitted ellipse (also where it was rejected for a fallback).
     note : str
         Why a fallback tangent was used.
     world : GraspPose or None
         The grasp on the table in the world frame, where a camera was given.
+    cues : EndCues or None
+        What the confidence was computed from.
     """
 
     end_uv: np.ndarray
@@ -117,6 +188,7 @@ class CableEnd:
     ellipse: Ellipse | None = None
     note: str = ""
     world: GraspPose | None = None
+    cues: EndCues | None = None
 
     def __post_init__(self) -> None:
         for name in ("end_uv", "connector_uv", "grasp_uv", "direction"):
@@ -144,6 +216,7 @@ class CableEnd:
             "tangent_method": self.tangent_method,
             "fit_residual_px": round(self.fit_residual_px, 3),
             "confidence": round(self.confidence, 3),
+            "cues": self.cues.to_dict() if self.cues is not None else None,
             "ellipse": ell,
             "note": self.note,
             "world": self.world.to_dict() if self.world is not None else None,
@@ -379,7 +452,11 @@ def _untraced_strand(mask: np.ndarray, centerline: np.ndarray, width: float,
     out: mask more than a width from the centerline, in a piece at most 1.6 widths
     thick (a plug's uncovered corners are short, a strand the trace missed at a
     crossing is long); 0 where there is none."""
-    left, _, _ = _uncovered(mask, centerline, width, bbox)
+    return _longest_strand(_uncovered(mask, centerline, width, bbox)[0], width)
+
+
+def _longest_strand(left: np.ndarray, width: float) -> float:
+    """:func:`_untraced_strand` of the uncovered mask ``left`` (:func:`_uncovered`)."""
     if cv2.countNonZero(left) < 3.0 * width * width:
         return 0.0
     contours, _ = cv2.findContours(left, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -459,6 +536,29 @@ def _missed_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
         if steps >= MISSED_WIDTHS * width:
             tips[side] = np.array([x + u0, y + v0], np.float64)
     return tips
+
+
+def _topology_cues(mask: np.ndarray, centerline: np.ndarray, ends_uv: list[np.ndarray],
+                   width: float, bbox: tuple[int, int, int, int]
+                   ) -> tuple[list[float], list[float], float]:
+    """The trace's cues of a wrong end (see :class:`EndCues`): for end A and end B, the
+    distance from ``ends_uv`` to the centerline more than four widths away along it, and
+    how far uncovered mask reaches on from the centerline's end, both in widths; and the
+    longest untraced strand."""
+    cum = arc_length(centerline)
+    against = []
+    for side, end in enumerate(ends_uv):
+        far = centerline[(cum if side == 0 else cum[-1] - cum) > 4.0 * width]
+        against.append(float(np.sqrt(np.min(np.sum((far - end) ** 2, axis=1)))) / width
+                       if len(far) else math.inf)
+    left, u0, v0 = _uncovered(mask, centerline, width, bbox)
+    missed = [0.0, 0.0]
+    if cv2.countNonZero(left) >= 1.5 * width * width:
+        for side, end in enumerate((centerline[0], centerline[-1])):
+            steps = _farthest_from(left, float(end[0] - u0), float(end[1] - v0),
+                                   2.0 * width)[2]
+            missed[side] = max(steps, 0) / width
+    return against, missed, _longest_strand(left, width)
 
 
 def _tip_start(mask: np.ndarray, tip: np.ndarray, width: float
@@ -758,20 +858,24 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         closing = angle + 90.0 if angle <= 0.0 else angle - 90.0
         if closing <= -90.0:  # a tiny positive angle: -90 after rounding, which is +90
             closing += 180.0
-        truncated = cut
-        confidence = clean * math.exp(-tangent.residual_px) * (0.5 if truncated else 1.0)
         pose = None
         if camera is not None:
             pose = world_pose(camera, grasp_uv, tangent.direction, float(table_z), cam2world)
-        ends.append(CableEnd(
-            end_uv=con.end_uv, connector_uv=con.connector_uv, truncated=truncated,
+        ends.append(dict(  # (the confidence below, once both ends have fixed the trace)
+            end_uv=con.end_uv, connector_uv=con.connector_uv, truncated=cut,
             grasp_uv=grasp_uv, direction=tangent.direction, cable_angle_deg=angle,
             closing_angle_deg=closing, tangent_method=tangent.method,
-            fit_residual_px=tangent.residual_px,
-            confidence=min(max(float(confidence), 0.0), 1.0),  # (np.clip's wrapper: ~10 us)
-            ellipse=tangent.ellipse, note=tangent.note, world=pose))
+            fit_residual_px=tangent.residual_px, ellipse=tangent.ellipse, note=tangent.note,
+            world=pose, clean=clean))
     trace = replace(trace, centerline=line[::-1].copy(), widths=widths[::-1].copy(),
                     wide=wide[::-1].copy())
+    against, missed, strand = _topology_cues(seg.mask, trace.centerline,
+                                             [e["end_uv"] for e in ends], width, seg.bbox)
+    for side, e in enumerate(ends):
+        cues = EndCues(clean_share=float(e.pop("clean")), residual_px=e["fit_residual_px"],
+                       against_strand_widths=against[side], truncated=e["truncated"],
+                       missed_widths=missed[side], untraced_strand_widths=strand)
+        ends[side] = CableEnd(**e, confidence=end_confidence(cues), cues=cues)
     timings["grasp"] = time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t0
     return CableGrasps(ends=(ends[0], ends[1]), trace=trace, segmentation=seg, width_px=width,
