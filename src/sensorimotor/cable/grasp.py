@@ -196,7 +196,7 @@ def _march(mask: np.ndarray, x: float, y: float, dx: float, dy: float,
 def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     """Least-squares ``n = q2 t^2 + q1 t + q0`` (``np.polyfit(t, n, 2)`` by its normal
     equations on ``t`` scaled to [-1, 1])."""
-    scale = float(np.max(np.abs(t))) or 1.0
+    scale = float(np.abs(t).max()) or 1.0
     x = t / scale
     x2 = x * x
     # the normal equations' sums, solved by Cramer's rule
@@ -288,7 +288,9 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     """
     t = np.arange(0.0, reach + 2.0, 0.25)
     vals = _bilinear(np.ascontiguousarray(score), origin + t[:, None] * direction)
-    inner = vals[t <= max(reach - 2.0, 0.5)]
+    # (``t[i]`` is ``i / 4`` exactly: the samples with ``t <= x`` are the first
+    # ``floor(4 x) + 1``; a slice, where a mask and its boolean index took two calls)
+    inner = vals[:math.floor(4.0 * max(reach - 2.0, 0.5)) + 1]
     if inner.size == 0:
         return reach
     half = 0.5 * float(median(inner))
@@ -362,17 +364,21 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
     n_a, n_l = patch.shape[:2]
     flat, design = _plane_design(n_a, n_l)
     if cable is not None:
-        table_px = ~np.ascontiguousarray(cable).reshape(-1).take(flat)
-        if table_px.sum() >= 0.25 * flat.size and not table_px.all():
-            flat, design = flat[table_px], design[table_px]
+        # (a count and a gather by index: the same pixels in the same order as a boolean
+        # mask's, at a fraction of the cost of boolean indexing of (K, 3) rows)
+        on_cable = np.ascontiguousarray(cable).reshape(-1).take(flat)
+        n_table = flat.size - np.count_nonzero(on_cable)
+        if 0.25 * flat.size <= n_table < flat.size:
+            idx = np.flatnonzero(~on_cable)
+            flat, design = flat.take(idx), design.take(idx, axis=0)
     values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
     values = values.astype(np.float64)
     # least squares by the normal equations (3 unknowns per channel), once more without
     # the outliers
     coef = np.linalg.solve(design.T @ design, design.T @ values)
     res = _channel_max(np.abs(values - design @ coef))
-    keep = res <= 3.0 * (float(median(res)) + 0.5)
-    d, v = design[keep], values[keep]
+    keep = np.flatnonzero(res <= 3.0 * (float(median(res)) + 0.5))
+    d, v = design.take(keep, axis=0), values.take(keep, axis=0)
     coef = np.linalg.solve(d.T @ d, d.T @ v)
     ramp_a, ramp_l = _plane_ramps(n_a, n_l)
     dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
@@ -533,7 +539,9 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     level = 0.25 * opts.connector_color_distance
     contrast = 0.0
     if cable_color is not None:  # in dim light every contrast shrinks alike
-        contrast = float(np.max(np.abs(np.asarray(cable_color, dtype=np.float32) - table)))
+        # (three channels in Python floats, the float32 colour widened as NumPy widens it)
+        contrast = max(abs(a - b) for a, b in zip(
+            np.asarray(cable_color, dtype=np.float32).tolist(), table.tolist(), strict=True))
         level = min(level, 0.4 * contrast)
     on = dist > max(level, 3.0 * noise)
     # a plug's lighter ridge may come close to the table's colour: close gaps across
@@ -775,14 +783,17 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     if len(plug_colours) < 3:
         return end
     plug = median(plug_colours, axis=0)
-    if float(np.max(np.abs(plug - table))) < min_contrast:  # too faint to tell apart
+    # (three channels: in Python floats, exact as in NumPy)
+    if max(abs(a - b) for a, b in zip(plug.tolist(), np.asarray(table).tolist(),
+                                      strict=True)) < min_contrast:  # too faint to tell apart
         return end
     t = np.arange(0.0, max(4.0, width) + 0.5, 0.5)
     cols = _bilinear_colour(image, end + t[:, None] * axis)
     d_plug = _channel_max(np.abs(cols - plug))
     d_table = _channel_max(np.abs(cols - table))
-    table_like = np.flatnonzero(d_plug >= d_table)
-    k = int(table_like[0]) if table_like.size else 0  # all plug-like: beyond the reach
+    # the first table-like sample (``argmax`` of the flags: 0 where there is none, all
+    # plug-like: beyond the reach)
+    k = int((d_plug >= d_table).argmax())
     if k <= 1:
         return end
     # between the last plug-like sample and the first table-like one, where the two
@@ -907,10 +918,10 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     ok = np.isfinite(off)
     centres, colour = _centres_colours(pts, tan, off, np.ascontiguousarray(image),
                                        mask.shape[1], mask.shape[0])
-    nothing = np.full(2, np.nan)
+    nothing = np.array([np.nan, np.nan])  # (np.full's wrapper costs several times more)
     if len(pts) < 4 or np.count_nonzero(ok) < 3:
         return ConnectorEstimate(pts[0], nothing, 0.0, "")
-    lead = int(np.argmax(ok))  # samples beyond the mask at the very tip carry nothing
+    lead = int(ok.argmax())  # samples beyond the mask at the very tip carry nothing
     if lead:
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
         ok, centres, colour = ok[lead:], centres[lead:], colour[lead:]
@@ -926,13 +937,17 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         else cable_color
     step = opts.connector_color_distance
     if table_color is not None:  # (three channels: in Python floats, exact as in NumPy)
-        contrast = max(abs(float(a) - float(b))
-                       for a, b in zip(cable_color, table_color, strict=True))
+        contrast = max(abs(a - b) for a, b in zip(
+            np.asarray(cable_color, dtype=np.float64).tolist(),
+            np.asarray(table_color, dtype=np.float64).tolist(), strict=True))
         step = min(step, max(0.5 * contrast, 12.0))
     diff = np.abs(colour - local)
-    coloured = np.maximum(np.maximum(diff[:, 0], diff[:, 1]), diff[:, 2]) > step
-    if ok.any() and _share(coloured[ok]) > 0.8:  # no reference colour here (the stretch's
-        coloured[:] = False  # inner half lies on a plug or a crossing): width alone
+    dcol = _channel_max(diff)  # (also read by the seam and steady-colour checks below)
+    coloured = dcol > step
+    n_ok = np.count_nonzero(ok)  # (the share of coloured samples on the mask, by counts)
+    if n_ok and np.count_nonzero(coloured & ok) / n_ok > 0.8:  # no reference colour here
+        coloured[:] = False  # (the stretch's inner half lies on a plug or a crossing):
+        # width alone
     flag = (wide | coloured) & ok
     # the run starts at the tip, give or take the blurred end face (a slanted plug face
     # cuts the first cross-sections short for up to a width)
@@ -955,7 +970,6 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         # a connector by colour alone must end in a seam, a step of colour within
         # max(4 px, 0.75 widths) (samples are 1 px apart); the cable's colour drifting
         # through a soft shade changes over many pixels
-        dcol = np.max(diff, axis=1)
         plateau = float(median(dcol[first:last]))
         k = last - 1
         while k > first and dcol[k] < 0.75 * plateau:
@@ -977,7 +991,6 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         # white) and whose ragged mask is no wider than the cable; its colour change is
         # still steady along it (a striped cable's or a shade's is not), and it ends in a
         # seam, a sharp fall down to the cable's own level, which stays there behind it
-        dcol = np.max(diff, axis=1)
         reach = math.ceil(shortest)
         if dcol.size > reach and float(median(dcol[1:reach + 1])) >= 0.75 * step:
             cut = _sharp_step(dcol, 0, min(dcol.size, math.ceil(opts.max_connector_px) + 1),
@@ -1005,8 +1018,9 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         behind = sel
     sel = sel[ok[sel]]
     if behind.size >= 3:
-        cb = _centroid(centres[behind])
-        axis = principal_direction(centres[behind] - cb)
+        on_behind = centres[behind]
+        cb = _centroid(on_behind)
+        axis = principal_direction(on_behind - cb)
         c = _centroid(centres[sel]) if sel.size else cb
         if sel.size:  # the connector's samples fix the axis's position across
             nrm = np.array([-axis[1], axis[0]])
@@ -1034,7 +1048,9 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         ts = np.arange(float(t_sel.min()) + 2.0, float(t_sel.max()) - 2.0 + 1e-9, 1.0)
         if ts.size >= 3:
             chords = c + ts[:, None] * axis
-            off_ax, wid_ax = cross_sections(mask, chords, np.tile(axis, (ts.size, 1)), half)
+            along = np.empty((ts.size, 2))  # (np.tile's wrapper costs several times more)
+            along[:] = axis
+            off_ax, wid_ax = cross_sections(mask, chords, along, half)
             plug_wide = np.isfinite(off_ax) & (
                 wid_ax > opts.connector_width_factor * cable_width_px)
             if np.count_nonzero(plug_wide) >= 3:
@@ -1046,9 +1062,9 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         nrm = np.array([-axis[1], axis[0]])
         t = (centres[sel] - c) @ axis
         n = (centres[sel] - c) @ nrm
-        if float(np.ptp(t)) > cable_width_px:
+        t0 = float(t.max())
+        if t0 - float(t.min()) > cable_width_px:  # (np.ptp, without its wrapper)
             q2, q1, q0 = _fit_parabola(t, n)
-            t0 = float(t.max())
             base = c + t0 * axis + (q2 * t0 * t0 + q1 * t0 + q0) * nrm
             d = axis + (2.0 * q2 * t0 + q1) * nrm
             axis = d / math.hypot(d[0], d[1])
@@ -1148,9 +1164,10 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
         & (width >= 0.7 * cable_width_px) & (np.abs(off) <= cable_width_px)
     if np.count_nonzero(good) < 3:
         return from_end
-    if float(np.max(np.abs(off[good]))) < 0.25 * cable_width_px + 1.0:
+    if float(np.abs(off[good]).max()) < 0.25 * cable_width_px + 1.0:
         return from_end  # the chords follow the cable: moving them adds only noise
-    centred = pts[good] + off[good][:, None] * _normals(tan[good])
+    idx = np.flatnonzero(good)  # (gathers by index: cheaper than three boolean indexings)
+    centred = pts.take(idx, axis=0) + off.take(idx)[:, None] * _normals(tan.take(idx, axis=0))
     if len(centred) >= 3:  # the runs' pixel steps smoothed over three samples
         centred[1:-1] = (centred[:-2] + centred[1:-1] + centred[2:]) / 3.0
     head = from_end[cum < first - 0.5 * spacing_px]
@@ -1222,8 +1239,9 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         good = np.isfinite(off)
     if np.count_nonzero(good) < 5:
         return None
-    centred = pts[good] + off[good][:, None] * _normals(tan[good])
-    sg = s[good]
+    idx = np.flatnonzero(good)  # (gathers by index: cheaper than four boolean indexings)
+    centred = pts.take(idx, axis=0) + off.take(idx)[:, None] * _normals(tan.take(idx, axis=0))
+    sg = s.take(idx)
     grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
                          np.interp(s_grasp, sg, centred[:, 1])])
     t_opts = tangent_options or TangentOptions()
