@@ -674,7 +674,7 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 5:
         raise ValueError(f"points: need shape (N>=5, 2), got {p.shape}")
     query = np.asarray(query, dtype=np.float64).reshape(2)
-    i = min(max(int(np.searchsorted(s, s0)), 1), len(p) - 1)
+    i = min(max(int(np.asarray(s).searchsorted(s0)), 1), len(p) - 1)
     forward = p[min(i + 1, len(p) - 1)] - p[max(i - 2, 0)]  # the local sense of s
     c, d_line, res_line = fit_line(p)
     if np.dot(d_line, forward) < 0:

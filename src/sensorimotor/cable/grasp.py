@@ -738,7 +738,9 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
     Elsewhere the mask is returned as it is (the same array where nothing changed).
     ``cum``: the arc length along ``from_end``.
     """
-    near = from_end[cum <= opts.connector_search_px + cable_width_px]
+    # (``cum`` never falls: the points with ``cum <= x`` are the first
+    # ``searchsorted(cum, x, "right")``, a slice)
+    near = from_end[:int(cum.searchsorted(opts.connector_search_px + cable_width_px, "right"))]
     if len(near) < 2:
         return mask
     k = max(3, round(0.4 * cable_width_px) | 1)
@@ -751,7 +753,7 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
         return mask
     # across the end's direction only: a stripe along the axis closes, the plug's ragged
     # outline and its corners with the cable stay as they are
-    ref = from_end[min(int(np.searchsorted(cum, 2.0 * cable_width_px)), len(cum) - 1)]
+    ref = from_end[min(int(cum.searchsorted(2.0 * cable_width_px)), len(cum) - 1)]
     d = from_end[0] - ref
     if not (d[0] or d[1]):
         return mask
@@ -1021,7 +1023,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         on_behind = centres[behind]
         cb = _centroid(on_behind)
         axis = principal_direction(on_behind - cb)
-        c = _centroid(centres[sel]) if sel.size else cb
+        c = cb
         if sel.size:  # the connector's samples fix the axis's position across
             nrm = np.array([-axis[1], axis[0]])
             c = cb + median((centres[sel] - cb) @ nrm) * nrm
@@ -1033,9 +1035,9 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         axis = tan[0].copy()
     # outwards: from the cable a few widths in to the tip (the tangent at the tip itself
     # follows the trace's last, shortest step, which may point anywhere)
-    on_cable = centres[ok]
-    back = on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]
-    outward = on_cable[0] - back
+    on_cable = np.flatnonzero(ok)  # (two rows by index: no boolean copy of them all)
+    back = centres[on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]]
+    outward = centres[on_cable[0]] - back
     if not (outward[0] or outward[1]):
         outward = -tan[0]
     if np.dot(axis, outward) < 0:
@@ -1107,8 +1109,8 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if length < max(opts.min_connector_px, cable_width_px):  # too short: a bare end
         return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
                                score, table_color, True, sampled)
-    idx = np.arange(first, last)
-    cues = [name for name, f in (("width", wide), ("colour", coloured)) if _share(f[idx]) > 0.5]
+    cues = [name for name, f in (("width", wide), ("colour", coloured))
+            if _share(f[first:last]) > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
 
 
