@@ -85,7 +85,8 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
                 detail = ""
                 if result:
                     detail = "; ".join(
-                        f"end {lab}: {e.cable_angle_deg:+.1f} deg by {e.tangent_method}"
+                        f"end {lab}: {e.cable_angle_deg:+.1f} deg by {e.tangent_method}, "
+                        f"confidence {e.confidence:.2f}"
                         for lab, e in zip("AB", result.ends, strict=True))
                 figures.append(Figure(file, f"{name}: sliding windows (cyan), centerline "
                                       f"(yellow), ellipse (magenta), grasp and closing "

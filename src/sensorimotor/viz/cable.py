@@ -96,10 +96,10 @@ def draw_cable_overlay(image: np.ndarray, result: Any, truth: Any = None,
         cv2.line(canvas, _pt(g - 12 * n * scale), _pt(g + 12 * n * scale), (0, 140, 255), 2,
                  aa, 4)
         cv2.circle(canvas, _pt(g), 4 * 16, _GRASP, -1, aa, 4)
-        text = f"{label}: {end.cable_angle_deg:+.1f} deg ({end.tangent_method})" \
-               + (" cut" if end.truncated else "")
+        text = f"{label}: {end.cable_angle_deg:+.1f} deg ({end.tangent_method}, " \
+               f"conf {end.confidence:.2f})" + (" cut" if end.truncated else "")
         org = (int(g[0]) + 8, int(g[1]) - 8)
-        org = (min(max(org[0], 2), canvas.shape[1] - 230), min(max(org[1], 14),
+        org = (min(max(org[0], 2), canvas.shape[1] - 300), min(max(org[1], 14),
                                                                canvas.shape[0] - 4))
         cv2.putText(canvas, text, org, cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 3, aa)
         cv2.putText(canvas, text, org, cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, aa)
