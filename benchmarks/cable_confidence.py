@@ -84,14 +84,23 @@ def _old(c: EndCues) -> float:
     return c.clean_share * math.exp(-c.residual_px) * (0.5 if c.truncated else 1.0)
 
 
-def report(name: str, samples: list[tuple[EndCues, bool]], score) -> str:
+def report(name: str, samples: list[tuple[EndCues, bool]], score,
+           keep: float | None = None) -> tuple[str, float]:
+    """One line of figures for ``score``: its ROC area and the ends at or above the
+    bench's ``CONFIDENT`` (or, given ``keep``, the same share of ends, the most confident:
+    a score on another scale compared at equal coverage); and the share kept."""
     conf = np.array([score(c) for c, _ in samples])
     right = np.array([r for _, r in samples], bool)
-    sure = conf >= bench.CONFIDENT
-    return (f"  {name:16s} ROC area {bench.auroc(conf, right):.3f}   confident "
-            f"{100 * sure.mean():.1f} % of ends, {100 * right[sure].mean():.2f} % right "
-            f"(all: {100 * right.mean():.2f} %); wrong ends below it "
-            f"{np.count_nonzero(~right & ~sure)} of {np.count_nonzero(~right)}")
+    if keep is None:
+        sure, how = conf >= bench.CONFIDENT, f">= {bench.CONFIDENT}"
+    else:
+        sure, how = np.zeros(conf.size, bool), "the same share, most confident"
+        sure[np.argsort(-conf, kind="stable")[:round(keep * conf.size)]] = True
+    return (f"  {name:12s} ROC area {bench.auroc(conf, right):.3f}; {how}: "
+            f"{np.count_nonzero(sure)} ends ({100 * sure.mean():.1f} %), "
+            f"{100 * right[sure].mean():.2f} % right (all: {100 * right.mean():.2f} %), "
+            f"wrong ends left out {np.count_nonzero(~right & ~sure)} of "
+            f"{np.count_nonzero(~right)}"), float(sure.mean())
 
 
 def main() -> None:
@@ -111,9 +120,10 @@ def main() -> None:
     print(f"shipped: {CONFIDENCE_WEIGHTS}")
     for label, samples in ((f"fit seeds {a.fit}", train), (f"test seeds {a.test}", test)):
         print(f"{label} ({len(samples)} ends):")
-        print(report("shipped", samples, end_confidence))
-        print(report("just fitted", samples, lambda c: end_confidence(c, tuple(w))))
-        print(report("before", samples, _old))
+        line, kept = report("shipped", samples, end_confidence)
+        print(line)
+        print(report("just fitted", samples, lambda c: end_confidence(c, tuple(w)))[0])
+        print(report("before", samples, _old, keep=kept)[0])
 
 
 if __name__ == "__main__":
