@@ -25,16 +25,17 @@ _CONDITIONS = {
 }
 
 
-def _score(scene, result, distance: float) -> tuple[list[bool], list[float]]:
-    """Per true end: success (5 px, connector, 5 deg) and the angle error."""
+def _score(scene, result, distance: float) -> tuple[list[bool], list[float], list[float]]:
+    """Per true end: success (5 px, connector, 5 deg), the angle error (where the tip is
+    right) and the end's confidence (none where no cable was found)."""
     truth = true_grasps(scene, distance)
     if not result:
-        return [False, False], []
+        return [False, False], [], []
     pred = np.array([e.end_uv for e in result.ends])
     straight = np.hypot(*(pred - scene.ends_uv).T).sum()
     crossed = np.hypot(*(pred - scene.ends_uv[::-1]).T).sum()
     order = [0, 1] if straight <= crossed else [1, 0]
-    ok, errs = [], []
+    ok, errs, conf = [], [], []
     for j, k in enumerate(order):
         e = result.ends[j]
         near = np.hypot(*(e.end_uv - scene.ends_uv[k])) <= 5.0
@@ -44,9 +45,10 @@ def _score(scene, result, distance: float) -> tuple[list[bool], list[float]]:
             conn = not e.has_connector
         err = float(angle_difference_deg(e.cable_angle_deg, truth.angle_deg[k]))
         ok.append(bool(near and conn and err <= 5.0))
+        conf.append(e.confidence)
         if near:
             errs.append(err)
-    return ok, errs
+    return ok, errs, conf
 
 
 def section(out_dir: Path, rng: np.random.Generator) -> Section:
@@ -60,6 +62,7 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
     figures, tiles = [], []
     per_condition: dict[str, tuple[list[bool], list[float]]] = {}
     times = []
+    sure: list[bool] = []  # of every end found: confidence >= 0.9, and right
     for name, scene_opts in _CONDITIONS.items():
         oks: list[bool] = []
         errs: list[float] = []
@@ -68,7 +71,8 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
             t0 = time.perf_counter()
             result = estimate_grasps(scene.image, opts)
             times.append(time.perf_counter() - t0)
-            ok, err = _score(scene, result, distance)
+            ok, err, conf = _score(scene, result, distance)
+            sure += [right for right, c in zip(ok, conf, strict=False) if c >= 0.9]
             oks += ok
             errs += err
             if i == 0:
@@ -109,6 +113,11 @@ def section(out_dir: Path, rng: np.random.Generator) -> Section:
             "50/50 robot grasps" if name == "normal" else "",
             f">= {100 * target:.0f} %" if target else "",
             None if target is None else share >= target))
+    found = sum(len(oks) for oks, _ in per_condition.values())
+    metrics.append(Metric(
+        "ends at confidence 0.9 or more (a robot may look again at the others)",
+        f"{len(sure)} of {found}, {100 * np.mean(sure) if sure else float('nan'):.0f} % "
+        f"of them right", "", "", None))
     med = float(np.median(times)) * 1e3
     metrics.append(Metric("median time per 640x480 image (this machine, shared cores)",
                           f"{med:.1f} ms", "37 ms", "<= 3 ms", med <= 3.0))
