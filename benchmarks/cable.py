@@ -352,11 +352,16 @@ def _speed(quick: bool, seed: int) -> dict:
     try:
         rng = np.random.default_rng([seed, 99])
         scenes = [simulate_cable_scene(rng) for _ in range(5 if quick else 30)]
-        repeats = 1 if quick else 3
+        repeats = 1 if quick else 5
         floor, ours, base = [], [], []
         stages: dict[str, list[float]] = {}
+        # and each image's best of the repeats (the run least disturbed by other work on
+        # a shared machine, as timeit advises), for ours and the floor
+        best_ours, best_floor = [], []
         for scene in scenes:
             image = scene.image
+            best_ours.append(math.inf)
+            best_floor.append(math.inf)
             for _ in range(repeats):
                 t0 = time.perf_counter()
                 grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
@@ -369,6 +374,8 @@ def _speed(quick: bool, seed: int) -> dict:
                 floor.append(t1 - t0)
                 ours.append(t2 - t1)
                 base.append(t3 - t2)
+                best_floor[-1] = min(best_floor[-1], t1 - t0)
+                best_ours[-1] = min(best_ours[-1], t2 - t1)
                 for k, v in getattr(result, "timings", {}).items():
                     stages.setdefault(k, []).append(v)
     finally:
@@ -382,6 +389,8 @@ def _speed(quick: bool, seed: int) -> dict:
         "ratio_to_floor": med / float(np.median(floor)),
         "baseline_median_ms": float(np.median(base)) * 1e3,
         "ratio_to_baseline": med / float(np.median(base)),
+        "best_of_repeats_median_ms": float(np.median(best_ours)) * 1e3,
+        "best_of_repeats_floor_median_ms": float(np.median(best_floor)) * 1e3,
         "target_ms": 3.0, "paper_ms": 37.0,
     }
 
@@ -481,7 +490,10 @@ def _table(sim: dict, real: dict | None, speed: dict, fitters: dict) -> str:
               f"{s['stage_median_ms'].get('trace', 0):.2f} ms | "
               f"{s['stage_median_ms'].get('grasp', 0):.2f} ms | {s['floor_median_ms']:.3f} ms | "
               f"{s['ratio_to_floor']:.1f} | {s['baseline_median_ms']:.2f} ms | "
-              f"{s['ratio_to_baseline']:.2f} | 3 ms | 37 ms |"]
+              f"{s['ratio_to_baseline']:.2f} | 3 ms | 37 ms |",
+              "", f"Each image's best of its {s['repeats']} runs (the least disturbed), median "
+              f"over the images: {s['best_of_repeats_median_ms']:.2f} ms, the floor's "
+              f"{s['best_of_repeats_floor_median_ms']:.3f} ms."]
     lines += ["", "## Ellipse fitters on noisy circle arcs (30 points, sigma 0.3 px): "
               "tangent error at the middle, median / p95 deg, RMS residual px", "",
               "| arc | " + " | ".join(ELLIPSE_METHODS) + " |",

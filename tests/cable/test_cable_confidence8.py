@@ -83,3 +83,18 @@ def test_the_right_ends_of_bench_scenes_are_confident():
             assert float(np.min(np.hypot(*(scene.ends_uv - e.end_uv).T))) <= 5.0
             confident.append(e.confidence)
     assert min(confident) > 0.9
+
+
+def test_the_quick_bench_reports_how_well_the_confidence_flags_wrong_ends(tmp_path):
+    from sensorimotor.cli import main
+
+    assert main(["bench", "cable", "--quick", "--out", str(tmp_path)]) == 0
+    got = json.loads((tmp_path / "cable.json").read_text())
+    for r in got["simulated"].values():
+        flagged, wrong = r["wrong_ends_flagged"]
+        assert 0 <= flagged <= wrong
+        assert 0.0 <= r["confident_share"] <= 1.0
+        assert r["confidence_auroc"] is None or 0.0 <= r["confidence_auroc"] <= 1.0
+    speed = got["speed"]
+    assert 0.0 < speed["best_of_repeats_median_ms"] <= speed["p90_ms"]
+    assert "Confidence" in (tmp_path / "cable.md").read_text()
