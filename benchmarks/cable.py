@@ -7,6 +7,8 @@
    ``results/cable.json`` lists every failed end (``failed_ends``: the image's index in
    its condition's draw, ``np.random.default_rng([seed, condition index])``, the truth
    end, why), so that one can be drawn again and looked at.
+   The same tables with no cable on them (the same light and distractors) must be
+   answered "no cable found".
 2. The real photos in ``../shared/data/cables-real``: the truth comes from the masks
    (the skeleton's two ends after pruning spurs, and its direction over the last 40 px).
    Both ends within 15 px; direction error at 20 px from the end (the middle of those
@@ -40,7 +42,12 @@ from sensorimotor.cable import (
     fit_ellipse,
     undirected_angle_deg,
 )
-from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene, true_grasps
+from sensorimotor.sim.cables import (
+    CableSceneOptions,
+    simulate_cable_scene,
+    simulate_table_scene,
+    true_grasps,
+)
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cables-real"
 
@@ -290,6 +297,20 @@ def _simulated(quick: bool, seed: int) -> dict:
     return out
 
 
+def _bare_tables(quick: bool, seed: int) -> dict:
+    """Scenes with no cable (:func:`simulate_table_scene`: the same tables, light and
+    distractors): the share answered "no cable found", and what was taken for a cable
+    where one was found (the segmentation's reason is in ``NoCable``)."""
+    out = {}
+    for ci, (name, (scene_opts, count)) in enumerate(CONDITIONS.items()):
+        n = 4 if quick else count
+        rng = np.random.default_rng([seed, 100 + ci])
+        found = sum(bool(estimate_grasps(simulate_table_scene(rng, scene_opts)))
+                    for _ in range(n))
+        out[name] = {"images": n, "no_cable": (n - found) / n}
+    return out
+
+
 # ---- real photos ----------------------------------------------------------------------
 
 def _real(quick: bool) -> dict | None:
@@ -440,7 +461,7 @@ def _fmt(x, pct=False, nd=2):
     return f"{100 * x:.1f} %" if pct else f"{x:.{nd}f}"
 
 
-def _table(sim: dict, real: dict | None, speed: dict, fitters: dict) -> str:
+def _table(sim: dict, bare: dict, real: dict | None, speed: dict, fitters: dict) -> str:
     lines = ["## Simulated scenes (success: end and connector within 5 px, direction "
              "within 5 deg)", "",
              "| condition | ends | success | target | w/o connector | median angle err | "
@@ -468,6 +489,11 @@ def _table(sim: dict, real: dict | None, speed: dict, fitters: dict) -> str:
         lines.append(f"| {name} | {_fmt(r['confidence_auroc'], nd=3)} | "
                      f"{_fmt(r['confident_share'], True)} | "
                      f"{_fmt(r['confident_success'], True)} | {flagged} of {wrong} |")
+    lines += ["", "## The same tables with no cable (answered: no cable found)", "",
+              "| " + " | ".join(bare) + " |", "|---" * len(bare) + "|",
+              "| " + " | ".join(f"{_fmt(r['no_cable'], True)} of {r['images']}"
+                                for r in bare.values()) + " |",
+              "", "(clutter: its distractors are real objects, some of them cable-like)"]
     lines += ["", "## Real photos (cables-real, truth from the masks' skeletons)", ""]
     if real is None:
         lines.append("(../shared/data/cables-real is absent: skipped)")
@@ -508,8 +534,9 @@ def _table(sim: dict, real: dict | None, speed: dict, fitters: dict) -> str:
 def run(*, quick: bool, seed: int, out_dir: Path) -> dict:
     """Run the benchmark (``quick``: a few images per condition) and return its results."""
     sim = _simulated(quick, seed)
+    bare = _bare_tables(quick, seed)
     real = _real(quick)
     speed = _speed(quick, seed)
     fitters = _fitters(quick, seed)
-    return {"simulated": sim, "real": real, "speed": speed, "ellipse_fitters": fitters,
-            "table": _table(sim, real, speed, fitters)}
+    return {"simulated": sim, "bare_tables": bare, "real": real, "speed": speed,
+            "ellipse_fitters": fitters, "table": _table(sim, bare, real, speed, fitters)}

@@ -95,6 +95,8 @@ def test_the_quick_bench_reports_how_well_the_confidence_flags_wrong_ends(tmp_pa
         assert 0 <= flagged <= wrong
         assert 0.0 <= r["confident_share"] <= 1.0
         assert r["confidence_auroc"] is None or 0.0 <= r["confidence_auroc"] <= 1.0
+    assert set(got["bare_tables"]) == set(got["simulated"])
+    assert all(0.0 <= r["no_cable"] <= 1.0 for r in got["bare_tables"].values())
     speed = got["speed"]
     assert 0.0 < speed["best_of_repeats_median_ms"] <= speed["p90_ms"]
     assert "Confidence" in (tmp_path / "cable.md").read_text()

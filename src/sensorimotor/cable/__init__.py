@@ -40,6 +40,7 @@ _EXPORTS = {
     "as_bgr_uint8": "segment",
     "background_score": "segment",
     "binarize": "segment",
+    "blob_contrast": "segment",
     "closest_point_on_ellipse": "ellipse",
     "colour_score": "segment",
     "cross_sections": "trace",

@@ -29,6 +29,7 @@ __all__ = [
     "as_bgr_uint8",
     "background_score",
     "binarize",
+    "blob_contrast",
     "colour_score",
     "otsu_bimodality",
     "score_image",
@@ -93,6 +94,9 @@ class SegmentOptions:
     # :func:`table_gaps`)
     gap_element_factor: float = 1.5  # that second model's element side, times the
     # first's: a gap and the two strands beside it are wider than the first element
+    min_contrast_to_texture: float = 4.0  # least :func:`blob_contrast` of the blob kept:
+    # a blob of the table's own grain or clouding stands out by 0.5-3.5 times its
+    # spread, a cable by 5.5 (low light) to 300 (0: off)
 
     def __post_init__(self) -> None:
         for name in ("min_eta", "max_foreground", "several_ratio", "gap_share"):
@@ -100,8 +104,8 @@ class SegmentOptions:
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}: must lie in [0, 1], got {value}")
         for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px",
-                     "recheck_length_per_px"):
-            if getattr(self, name) < 0:
+                     "recheck_length_per_px", "min_contrast_to_texture"):
+            if not getattr(self, name) >= 0:  # (NaN too)
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if not 1.0 <= self.max_shade_gain <= 7.9:
             raise ValueError(f"max_shade_gain: must lie in [1, 7.9], got {self.max_shade_gain}")
@@ -1464,6 +1468,50 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
                         n_cables=n_cables, bbox=best[3])
 
 
+def blob_contrast(values: np.ndarray, mask: np.ndarray, width_px: float,
+                  step: int = 4) -> float:
+    """How far a blob stands out from the table around it, in the table's own spread:
+    the median score on the blob less the table's median, over 1.4826 times the table's
+    median absolute deviation (its standard deviation, were it Gaussian) plus half a
+    grey level; the table is every pixel more than two widths from the blob. Read on
+    every ``step``-th row and column.
+
+    Otsu splits any histogram in two, and a textured table's grain or clouding then
+    gives elongated blobs that stand out by 0.5-3.5 times the table's spread; a cable
+    stands out by 5.5 (low light) to 300 times it. (A contrast ratio, not a difference:
+    dim light scales the cable's contrast and the table's texture alike.)
+
+    Parameters
+    ----------
+    values : ndarray of uint8, shape (H, W)
+        The score image the mask was thresholded from (high on the cable).
+    mask : ndarray of bool, shape (H, W)
+    width_px : float
+        The blob's width.
+    step : int
+        The reading's stride, pixels.
+
+    Returns
+    -------
+    float
+        ``inf`` where no table pixel is left.
+    """
+    small_v = values[step // 2::step, step // 2::step]
+    small_m = np.ascontiguousarray(mask[step // 2::step, step // 2::step])
+    on = small_v[small_m]
+    if on.size == 0:  # a blob thinner than the stride: read it at full resolution
+        on = values[mask]
+    r = max(1, round(2.0 * width_px / step))
+    near = cv2.dilate(small_m.view(np.uint8), cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    table = small_v[near == 0]
+    if table.size == 0:
+        return math.inf
+    level = float(np.median(table))
+    spread = 1.4826 * float(np.median(np.abs(table.astype(np.float32) - level))) + 0.5
+    return (float(np.median(on)) - level) / spread
+
+
 def segment_cable(image: np.ndarray,
                   options: SegmentOptions | None = None) -> Segmentation | NoCable:
     """Stage 1 of the pipeline: the cable's mask and contour in a colour image.
@@ -1533,6 +1581,14 @@ def segment_cable(image: np.ndarray,
             if method == "otsu":  # the cable's contrast, whatever its polarity
                 level = float(np.median(values[::4, ::4]))
                 values = cv2.absdiff(values, level)
+            if opts.min_contrast_to_texture > 0.0:
+                contrast = blob_contrast(values, result.mask, result.width_px)
+                if contrast < opts.min_contrast_to_texture:
+                    reasons.append(f"{method}: the blob kept stands out from the table by "
+                                   f"{contrast:.1f} times the table's own spread (needs "
+                                   f"{opts.min_contrast_to_texture:g}): its grain or "
+                                   f"clouding, not a cable")
+                    continue
             # (the fields as they are, not through dataclasses.replace's introspection)
             return Segmentation(result.mask, result.contour, result.width_px,
                                 result.length_px, result.method, result.n_cables,

@@ -32,6 +32,7 @@ _EXPORTS = {
     "TrueGrasps": "cables",
     "render_cable": "cables",
     "simulate_cable_scene": "cables",
+    "simulate_table_scene": "cables",
     "true_grasps": "cables",
     "write_cable_scenes": "cables",
     # darts

@@ -28,6 +28,7 @@ __all__ = [
     "TrueGrasps",
     "render_cable",
     "simulate_cable_scene",
+    "simulate_table_scene",
     "true_grasps",
     "write_cable_scenes",
 ]
@@ -414,6 +415,51 @@ def render_cable(centerline: np.ndarray, width_px: float,
     return np.clip(np.round(img), 0, 255).astype(np.uint8), mask > 0
 
 
+def _photograph(rng: np.random.Generator, img: np.ndarray, lighting: str,
+                opts: CableSceneOptions, gain: float) -> np.ndarray:
+    """The scene ``img`` (float BGR) as the camera gives it: lit, noisy, blurred, and
+    JPEG-compressed where ``opts`` asks for it."""
+    image = _light(rng, img, lighting, opts.noise_sigma, gain)
+    blur = rng.uniform(*opts.blur_sigma)
+    if blur > 0.05:
+        image = cv2.GaussianBlur(image, (0, 0), blur)
+    if opts.jpeg_quality is not None:
+        q = int(rng.integers(opts.jpeg_quality[0], opts.jpeg_quality[1] + 1))
+        _ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
+        image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return image
+
+
+def simulate_table_scene(rng: np.random.Generator,
+                         options: CableSceneOptions | None = None) -> np.ndarray:
+    """A scene of :func:`simulate_cable_scene` with no cable: the textured table, its
+    distractors, the light, noise, blur and JPEG compression alone (the cable's own
+    options are not read). What a grasp pipeline must answer "no cable" to.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    options : CableSceneOptions, optional
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W, 3)
+        BGR.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng: must be a numpy.random.Generator, got {type(rng).__name__}")
+    opts = options or CableSceneOptions()
+    w, h = opts.image_size
+    lighting = opts.lighting if opts.lighting != "random" else str(rng.choice(LIGHTING))
+    gain = {"low": rng.uniform(0.2, 0.35), "high": rng.uniform(1.5, 2.2)}.get(lighting, 1.0)
+    img, table = _table(rng, w, h)
+    lo, hi = opts.distractors
+    count = int(rng.integers(lo, hi + 1)) if hi > 0 else 0
+    if count:
+        _distractors(rng, img, count, np.full((1, 2), -1e6), table, 0.0)
+    return _photograph(rng, img, lighting, opts, gain)
+
+
 def simulate_cable_scene(rng: np.random.Generator,
                          options: CableSceneOptions | None = None) -> CableScene:
     """Draw one cable scene with its truth.
@@ -466,14 +512,7 @@ def simulate_cable_scene(rng: np.random.Generator,
     lo, hi = opts.distractors
     count = int(rng.integers(lo, hi + 1)) if hi > 0 else 0
     n_placed = _distractors(rng, img, count, pts, table, 2 * width + 10) if count else 0
-    image = _light(rng, img, lighting, opts.noise_sigma, gain)
-    blur = rng.uniform(*opts.blur_sigma)
-    if blur > 0.05:
-        image = cv2.GaussianBlur(image, (0, 0), blur)
-    if opts.jpeg_quality is not None:
-        q = int(rng.integers(opts.jpeg_quality[0], opts.jpeg_quality[1] + 1))
-        _ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
-        image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    image = _photograph(rng, img, lighting, opts, gain)
     ends = np.array([pts[0], pts[-1]], dtype=np.float64)
     ends_s = np.array([0.0, float(len(pts) - 1)])
     truncated = np.array([False, False])
