@@ -28,12 +28,14 @@ def test_a_bar_stands_out_from_a_noisy_table_and_a_faint_streak_does_not():
     mask = np.zeros((240, 320), bool)
     mask[100:108, 40:280] = True
     bar = table.copy()
-    bar[mask] += 60.0  # 15 times the table's spread
+    bar[mask] += 60.0  # 15 times the table's standard deviation
     streak = table.copy()
     streak[mask] += 6.0  # 1.5 times
     as_u8 = lambda a: np.clip(np.round(a), 0, 255).astype(np.uint8)  # noqa: E731
-    assert blob_contrast(as_u8(bar), mask, 8.0) == pytest.approx(15.0, rel=0.2)
-    assert blob_contrast(as_u8(streak), mask, 8.0) < 2.5
+    # 60 levels over 1.4826 times the table's median absolute deviation (3 grey levels
+    # once rounded) plus half a level
+    assert blob_contrast(as_u8(bar), mask) == pytest.approx(60.0 / (1.4826 * 3 + 0.5), rel=0.05)
+    assert blob_contrast(as_u8(streak), mask) < 2.5
 
 
 @pytest.mark.parametrize("lighting", ["normal", "low", "gradient"])

@@ -96,7 +96,7 @@ class SegmentOptions:
     # first's: a gap and the two strands beside it are wider than the first element
     min_contrast_to_texture: float = 4.0  # least :func:`blob_contrast` of the blob kept:
     # a blob of the table's own grain or clouding stands out by 0.5-3.5 times its
-    # spread, a cable by 5.5 (low light) to 300 (0: off)
+    # spread, a cable by 5 (low light) to 300 (0: off)
 
     def __post_init__(self) -> None:
         for name in ("min_eta", "max_foreground", "several_ratio", "gap_share"):
@@ -1468,17 +1468,16 @@ def select_cable(mask: np.ndarray, options: SegmentOptions | None = None,
                         n_cables=n_cables, bbox=best[3])
 
 
-def blob_contrast(values: np.ndarray, mask: np.ndarray, width_px: float,
-                  step: int = 4) -> float:
+def blob_contrast(values: np.ndarray, mask: np.ndarray, step: int = 8) -> float:
     """How far a blob stands out from the table around it, in the table's own spread:
     the median score on the blob less the table's median, over 1.4826 times the table's
     median absolute deviation (its standard deviation, were it Gaussian) plus half a
-    grey level; the table is every pixel more than two widths from the blob. Read on
-    every ``step``-th row and column.
+    grey level; the table is every pixel off the blob. Read on every ``step``-th row
+    and column.
 
     Otsu splits any histogram in two, and a textured table's grain or clouding then
     gives elongated blobs that stand out by 0.5-3.5 times the table's spread; a cable
-    stands out by 5.5 (low light) to 300 times it. (A contrast ratio, not a difference:
+    stands out by 5 (low light) to 300 times it. (A contrast ratio, not a difference:
     dim light scales the cable's contrast and the table's texture alike.)
 
     Parameters
@@ -1486,8 +1485,6 @@ def blob_contrast(values: np.ndarray, mask: np.ndarray, width_px: float,
     values : ndarray of uint8, shape (H, W)
         The score image the mask was thresholded from (high on the cable).
     mask : ndarray of bool, shape (H, W)
-    width_px : float
-        The blob's width.
     step : int
         The reading's stride, pixels.
 
@@ -1496,20 +1493,37 @@ def blob_contrast(values: np.ndarray, mask: np.ndarray, width_px: float,
     float
         ``inf`` where no table pixel is left.
     """
-    small_v = values[step // 2::step, step // 2::step]
-    small_m = np.ascontiguousarray(mask[step // 2::step, step // 2::step])
-    on = small_v[small_m]
-    if on.size == 0:  # a blob thinner than the stride: read it at full resolution
-        on = values[mask]
-    r = max(1, round(2.0 * width_px / step))
-    near = cv2.dilate(small_m.view(np.uint8), cv2.getStructuringElement(
-        cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
-    table = small_v[near == 0]
-    if table.size == 0:
+    if values.dtype != np.uint8:
+        values = np.clip(np.nan_to_num(values), 0, 255).astype(np.uint8)
+    mask = np.ascontiguousarray(mask, dtype=bool)
+    small_v = np.ascontiguousarray(values[step // 2::step, step // 2::step])
+    small_m = np.ascontiguousarray(mask[step // 2::step, step // 2::step]).view(np.uint8)
+    # (medians from 256-bin histograms, cv2.calcHist's under a mask: np.median's values
+    # without gathering the pixels and sorting them)
+    on = cv2.calcHist([small_v], [0], small_m, [256], [0, 256]).ravel()
+    if not on.any():  # a blob thinner than the stride: read it at full resolution
+        on = cv2.calcHist([values], [0], mask.view(np.uint8), [256], [0, 256]).ravel()
+    counts = cv2.calcHist([small_v], [0], cv2.compare(small_m, 0, cv2.CMP_EQ), [256],
+                          [0, 256]).ravel()
+    if not counts.any():
         return math.inf
-    level = float(np.median(table))
-    spread = 1.4826 * float(np.median(np.abs(table.astype(np.float32) - level))) + 0.5
-    return (float(np.median(on)) - level) / spread
+    level = _histogram_median(_LEVELS_F, counts)
+    deviation = np.abs(_LEVELS_F - level)
+    order = np.argsort(deviation, kind="stable")
+    spread = 1.4826 * _histogram_median(deviation[order], counts[order]) + 0.5
+    return (_histogram_median(_LEVELS_F, on) - level) / spread
+
+
+_LEVELS_F = np.arange(256, dtype=np.float64)
+
+
+def _histogram_median(values: np.ndarray, counts: np.ndarray) -> float:
+    """The median of ``values`` (sorted) each repeated ``counts`` times, as np.median
+    gives it: the mean of the two middle ones where their number is even."""
+    cum = np.cumsum(counts)
+    n = round(float(cum[-1]))
+    lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
+    return 0.5 * (float(values[lo]) + float(values[hi]))
 
 
 def segment_cable(image: np.ndarray,
@@ -1582,7 +1596,7 @@ def segment_cable(image: np.ndarray,
                 level = float(np.median(values[::4, ::4]))
                 values = cv2.absdiff(values, level)
             if opts.min_contrast_to_texture > 0.0:
-                contrast = blob_contrast(values, result.mask, result.width_px)
+                contrast = blob_contrast(values, result.mask)
                 if contrast < opts.min_contrast_to_texture:
                     reasons.append(f"{method}: the blob kept stands out from the table by "
                                    f"{contrast:.1f} times the table's own spread (needs "
