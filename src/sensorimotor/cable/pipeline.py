@@ -114,7 +114,7 @@ class EndCues:
 # 5 degrees): intercept, then the weights of log(clean_share), residual_px (up to 3),
 # against_strand_widths (up to 2.5), truncated, missed_widths (up to 4) and
 # untraced_strand_widths (up to 10). Fitted by maximum likelihood on the simulated bench
-# draws of seeds 0-7, all six conditions (15 998 ends); `python benchmarks/cable_confidence.py`
+# draws of seeds 0-7, all six conditions (7 998 ends); `python benchmarks/cable_confidence.py`
 # fits it again. (A truncated end is right more often: its tip is where the border cuts it.)
 CONFIDENCE_WEIGHTS = (-0.99, 9.44, -0.12, 2.36, 2.63, -0.36, -0.22)
 
