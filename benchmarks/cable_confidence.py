@@ -28,6 +28,7 @@ from sensorimotor.cable import (
     CONFIDENCE_WEIGHTS,
     CableOptions,
     EndCues,
+    confidence_inputs,
     end_confidence,
     estimate_grasps,
 )
@@ -62,15 +63,8 @@ def collect(seed: int) -> list[tuple[EndCues, bool]]:
     return out
 
 
-def features(cues: EndCues) -> list[float]:
-    """The model's inputs, as :func:`sensorimotor.cable.end_confidence` reads them."""
-    return [1.0, math.log(min(max(cues.clean_share, 1e-3), 1.0)), min(cues.residual_px, 3.0),
-            min(cues.against_strand_widths, 2.5), float(cues.truncated),
-            min(max(cues.missed_widths, 0.0), 4.0), min(cues.untraced_strand_widths, 10.0)]
-
-
 def fit(samples: list[tuple[EndCues, bool]]) -> np.ndarray:
-    x = np.array([features(c) for c, _ in samples])
+    x = np.array([confidence_inputs(c) for c, _ in samples])
     y = np.array([r for _, r in samples], float)
 
     def nll(w: np.ndarray) -> float:

@@ -48,8 +48,8 @@ from sensorimotor.cable.trace import (
     trace_cable,
 )
 
-__all__ = ["CableEnd", "CableGrasps", "CableOptions", "EndCues", "NoCable", "end_confidence",
-           "estimate_grasps"]
+__all__ = ["CableEnd", "CableGrasps", "CableOptions", "EndCues", "NoCable",
+           "confidence_inputs", "end_confidence", "estimate_grasps"]
 
 
 @dataclass(frozen=True)
@@ -126,13 +126,16 @@ def end_confidence(cues: EndCues, weights: tuple[float, ...] = CONFIDENCE_WEIGHT
     failed end below a right one 86 % of the time (the area under the ROC curve; 62 % for
     the share of clean samples times ``exp(-residual)`` it replaced).
     """
-    z = (weights[0] + weights[1] * math.log(min(max(cues.clean_share, 1e-3), 1.0))
-         + weights[2] * min(cues.residual_px, 3.0)
-         + weights[3] * min(cues.against_strand_widths, 2.5)
-         + weights[4] * float(cues.truncated)
-         + weights[5] * min(max(cues.missed_widths, 0.0), 4.0)
-         + weights[6] * min(cues.untraced_strand_widths, 10.0))
+    z = sum(w * x for w, x in zip(weights, confidence_inputs(cues), strict=True))
     return 1.0 / (1.0 + math.exp(-z)) if z > -700.0 else 0.0
+
+
+def confidence_inputs(cues: EndCues) -> list[float]:
+    """The inputs the weights of :func:`end_confidence` multiply: 1 (the intercept's),
+    then the cues, clipped as :data:`CONFIDENCE_WEIGHTS` says."""
+    return [1.0, math.log(min(max(cues.clean_share, 1e-3), 1.0)), min(cues.residual_px, 3.0),
+            min(cues.against_strand_widths, 2.5), float(cues.truncated),
+            min(max(cues.missed_widths, 0.0), 4.0), min(cues.untraced_strand_widths, 10.0)]
 
 
 @dataclass(frozen=True)
@@ -527,15 +530,24 @@ def _missed_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
     face, next to a true end, lie nearer.
     """
     left, u0, v0 = _uncovered(mask, centerline, width, bbox)
-    tips: list[np.ndarray | None] = [None, None]
+    return [np.array([u, v], np.float64) if steps >= MISSED_WIDTHS * width else None
+            for u, v, steps in _past_ends(left, u0, v0, centerline, width)]
+
+
+def _past_ends(left: np.ndarray, u0: int, v0: int, centerline: np.ndarray, width: float
+               ) -> list[tuple[int, int, int]]:
+    """For end A and end B of ``centerline``: the pixel of the uncovered mask ``left``
+    (its box's corner at ``(u0, v0)``, :func:`_uncovered`) farthest from that mask next to
+    the end, ``(u, v, steps)`` (:func:`_farthest_from`); steps -1 where there is none, or
+    too little uncovered mask to hold a missed stretch."""
     if cv2.countNonZero(left) < 1.5 * width * width:  # a plug's corners at most
-        return tips
-    for side, end in enumerate((centerline[0], centerline[-1])):
+        return [(-1, -1, -1), (-1, -1, -1)]
+    out = []
+    for end in (centerline[0], centerline[-1]):
         x, y, steps = _farthest_from(left, float(end[0] - u0), float(end[1] - v0),
                                      2.0 * width)
-        if steps >= MISSED_WIDTHS * width:
-            tips[side] = np.array([x + u0, y + v0], np.float64)
-    return tips
+        out.append((x + u0, y + v0, steps))
+    return out
 
 
 def _topology_cues(mask: np.ndarray, centerline: np.ndarray, ends_uv: list[np.ndarray],
@@ -552,12 +564,8 @@ def _topology_cues(mask: np.ndarray, centerline: np.ndarray, ends_uv: list[np.nd
         against.append(float(np.sqrt(np.min(np.sum((far - end) ** 2, axis=1)))) / width
                        if len(far) else math.inf)
     left, u0, v0 = _uncovered(mask, centerline, width, bbox)
-    missed = [0.0, 0.0]
-    if cv2.countNonZero(left) >= 1.5 * width * width:
-        for side, end in enumerate((centerline[0], centerline[-1])):
-            steps = _farthest_from(left, float(end[0] - u0), float(end[1] - v0),
-                                   2.0 * width)[2]
-            missed[side] = max(steps, 0) / width
+    missed = [max(steps, 0) / width for _, _, steps in _past_ends(left, u0, v0, centerline,
+                                                                    width)]
     return against, missed, _longest_strand(left, width)
 
 

@@ -1507,14 +1507,11 @@ def blob_contrast(values: np.ndarray, mask: np.ndarray, step: int = 8) -> float:
                           [0, 256]).ravel()
     if not counts.any():
         return math.inf
-    level = _histogram_median(_LEVELS_F, counts)
-    deviation = np.abs(_LEVELS_F - level)
+    level = _histogram_median(_LEVELS, counts)
+    deviation = np.abs(_LEVELS - level)
     order = np.argsort(deviation, kind="stable")
     spread = 1.4826 * _histogram_median(deviation[order], counts[order]) + 0.5
-    return (_histogram_median(_LEVELS_F, on) - level) / spread
-
-
-_LEVELS_F = np.arange(256, dtype=np.float64)
+    return (_histogram_median(_LEVELS, on) - level) / spread
 
 
 def _histogram_median(values: np.ndarray, counts: np.ndarray) -> float:
