@@ -53,7 +53,7 @@ def test_the_texture_refusal_is_in_the_reason():
     assert any("times the table's own spread" in r for r in reasons)
     # with the check off, the grain is taken for a cable: what the check is for
     rng = np.random.default_rng([8, 0])
-    off = SegmentOptions(min_contrast_to_texture=0.0)
+    off = SegmentOptions(min_contrast_to_texture=0.0, min_edge_sharpness=0.0)
     assert any(segment_cable(simulate_table_scene(rng), off) for _ in range(12))
 
 

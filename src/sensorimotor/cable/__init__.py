@@ -43,6 +43,7 @@ _EXPORTS = {
     "blob_contrast": "segment",
     "closest_point_on_ellipse": "ellipse",
     "colour_score": "segment",
+    "edge_sharpness": "segment",
     "confidence_inputs": "pipeline",
     "cross_sections": "trace",
     "end_confidence": "pipeline",

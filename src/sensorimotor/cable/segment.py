@@ -97,6 +97,9 @@ class SegmentOptions:
     min_contrast_to_texture: float = 4.0  # least :func:`blob_contrast` of the blob kept:
     # a blob of the table's own grain or clouding stands out by 0.5-3.5 times its
     # spread, a cable by 5 (low light) to 300 (0: off)
+    min_edge_sharpness: float = 0.2  # least :func:`edge_sharpness` of its outline at
+    # 640x480 (less in larger pictures): a step blurred by sigma 2 px reads 0.19, the
+    # bench's cables 0.23 and more, soft outlines of clouding and shadows 0.05-0.31 (0: off)
 
     def __post_init__(self) -> None:
         for name in ("min_eta", "max_foreground", "several_ratio", "gap_share"):
@@ -104,7 +107,8 @@ class SegmentOptions:
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}: must lie in [0, 1], got {value}")
         for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px",
-                     "recheck_length_per_px", "min_contrast_to_texture"):
+                     "recheck_length_per_px", "min_contrast_to_texture",
+                     "min_edge_sharpness"):
             if not getattr(self, name) >= 0:  # (NaN too)
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if not 1.0 <= self.max_shade_gain <= 7.9:
@@ -1493,6 +1497,15 @@ def blob_contrast(values: np.ndarray, mask: np.ndarray, step: int = 8) -> float:
     float
         ``inf`` where no table pixel is left.
     """
+    blob, table, spread = _blob_levels(values, mask, step)
+    return (blob - table) / spread if math.isfinite(table) else math.inf
+
+
+def _blob_levels(values: np.ndarray, mask: np.ndarray, step: int
+                 ) -> tuple[float, float, float]:
+    """:func:`blob_contrast`'s parts: the blob's median score, the table's, and the
+    table's spread (1.4826 MAD + 0.5); the table's two are ``inf`` where no table pixel is
+    left."""
     if values.dtype != np.uint8:
         values = np.clip(np.nan_to_num(values), 0, 255).astype(np.uint8)
     mask = np.ascontiguousarray(mask, dtype=bool)
@@ -1503,15 +1516,77 @@ def blob_contrast(values: np.ndarray, mask: np.ndarray, step: int = 8) -> float:
     on = cv2.calcHist([small_v], [0], small_m, [256], [0, 256]).ravel()
     if not on.any():  # a blob thinner than the stride: read it at full resolution
         on = cv2.calcHist([values], [0], mask.view(np.uint8), [256], [0, 256]).ravel()
+    blob = _histogram_median(_LEVELS, on)
     counts = cv2.calcHist([small_v], [0], cv2.compare(small_m, 0, cv2.CMP_EQ), [256],
                           [0, 256]).ravel()
     if not counts.any():
-        return math.inf
+        return blob, math.inf, math.inf
     level = _histogram_median(_LEVELS, counts)
     deviation = np.abs(_LEVELS - level)
     order = np.argsort(deviation, kind="stable")
     spread = 1.4826 * _histogram_median(deviation[order], counts[order]) + 0.5
-    return (_histogram_median(_LEVELS, on) - level) / spread
+    return blob, level, spread
+
+
+def edge_sharpness(values: np.ndarray, contour: np.ndarray, step: float,
+                   stride: int = 4) -> float:
+    """How sharp a blob's outline is: the median, over its outline, of the steepest
+    slope of the score within 2 px (Sobel, per pixel), over the blob's step in score
+    above the table (``step``). Read at every ``stride``-th point of ``contour``.
+
+    An object's edge is a step blurred by the optics: a step blurred by a Gaussian of
+    sigma 1, 1.5 and 2 px reads 0.32, 0.24 and 0.19 (0.5 for none). The bench's cables
+    read 0.23-0.64, the real photos' 0.30-0.37; the outline of a table's clouding
+    under strong light, or a shadow's soft rim, rises over many pixels: 0.05-0.31 on
+    the bench's bare tables.
+
+    Parameters
+    ----------
+    values : ndarray of uint8, shape (H, W)
+        The score image (high on the cable).
+    contour : ndarray of int, shape (N, 2)
+        The blob's outline, ``uv``.
+    step : float
+        The blob's score above the table's.
+
+    Returns
+    -------
+    float
+        ``inf`` for an empty contour or a step of at most one grey level.
+    """
+    if len(contour) == 0 or not step > 1.0:
+        return math.inf
+    pts = np.ascontiguousarray(contour[::max(1, int(stride))], dtype=np.int64)
+    return float(np.median(_outline_slopes(np.ascontiguousarray(values), pts))) / step
+
+
+@njit(cache=True)
+def _outline_slopes(values: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Per point ``(u, v)``, the largest Sobel gradient magnitude (divided by 8: grey
+    levels per pixel) of ``values`` within 2 px (a 5x5 square, cut to the picture;
+    the Sobel stencil's pixels clamped to it).
+
+    Compiled: Sobel, magnitude and a 5x5 maximum over the blob's box took some 160 us
+    on the bench's cables (OpenCV, one thread); this reads a few hundred points' squares.
+    """
+    h, w = values.shape
+    out = np.zeros(len(pts))
+    for k in range(len(pts)):
+        u0, v0 = pts[k, 0], pts[k, 1]
+        best = 0
+        for v in range(max(v0 - 2, 0), min(v0 + 3, h)):
+            vm, vp = max(v - 1, 0), min(v + 1, h - 1)
+            for u in range(max(u0 - 2, 0), min(u0 + 3, w)):
+                um, up = max(u - 1, 0), min(u + 1, w - 1)
+                a, b = np.int32(values[vm, um]), np.int32(values[vm, up])
+                c, d = np.int32(values[vp, um]), np.int32(values[vp, up])
+                gx = b - a + d - c + 2 * (np.int32(values[v, up]) - np.int32(values[v, um]))
+                gy = c - a + d - b + 2 * (np.int32(values[vp, u]) - np.int32(values[vm, u]))
+                g = gx * gx + gy * gy
+                if g > best:
+                    best = g
+        out[k] = math.sqrt(best) / 8.0
+    return out
 
 
 def _histogram_median(values: np.ndarray, counts: np.ndarray) -> float:
@@ -1521,6 +1596,33 @@ def _histogram_median(values: np.ndarray, counts: np.ndarray) -> float:
     n = round(float(cum[-1]))
     lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
     return 0.5 * (float(values[lo]) + float(values[hi]))
+
+
+def _texture_refusal(values: np.ndarray, blob: Segmentation, opts: SegmentOptions,
+                     shape: tuple[int, ...]) -> str | None:
+    """Why the blob kept is the table itself, not a cable (``None``: it may be one):
+    it stands out from the table by too little of the table's own spread
+    (:func:`blob_contrast`), or its outline rises too softly for an object's edge
+    (:func:`edge_sharpness`; the least sharpness scales down with pictures larger than
+    640x480, whose blur spans more pixels)."""
+    if opts.min_contrast_to_texture <= 0.0 and opts.min_edge_sharpness <= 0.0:
+        return None
+    level, table, spread = _blob_levels(values, blob.mask, 8)
+    if not math.isfinite(table):
+        return None
+    contrast = (level - table) / spread
+    if contrast < opts.min_contrast_to_texture:
+        return (f"the blob kept stands out from the table by {contrast:.1f} times the "
+                f"table's own spread (needs {opts.min_contrast_to_texture:g}): its grain "
+                f"or clouding, not a cable")
+    least = opts.min_edge_sharpness * min(1.0, math.sqrt(640 * 480 / (shape[0] * shape[1])))
+    if least > 0.0:
+        sharp = edge_sharpness(values, blob.contour, level - table)
+        if sharp < least:
+            return (f"the blob kept has an outline as soft as the table's clouding or a "
+                    f"shadow's rim (edge sharpness {sharp:.2f}, needs {least:.2f}), not "
+                    f"an object's edge")
+    return None
 
 
 def segment_cable(image: np.ndarray,
@@ -1592,14 +1694,10 @@ def segment_cable(image: np.ndarray,
             if method == "otsu":  # the cable's contrast, whatever its polarity
                 level = float(np.median(values[::4, ::4]))
                 values = cv2.absdiff(values, level)
-            if opts.min_contrast_to_texture > 0.0:
-                contrast = blob_contrast(values, result.mask)
-                if contrast < opts.min_contrast_to_texture:
-                    reasons.append(f"{method}: the blob kept stands out from the table by "
-                                   f"{contrast:.1f} times the table's own spread (needs "
-                                   f"{opts.min_contrast_to_texture:g}): its grain or "
-                                   f"clouding, not a cable")
-                    continue
+            refusal = _texture_refusal(values, result, opts, bgr.shape)
+            if refusal is not None:
+                reasons.append(f"{method}: {refusal}")
+                continue
             # (the fields as they are, not through dataclasses.replace's introspection)
             return Segmentation(result.mask, result.contour, result.width_px,
                                 result.length_px, result.method, result.n_cables,
