@@ -902,6 +902,43 @@ def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, image: n
     return centres, colour
 
 
+def _hue_seam(colour: np.ndarray, local: np.ndarray, first: int, last: int, step: float,
+              width: float) -> int | None:
+    """Where a connector's colour run ``colour[first:last]`` ends in a seam of hue: the
+    sample past its far face, or ``None`` where there is none.
+
+    Each sample is relit to the cable's brightness (its colour over its channels' sum,
+    times the sum of the cable's colour ``local``): a shade or a shadow's rim scales all
+    three channels alike and drops out. The run is a plug's where it differs so from the
+    cable's colour by more than ``step`` (its median), falls from 3/4 of that to 1/4
+    within ``max(4, 0.75 width)`` samples, and the cable behind it, over two widths,
+    is mostly within ``step`` of the cable's colour; the seam is the first sample under
+    half the plateau.
+    """
+    total = float(local.sum())
+    if total <= 0.0:
+        return None
+    sums = colour.sum(axis=1)
+    relit = colour * (total / np.maximum(sums, 1.0))[:, None]
+    diff = _channel_max(np.abs(relit - local))
+    plateau = float(median(diff[first:last]))
+    if plateau <= step:
+        return None
+    k = last - 1
+    while k > first and diff[k] < 0.75 * plateau:
+        k -= 1
+    f = k + 1
+    while f < len(diff) and diff[f] >= 0.25 * plateau:
+        f += 1
+    behind = diff[f:f + round(2.0 * width)]
+    if f - k > max(4.0, 0.75 * width) or behind.size < 3 or _share(behind > step) > 0.5:
+        return None
+    seam = k + 1
+    while seam < f and diff[seam] >= 0.5 * plateau:
+        seam += 1
+    return seam
+
+
 # the points beside a plug's end where the table is read: (along the axis, across in
 # half plug widths plus 3 px), six of them
 _SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
@@ -985,8 +1022,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         after = coloured[last:last + round(2.0 * cable_width_px)]
         if f - k > max(4.0, 0.75 * cable_width_px) or (
                 after.size >= 3 and _share(after) > 0.5):
-            first = last = 0
-            rejected = True
+            # ... unless a shade falls across the plug's end: the cable behind a plug
+            # in a shadow's soft rim differs from the lit cable's colour by as much as
+            # the plug, but not in hue; relit to the cable's brightness, the plug's
+            # colour still ends in a seam
+            seam = _hue_seam(colour, local, first, last, step, cable_width_px)
+            if seam is None:
+                first = last = 0
+                rejected = True
+            else:
+                last = seam
     if last == first and not bare and not rejected:
         # neither cue held (nor was a run of colour rejected): a plug whose colour lies
         # just under the step from the cable's (under strong light both wash out towards
