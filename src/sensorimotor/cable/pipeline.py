@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 from numba import njit
 
-from sensorimotor.cable.ellipse import Ellipse, TangentOptions
+from sensorimotor.cable.ellipse import Ellipse, TangentOptions, principal_direction
 from sensorimotor.cable.grasp import (
     GraspOptions,
     GraspPose,
@@ -635,6 +635,8 @@ def _from_missed_tips(trace: Trace, strand: float, seg: Segmentation,
     missed = _missed_tips(mask, trace.centerline, width, box)
     side = next((k for k, t in enumerate(missed) if t is not None), None)
     if side is None:
+        if strand >= MISSED_WIDTHS:
+            return _from_free_tip(trace, seg, options)
         return trace
     tip = missed[side]
     again = _tip_start(mask, tip, width)
@@ -658,6 +660,63 @@ def _from_missed_tips(trace: Trace, strand: float, seg: Segmentation,
         if got < score:
             best, score = cand, got
     return best
+
+
+def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
+               bbox: tuple[int, int, int, int]) -> list[np.ndarray]:
+    """The tips of the strands the trace left out that end free: ``uv`` each.
+
+    A trace that took the wrong way at a crossing, back along a strand it had traced,
+    may end in the middle of the cable, on cable it covered itself: :func:`_missed_tips`
+    sees nothing past its ends, yet the stretch from that crossing out to the true tip
+    is left out. Such a strand (uncovered mask at most 1.6 widths thick, over
+    ``MISSED_WIDTHS`` widths long) touches the trace's band at one end only; its other
+    end, over two widths from the centerline, is the tip. (A strand missed between two
+    crossings touches it at both.)
+    """
+    left, u0, v0 = _uncovered(mask, centerline, width, bbox)
+    if cv2.countNonZero(left) < 1.5 * width * width:
+        return []
+    contours, _ = cv2.findContours(left, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    tips = []
+    for c in contours:
+        pts = c.reshape(-1, 2).astype(np.float64)
+        if len(pts) < 2.0 * MISSED_WIDTHS * width:
+            continue
+        (_, _), (a, b), _ = cv2.minAreaRect(c)
+        area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # ~ its pixels
+        if max(a, b) < MISSED_WIDTHS * width or area / max(a, b, 1.0) > 1.6 * width:
+            continue
+        # its two extremes along its long axis, and how far each lies from the trace
+        centre = pts.mean(axis=0)
+        axis = principal_direction(pts - centre)
+        t = (pts - centre) @ axis
+        ends = (pts[int(np.argmin(t))] + (u0, v0), pts[int(np.argmax(t))] + (u0, v0))
+        far = [float(np.sqrt(((centerline - e) ** 2).sum(axis=1).min())) > 2.0 * width
+               for e in ends]
+        if far[0] != far[1]:
+            tips.append(ends[0] if far[0] else ends[1])
+    return tips
+
+
+def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions) -> Trace:
+    """``trace``, or the trace from the tip of a strand it left out that ends free
+    (:func:`_free_tips`), where that one leaves no such strand out, is at least 0.8
+    times as long and does not run along itself nearly all the way."""
+    mask, width, box = seg.mask, seg.width_px, seg.bbox
+    tips = _free_tips(mask, trace.centerline, width, box)
+    if not tips:
+        return trace
+    again = _tip_start(mask, tips[0], width)
+    if again is None:
+        return trace
+    other = trace_cable(mask, again[0], again[1], width, options, seg.length_px, box=box)
+    if arc_length(other.centerline)[-1] < 0.8 * arc_length(trace.centerline)[-1] \
+            or _doubled(other.centerline, width) > 0.9 \
+            or _free_tips(mask, other.centerline, width, box) \
+            or any(t is not None for t in _missed_tips(mask, other.centerline, width, box)):
+        return trace
+    return other
 
 
 def _flipped(trace: Trace) -> Trace:
