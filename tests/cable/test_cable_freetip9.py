@@ -36,7 +36,7 @@ def test_a_strand_left_out_that_ends_free_gives_its_tip():
 def test_a_strand_left_out_between_two_traced_stretches_has_no_free_tip():
     # an "H" on its side: two traced bars joined by a strand the trace did not take
     top = np.column_stack([np.linspace(40.0, 260.0, 221), np.full(221, 60.0)])
-    bottom = top + (0.0, 90.0)
+    bottom = top + np.array([0.0, 90.0])
     rung = np.array([[150.0, 60.0], [150.0, 150.0]])
     mask = _mask_of([top, bottom, rung], 9)
     traced = np.vstack([top, bottom[::-1]])  # (the jump between them: no mask matters)
