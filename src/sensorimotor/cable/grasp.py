@@ -543,23 +543,38 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         contrast = max(abs(a - b) for a, b in zip(
             np.asarray(cable_color, dtype=np.float32).tolist(), table.tolist(), strict=True))
         level = min(level, 0.4 * contrast)
-    on = dist > max(level, 3.0 * noise)
     # a plug's lighter ridge may come close to the table's colour: close gaps across
     # the axis up to about half a cable width, so the runs span the whole plug
     gap = max(3, math.ceil(0.6 * width) | 1)
-    on = cv2.morphologyEx(on.view(np.uint8), cv2.MORPH_CLOSE, np.ones((gap, 1), np.uint8))
-    # per column, the run through the axis: (lo, hi), or None where it is not plug-like
-    # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
-    lo_all, hi_all = _axis_runs(on, centre, 0.6 * width)
     # the plug: the longest run of plug-like columns that starts within the blurred seam
     # between cable and plug (where their colours mix into the table's), seam included
     seam = max(3, math.ceil(0.75 * width))
-    best, n_runs = _plug_columns(lo_all, seam)
+    shortest = max(opts.min_connector_px, width)
+    low = max(level, 3.0 * noise)
+    # where the table's clouding beside a plug departs from the plane by more than that
+    # threshold, the plug's runs reach the patch's sides: once more at half the contrast
+    # on the axis just past the tip (where a plug would be), where that is higher, and
+    # then only off the cable's mask (another strand of it crossing the axis past a bare
+    # tip, cut across the patch at the low threshold, leaves a plug-like run at a high one)
+    near = dist[centre, :math.ceil(shortest)]
+    high = 0.5 * float(median(near)) if near.size and cable is not None else 0.0
+    for again, threshold in enumerate((low, high)):
+        if again and threshold <= low:
+            return None
+        on = cv2.morphologyEx((dist > threshold).view(np.uint8), cv2.MORPH_CLOSE,
+                              np.ones((gap, 1), np.uint8))
+        # per column, the run through the axis: (lo, hi), or -1 where it is not plug-like
+        # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
+        lo_all, hi_all = _axis_runs(on, centre, 0.6 * width)
+        best, n_runs = _plug_columns(lo_all, seam)
+        span = float(best) if n_runs else 0.0
+        if span >= shortest and best < len(lo_all) and not (
+                again and _share(cable[centre, best - n_runs:best]) > 0.25):
+            break  # (a far face, and not along the mask)
+    else:
+        return None
     runs = list(zip(lo_all[best - n_runs:best].tolist(), hi_all[best - n_runs:best].tolist(),
                     strict=True))
-    span = float(best) if runs else 0.0
-    if span < max(opts.min_connector_px, width) or best >= len(lo_all):  # no far face
-        return None
     # the plug's far face where its contrast on the axis falls to half its plateau (the
     # low threshold above widens a blurred plug by a pixel or two)
     # (read across a band half a cable wide each side of the axis, its upper quartile:
