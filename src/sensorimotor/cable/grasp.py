@@ -917,6 +917,19 @@ def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, image: n
     return centres, colour
 
 
+def _seam(profile: np.ndarray, plateau: float, first: int, last: int) -> tuple[int, int]:
+    """Where a run ``profile[first:last]`` of contrast ``plateau`` falls off: the last
+    sample at 3/4 of the plateau or more, searched back from ``last - 1`` (not before
+    ``first``), and the first sample after it below 1/4 (``len(profile)`` where none)."""
+    k = last - 1
+    while k > first and profile[k] < 0.75 * plateau:
+        k -= 1
+    f = k + 1
+    while f < len(profile) and profile[f] >= 0.25 * plateau:
+        f += 1
+    return k, f
+
+
 def _hue_seam(colour: np.ndarray, local: np.ndarray, first: int, last: int, step: float,
               width: float) -> int | None:
     """Where a connector's colour run ``colour[first:last]`` ends in a seam of hue: the
@@ -939,12 +952,7 @@ def _hue_seam(colour: np.ndarray, local: np.ndarray, first: int, last: int, step
     plateau = float(median(diff[first:last]))
     if plateau <= step:
         return None
-    k = last - 1
-    while k > first and diff[k] < 0.75 * plateau:
-        k -= 1
-    f = k + 1
-    while f < len(diff) and diff[f] >= 0.25 * plateau:
-        f += 1
+    k, f = _seam(diff, plateau, first, last)
     behind = diff[f:f + round(2.0 * width)]
     if f - k > max(4.0, 0.75 * width) or behind.size < 3 or _share(behind > step) > 0.5:
         return None
@@ -1025,12 +1033,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         # max(4 px, 0.75 widths) (samples are 1 px apart); the cable's colour drifting
         # through a soft shade changes over many pixels
         plateau = float(median(dcol[first:last]))
-        k = last - 1
-        while k > first and dcol[k] < 0.75 * plateau:
-            k -= 1
-        f = k + 1
-        while f < len(dcol) and dcol[f] >= 0.25 * plateau:
-            f += 1
+        k, f = _seam(dcol, plateau, first, last)
         # ... and the cable behind it must be of the cable's colour: where the colour cue
         # comes back within two widths after a short gap (most of those samples), it is
         # the cable's own colour drifting (a highlight wandering across it)
