@@ -680,7 +680,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    cable_width_px: float, cable_color: np.ndarray,
                    options: GraspOptions | None = None,
                    score: np.ndarray | None = None,
-                   table_color: np.ndarray | None = None) -> ConnectorEstimate:
+                   table_color: np.ndarray | None = None, *,
+                   bare: bool = False) -> ConnectorEstimate:
     """Stage 4: the tip of one end and its connector, where one is seen.
 
     The last stretch of the centerline is resampled every pixel and re-centred across
@@ -709,6 +710,8 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         The table's median BGR colour: in dim light every colour difference shrinks
         with the cable's contrast, and so does the colour step that marks a connector
         (at most half the cable's largest channel difference from the table).
+    bare : bool
+        Take the end for one without a connector: only its tip.
 
     Returns
     -------
@@ -718,9 +721,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     cum = arc_length(from_end)  # (read by the searched stretch and the closing)
     sampled = _end_samples(from_end, float(cum[-1]), opts)  # the same for every mask
     plain = _find_connector(mask, image, from_end, cable_width_px, cable_color, opts, score,
-                            table_color, False, sampled)
+                            table_color, bare, sampled)
     closed = _closed_near(mask, from_end, cum, cable_width_px, opts)
-    if closed is mask:
+    if closed is mask or bare:
         return plain
     # a plug split in two prongs reads as one where the gaps are closed; but closing also
     # joins a strand lying close beside the cable, which then reads wide all along (no

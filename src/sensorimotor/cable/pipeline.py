@@ -21,6 +21,7 @@ from numba import njit
 
 from sensorimotor.cable.ellipse import Ellipse, TangentOptions, principal_direction
 from sensorimotor.cable.grasp import (
+    ConnectorEstimate,
     GraspOptions,
     GraspPose,
     find_connector,
@@ -409,6 +410,17 @@ def _against_strand(mask: np.ndarray, line: np.ndarray, wide: np.ndarray, width:
         return None
     neck = np.flatnonzero(widths[:int(over[0])] < 0.5 * width)
     return pts[int(neck[0])] if neck.size else pts[max(0, int(over[0]) - 1)]
+
+
+def _on_the_trace(line: np.ndarray, con: ConnectorEstimate, width: float) -> bool:
+    """Whether a connector's centre lies within a cable width of the centerline ``line``
+    (from this end) beyond the connector and four widths more: on another strand."""
+    cum = arc_length(line)
+    far = line[cum > con.length_px + 4.0 * width]
+    if len(far) == 0:
+        return False
+    d2 = ((far - con.connector_uv) ** 2).sum(axis=1)
+    return bool(d2.min() <= width * width)
 
 
 def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
@@ -892,6 +904,12 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             line, widths, wide = line[::-1], widths[::-1], wide[::-1]
         con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score,
                              table)
+        if con.cue == "width" and _on_the_trace(line, con, width):
+            # a "connector" of the cable's own colour, only wider, lying on another
+            # stretch of the trace: a bare tip butting against a strand of its own
+            # cable (a T), the two read as one wide run
+            con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp,
+                                 seg.score, table, bare=True)
         if not con.found:
             tip = _against_strand(seg.mask, line, wide, width, opts.trace.wide_factor)
             if tip is not None:
