@@ -49,3 +49,13 @@ def test_the_plug_in_a_bench_shadow_is_found():
     pred = min(result.ends, key=lambda e: np.hypot(*(e.end_uv - scene.ends_uv[1])))
     assert np.hypot(*(pred.end_uv - scene.ends_uv[1])) < 5.0
     assert np.hypot(*(pred.connector_uv - scene.connector_uv[1])) < 5.0
+
+
+def test_a_hue_that_flickers_along_a_bare_end_is_no_plug():
+    # JPEG's halved chroma on a saturated cable's shaded flanks: relit, some samples
+    # differ from the cable's colour by 60-80 levels, others by almost nothing
+    rng = np.random.default_rng(4)
+    colour = np.repeat(CABLE[None, :], 60, axis=0)
+    flicker = rng.random(20) < 0.6
+    colour[:20][flicker] = PLUG
+    assert _hue_seam(colour, CABLE, 0, 20, 33.0, 10.0) is None

@@ -941,7 +941,8 @@ def _hue_seam(colour: np.ndarray, local: np.ndarray, first: int, last: int, step
     Each sample is relit to the cable's brightness (its colour over its channels' sum,
     times the sum of the cable's colour ``local``): a shade or a shadow's rim scales all
     three channels alike and drops out. The run is a plug's where it differs so from the
-    cable's colour by more than ``step`` (its median), falls from 3/4 of that to 1/4
+    cable's colour by more than ``step`` (its median), steadily (its lower decile up to
+    the seam at 0.6 of the median or more), falls from 3/4 of that to 1/4
     within ``max(4, 0.75 width)`` samples, and the cable behind it, over two widths,
     is mostly within ``step`` of the cable's colour; the seam is the first sample under
     half the plateau.
@@ -956,6 +957,9 @@ def _hue_seam(colour: np.ndarray, local: np.ndarray, first: int, last: int, step
     if plateau <= step:
         return None
     k, f = _seam(diff, plateau, first, last)
+    run = np.sort(diff[first:k + 1])  # a plug's hue is steady along it, noise's is not
+    if float(run[run.size // 10]) < 0.6 * plateau:
+        return None
     behind = diff[f:f + round(2.0 * width)]
     if f - k > max(4.0, 0.75 * width) or behind.size < 3 or _share(behind > step) > 0.5:
         return None
