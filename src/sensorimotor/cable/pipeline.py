@@ -713,8 +713,9 @@ def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
 
 def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions) -> Trace:
     """``trace``, or the trace from the tip of a strand it left out that ends free
-    (:func:`_free_tips`), where that one leaves no such strand out, is at least 0.8
-    times as long and does not run along itself nearly all the way."""
+    (:func:`_free_tips`), where that one leaves no such strand out and misses no tip
+    past its ends (:func:`_missed_tips`), is at least 0.8 times as long and does not run
+    along itself nearly all the way (:func:`_doubled`)."""
     mask, width, box = seg.mask, seg.width_px, seg.bbox
     tips = _free_tips(mask, trace.centerline, width, box)
     if not tips:
