@@ -1,10 +1,14 @@
-"""Shared fixtures: the real data in ``../shared/data`` (skipped with a reason if absent)."""
+"""Shared fixtures: the real data in ``../shared/data`` (skipped with a reason if absent),
+and the cable bench's simulated draws."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = (REPO / ".." / "shared" / "data").resolve()
@@ -23,3 +27,17 @@ def shared_path(*parts: str) -> Path:
 def shared_data():
     """The ``shared_path`` function, as a fixture."""
     return shared_path
+
+
+@pytest.fixture
+def bench_cable_scene():
+    """A function ``(seed, condition, index, lighting) -> CableScene``: image ``index`` of
+    the cable bench's draw (``benchmarks/cable.py``) of ``seed`` and the condition of index
+    ``condition``, drawn under ``lighting`` (normal, low, high, gradient, shadow)."""
+    def draw(seed: int, condition: int, index: int, lighting: str):
+        rng = np.random.default_rng([seed, condition])
+        options = CableSceneOptions(lighting=lighting)
+        for _ in range(index):
+            simulate_cable_scene(rng, options)
+        return simulate_cable_scene(rng, options)
+    return draw

@@ -9,7 +9,6 @@ import numpy as np
 
 from sensorimotor.cable import estimate_grasps
 from sensorimotor.cable.pipeline import _free_tips
-from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene
 
 
 def _mask_of(lines: list[np.ndarray], width: int, shape=(200, 300)) -> np.ndarray:
@@ -50,12 +49,10 @@ def test_a_short_stub_is_no_strand():
     assert _free_tips(mask, bar, 9.0, _box(mask)) == []
 
 
-def test_the_bench_scene_whose_trace_ended_mid_cable_is_mended():
+def test_the_bench_scene_whose_trace_ended_mid_cable_is_mended(bench_cable_scene):
     # bench draw: high light (condition 2), seed 21, image 67: at its crossing the trace
     # went back along the first hump and ended there, 89 px from the plug's tip
-    rng = np.random.default_rng([21, 2])
-    for _ in range(68):
-        scene = simulate_cable_scene(rng, CableSceneOptions(lighting="high"))
+    scene = bench_cable_scene(21, 2, 67, "high")
     result = estimate_grasps(scene.image)
     for truth in scene.ends_uv:
         assert min(np.hypot(*(e.end_uv - truth)) for e in result.ends) < 5.0

@@ -9,7 +9,6 @@ import numpy as np
 
 from sensorimotor.cable import estimate_grasps
 from sensorimotor.cable.grasp import _hue_seam
-from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene
 
 CABLE = np.array([222.0, 130.0, 70.0])  # BGR: a blue cable
 PLUG = np.array([190.0, 190.0, 190.0])  # a grey plug
@@ -39,12 +38,10 @@ def test_a_hue_that_fades_out_slowly_is_no_seam():
     assert _hue_seam(colour, CABLE, 0, 25, 45.0, 10.0) is None
 
 
-def test_the_plug_in_a_bench_shadow_is_found():
+def test_the_plug_in_a_bench_shadow_is_found(bench_cable_scene):
     # bench draw: shadow (condition 4), seed 21, image 73, end B: a grey plug in a
     # shadow's rim across a blue cable; its colour run was refused as a shade before
-    rng = np.random.default_rng([21, 4])
-    for _ in range(74):
-        scene = simulate_cable_scene(rng, CableSceneOptions(lighting="shadow"))
+    scene = bench_cable_scene(21, 4, 73, "shadow")
     result = estimate_grasps(scene.image)
     pred = min(result.ends, key=lambda e: np.hypot(*(e.end_uv - scene.ends_uv[1])))
     assert np.hypot(*(pred.end_uv - scene.ends_uv[1])) < 5.0

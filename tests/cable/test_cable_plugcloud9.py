@@ -8,15 +8,12 @@ from __future__ import annotations
 import numpy as np
 
 from sensorimotor.cable import estimate_grasps
-from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene
 
 
-def test_the_bench_plug_on_a_clouded_table_is_found():
+def test_the_bench_plug_on_a_clouded_table_is_found(bench_cable_scene):
     # bench draw: normal light (condition 0), seed 21, image 89, end B: a dark grey plug
     # on a brown, clouded table, left out of the mask
-    rng = np.random.default_rng([21, 0])
-    for _ in range(90):
-        scene = simulate_cable_scene(rng, CableSceneOptions(lighting="normal"))
+    scene = bench_cable_scene(21, 0, 89, "normal")
     result = estimate_grasps(scene.image)
     end = min(result.ends, key=lambda e: np.hypot(*(e.end_uv - scene.ends_uv[1])))
     assert np.hypot(*(end.end_uv - scene.ends_uv[1])) < 5.0

@@ -8,7 +8,6 @@ import numpy as np
 from sensorimotor.cable import estimate_grasps
 from sensorimotor.cable.grasp import ConnectorEstimate
 from sensorimotor.cable.pipeline import _on_the_trace
-from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene
 
 
 def _u_line() -> np.ndarray:
@@ -27,12 +26,10 @@ def test_a_connector_on_another_stretch_of_the_trace_is_on_the_trace():
     assert not _on_the_trace(line, off, 8.0)  # on the end's own stretch only
 
 
-def test_the_bench_tip_against_its_own_strand_is_bare():
+def test_the_bench_tip_against_its_own_strand_is_bare(bench_cable_scene):
     # bench draw: gradient (condition 3), seed 0, image 47, end B: a bare tip at the
     # picture's bottom edge against another strand, taken for a connector by width
-    rng = np.random.default_rng([0, 3])
-    for _ in range(48):
-        scene = simulate_cable_scene(rng, CableSceneOptions(lighting="gradient"))
+    scene = bench_cable_scene(0, 3, 47, "gradient")
     result = estimate_grasps(scene.image)
     end = min(result.ends, key=lambda e: np.hypot(*(e.end_uv - scene.ends_uv[0])))
     assert np.hypot(*(end.end_uv - scene.ends_uv[0])) < 5.0

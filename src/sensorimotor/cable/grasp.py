@@ -227,6 +227,12 @@ def _share(flags: np.ndarray) -> float:
     return np.count_nonzero(flags) / flags.size
 
 
+def _largest_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """``np.max(np.abs(a - b))`` of two colours (3 channels) in Python floats: the same
+    float64 arithmetic, without NumPy's per-call cost on three values."""
+    return max(abs(x - y) for x, y in zip(a.tolist(), b.tolist(), strict=True))
+
+
 def _centroid(points: np.ndarray) -> np.ndarray:
     """``points.mean(axis=0)`` bit for bit (the same sum over the count) for (N, 2)."""
     return points.sum(axis=0) / len(points)
@@ -539,9 +545,8 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     level = 0.25 * opts.connector_color_distance
     contrast = 0.0
     if cable_color is not None:  # in dim light every contrast shrinks alike
-        # (three channels in Python floats, the float32 colour widened as NumPy widens it)
-        contrast = max(abs(a - b) for a, b in zip(
-            np.asarray(cable_color, dtype=np.float32).tolist(), table.tolist(), strict=True))
+        # (the float32 colour widened as NumPy widens it)
+        contrast = _largest_gap(np.asarray(cable_color, dtype=np.float32), table)
         level = min(level, 0.4 * contrast)
     # a plug's lighter ridge may come close to the table's colour: close gaps across
     # the axis up to about half a cable width, so the runs span the whole plug
@@ -803,9 +808,7 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     if len(plug_colours) < 3:
         return end
     plug = median(plug_colours, axis=0)
-    # (three channels: in Python floats, exact as in NumPy)
-    if max(abs(a - b) for a, b in zip(plug.tolist(), np.asarray(table).tolist(),
-                                      strict=True)) < min_contrast:  # too faint to tell apart
+    if _largest_gap(plug, np.asarray(table)) < min_contrast:  # too faint to tell apart
         return end
     t = np.arange(0.0, max(4.0, width) + 0.5, 0.5)
     cols = _bilinear_colour(image, end + t[:, None] * axis)
@@ -1005,10 +1008,9 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     local = median(colour[inner_half], axis=0) if np.count_nonzero(inner_half) >= 5 \
         else cable_color
     step = opts.connector_color_distance
-    if table_color is not None:  # (three channels: in Python floats, exact as in NumPy)
-        contrast = max(abs(a - b) for a, b in zip(
-            np.asarray(cable_color, dtype=np.float64).tolist(),
-            np.asarray(table_color, dtype=np.float64).tolist(), strict=True))
+    if table_color is not None:
+        contrast = _largest_gap(np.asarray(cable_color, dtype=np.float64),
+                                np.asarray(table_color, dtype=np.float64))
         step = min(step, max(0.5 * contrast, 12.0))
     diff = np.abs(colour - local)
     dcol = _channel_max(diff)  # (also read by the seam and steady-colour checks below)

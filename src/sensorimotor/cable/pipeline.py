@@ -477,13 +477,28 @@ def _longest_strand(left: np.ndarray, width: float) -> float:
     contours, _ = cv2.findContours(left, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     longest = 0.0
     for c in contours:
-        area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # ~ its pixels
+        area = _pixels(c)
         if area < 3.0 * width * width:
             continue
-        _, (a, b), _ = cv2.minAreaRect(c)
-        if area / max(a, b, 1.0) <= 1.6 * width:
-            longest = max(longest, max(a, b) / width)
+        long_side = _long_side(c)
+        if area / max(long_side, 1.0) <= STRAND_THICKNESS * width:
+            longest = max(longest, long_side / width)
     return longest
+
+
+STRAND_THICKNESS = 1.6  # a piece of uncovered mask at most this thick (cable widths: its
+# pixels over its long side) is a strand (a plug's uncovered corners are squat)
+
+
+def _pixels(contour: np.ndarray) -> float:
+    """About how many pixels an outer contour holds: its area plus half its length."""
+    return cv2.contourArea(contour) + 0.5 * cv2.arcLength(contour, True)
+
+
+def _long_side(contour: np.ndarray) -> float:
+    """The long side of a contour's smallest enclosing rectangle, pixels."""
+    _, (a, b), _ = cv2.minAreaRect(contour)
+    return max(a, b)
 
 
 MISSED_WIDTHS = 2.5  # mask reaching this far (cable widths) past a trace's end: missed
@@ -681,7 +696,7 @@ def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
     A trace that took the wrong way at a crossing, back along a strand it had traced,
     may end in the middle of the cable, on cable it covered itself: :func:`_missed_tips`
     sees nothing past its ends, yet the stretch from that crossing out to the true tip
-    is left out. Such a strand (uncovered mask at most 1.6 widths thick, over
+    is left out. Such a strand (uncovered mask at most ``STRAND_THICKNESS`` widths thick, over
     ``MISSED_WIDTHS`` widths long) touches the trace's band at one end only; its other
     end, over two widths from the centerline, is the tip. (A strand missed between two
     crossings touches it at both.)
@@ -695,9 +710,9 @@ def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
         pts = c.reshape(-1, 2).astype(np.float64)
         if len(pts) < 2.0 * MISSED_WIDTHS * width:
             continue
-        (_, _), (a, b), _ = cv2.minAreaRect(c)
-        area = cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True)  # ~ its pixels
-        if max(a, b) < MISSED_WIDTHS * width or area / max(a, b, 1.0) > 1.6 * width:
+        long_side = _long_side(c)
+        if long_side < MISSED_WIDTHS * width \
+                or _pixels(c) / max(long_side, 1.0) > STRAND_THICKNESS * width:
             continue
         # its two extremes along its long axis, and how far each lies from the trace
         centre = pts.mean(axis=0)
