@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import cv2
@@ -100,15 +100,20 @@ class SegmentOptions:
     min_edge_sharpness: float = 0.2  # least :func:`edge_sharpness` of its outline at
     # 640x480 (less in larger pictures): a step blurred by sigma 2 px reads 0.19, the
     # bench's cables 0.23 and more, soft outlines of clouding and shadows 0.05-0.31 (0: off)
+    thin_cable_eta: float = 0.47  # where every binarisation failed and the background
+    # residue's eta lies in [this, min_eta): that split once more, for a cable at least
+    thin_cable_length_per_px: float = 0.5  # ... this times min(H, W) long (a thin cable
+    # on a strongly clouded table, see :func:`segment_cable`; thin_cable_eta >= min_eta: off)
 
     def __post_init__(self) -> None:
-        for name in ("min_eta", "max_foreground", "several_ratio", "gap_share"):
+        for name in ("min_eta", "max_foreground", "several_ratio", "gap_share",
+                     "thin_cable_eta"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}: must lie in [0, 1], got {value}")
         for name in ("min_contrast", "morph_per_px", "min_elongation", "min_length_px",
                      "recheck_length_per_px", "min_contrast_to_texture",
-                     "min_edge_sharpness"):
+                     "min_edge_sharpness", "thin_cable_length_per_px"):
             if not getattr(self, name) >= 0:  # (NaN too)
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if not 1.0 <= self.max_shade_gain <= 7.9:
@@ -1178,7 +1183,7 @@ def _binarize(image: np.ndarray, method: str, options: SegmentOptions | None,
                 f"{method}: no contrast (class means {gap:.1f} grey levels apart)", None)
     if eta < opts.min_eta:
         return (np.zeros(values.shape, np.uint8),
-                f"{method}: histogram not bimodal (eta {eta:.2f} < {opts.min_eta})", None)
+                f"{method}: {_NOT_BIMODAL} (eta {eta:.2f} < {opts.min_eta})", None)
     # weak pixels 128, strong ones 128 + 127 (see select_cable; strong ones are weak too)
     box = None
     # (an 8-bit threshold is cv2.threshold's: value > floor(threshold), so value >= the
@@ -1655,52 +1660,89 @@ def segment_cable(image: np.ndarray,
                        "need at least 16 px a side)")
     kernel = _kernel(bgr.shape, opts.morph_per_px)
     reasons = []
+    model = None  # the background model and its residue, once computed
     for method in opts.methods:
-        parts = None
         if method == "background":
-            parts = _background_model(bgr, opts.background_scale,
-                                      opts.background_kernel_per_px, False)
-            values = _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee,
-                                         smooth=True)
-        else:
-            values = score_image(bgr, method, opts)
-        mask, refusal, box = _binarize(bgr, method, opts, values)
-        if refusal is not None:
-            reasons.append(refusal)
-            continue
-        if parts is not None:
-            # (gaps at least twice the cleaning element across: a thinner one closes)
-            gaps = table_gaps(bgr, mask, parts, opts.gap_share, opts.gap_element_factor,
-                              _kernel(bgr.shape, 2.0 * opts.morph_per_px).shape[0], box)
-            if gaps is not None:
-                (u0, v0, gw, gh), where = gaps
-                mask[v0:v0 + gh, u0:u0 + gw][where] = 0
-                box = None  # (the mask's box may have shrunk)
-        roi = _clean(mask, kernel, box)
-        result = select_cable(mask, opts, method, bgr, roi)
-        if result and method == "background" and \
-                result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
-            other_values = cv2.GaussianBlur(background_score(
-                bgr, opts.background_scale, opts.background_kernel_per_px, flip=True,
-                max_shade_gain=opts.max_shade_gain, shade_knee=opts.shade_knee), (3, 3), 0)
-            other, refused = binarize(bgr, method, opts, other_values)
-            if refused is None:
-                other_roi = _clean(other, kernel)
-                alt = select_cable(other, opts, method, bgr, other_roi)
-                # clearly longer, not merely a fatter outline of the same cable
-                if alt and alt.length_px > 1.5 * result.length_px:
-                    result, values = alt, other_values
-        if result:
-            if method == "otsu":  # the cable's contrast, whatever its polarity
-                level = float(np.median(values[::4, ::4]))
-                values = cv2.absdiff(values, level)
-            refusal = _texture_refusal(values, result, opts, bgr.shape)
-            if refusal is not None:
-                reasons.append(f"{method}: {refusal}")
-                continue
-            # (the fields as they are, not through dataclasses.replace's introspection)
-            return Segmentation(result.mask, result.contour, result.width_px,
-                                result.length_px, result.method, result.n_cables,
-                                result.bbox, values)
-        reasons.append(result.reason)
+            model = _background_values(bgr, opts)
+        found = _segment_by(bgr, method, opts, kernel, model)
+        if isinstance(found, Segmentation):
+            return found
+        reasons.append(found)
+    if model is not None and opts.thin_cable_eta < opts.min_eta and \
+            reasons[opts.methods.index("background")].startswith(
+                f"background: {_NOT_BIMODAL}"):
+        # a thin cable covers too few pixels to make the residue's histogram bimodal on
+        # a strongly clouded table (Otsu's eta 0.48-0.53 at 0.7-1 % of the picture), yet
+        # its split is right: taken at a lower eta where every other binarisation failed,
+        # for a blob as long as a cable across the picture (a shadow's rim or a patch of
+        # clouding that passes there is short) that passes the checks against the table
+        relaxed = replace(opts, min_eta=opts.thin_cable_eta)
+        found = _segment_by(bgr, "background", relaxed, kernel, model)
+        least = opts.thin_cable_length_per_px * min(bgr.shape[:2])
+        if isinstance(found, Segmentation) and found.length_px >= least:
+            return found
+        reasons.append("thin-cable retry (eta >= "
+                       f"{opts.thin_cable_eta:g}): " + (
+                           f"the blob is {found.length_px:.0f} px long (needs {least:.0f})"
+                           if isinstance(found, Segmentation) else found))
     return NoCable("; ".join(reasons))
+
+
+# the refusal of a histogram whose Otsu eta is below the least (after the method's name)
+_NOT_BIMODAL = "histogram not bimodal"
+
+
+def _background_values(bgr: np.ndarray, opts: SegmentOptions
+                       ) -> tuple[_BackgroundModel, np.ndarray]:
+    """The background model of a picture and its residue, the "background" score."""
+    parts = _background_model(bgr, opts.background_scale, opts.background_kernel_per_px,
+                              False)
+    return parts, _background_residue(bgr, parts, opts.max_shade_gain, opts.shade_knee,
+                                      smooth=True)
+
+
+def _segment_by(bgr: np.ndarray, method: str, opts: SegmentOptions, kernel: np.ndarray,
+                model: tuple[_BackgroundModel, np.ndarray] | None) -> Segmentation | str:
+    """One binarisation of :func:`segment_cable`: the cable it gives, or why none
+    (``model``: :func:`_background_values`, for the "background" method)."""
+    parts = None
+    if method == "background":
+        parts, values = model
+    else:
+        values = score_image(bgr, method, opts)
+    mask, refusal, box = _binarize(bgr, method, opts, values)
+    if refusal is not None:
+        return refusal
+    if parts is not None:
+        # (gaps at least twice the cleaning element across: a thinner one closes)
+        gaps = table_gaps(bgr, mask, parts, opts.gap_share, opts.gap_element_factor,
+                          _kernel(bgr.shape, 2.0 * opts.morph_per_px).shape[0], box)
+        if gaps is not None:
+            (u0, v0, gw, gh), where = gaps
+            mask[v0:v0 + gh, u0:u0 + gw][where] = 0
+            box = None  # (the mask's box may have shrunk)
+    roi = _clean(mask, kernel, box)
+    result = select_cable(mask, opts, method, bgr, roi)
+    if result and method == "background" and \
+            result.length_px < opts.recheck_length_per_px * min(bgr.shape[:2]):
+        other_values = cv2.GaussianBlur(background_score(
+            bgr, opts.background_scale, opts.background_kernel_per_px, flip=True,
+            max_shade_gain=opts.max_shade_gain, shade_knee=opts.shade_knee), (3, 3), 0)
+        other, refused = binarize(bgr, method, opts, other_values)
+        if refused is None:
+            other_roi = _clean(other, kernel)
+            alt = select_cable(other, opts, method, bgr, other_roi)
+            # clearly longer, not merely a fatter outline of the same cable
+            if alt and alt.length_px > 1.5 * result.length_px:
+                result, values = alt, other_values
+    if not result:
+        return result.reason
+    if method == "otsu":  # the cable's contrast, whatever its polarity
+        level = float(np.median(values[::4, ::4]))
+        values = cv2.absdiff(values, level)
+    refusal = _texture_refusal(values, result, opts, bgr.shape)
+    if refusal is not None:
+        return f"{method}: {refusal}"
+    # (the fields as they are, not through dataclasses.replace's introspection)
+    return Segmentation(result.mask, result.contour, result.width_px, result.length_px,
+                        result.method, result.n_cables, result.bbox, values)
