@@ -31,12 +31,16 @@ def shared_data():
 
 @pytest.fixture
 def bench_cable_scene():
-    """A function ``(seed, condition, index, lighting) -> CableScene``: image ``index`` of
-    the cable bench's draw (``benchmarks/cable.py``) of ``seed`` and the condition of index
-    ``condition``, drawn under ``lighting`` (normal, low, high, gradient, shadow)."""
-    def draw(seed: int, condition: int, index: int, lighting: str):
+    """A function ``(seed, condition, index, lighting, distractors=None) -> CableScene``:
+    image ``index`` of the cable bench's draw (``benchmarks/cable.py``) of ``seed`` and the
+    condition of index ``condition``, drawn under ``lighting`` (normal, low, high,
+    gradient, shadow) with ``distractors`` (the clutter condition's ``(3, 8)``) where
+    given."""
+    def draw(seed: int, condition: int, index: int, lighting: str,
+             distractors: tuple[int, int] | None = None):
         rng = np.random.default_rng([seed, condition])
-        options = CableSceneOptions(lighting=lighting)
+        options = CableSceneOptions(lighting=lighting) if distractors is None else \
+            CableSceneOptions(lighting=lighting, distractors=distractors)
         for _ in range(index):
             simulate_cable_scene(rng, options)
         return simulate_cable_scene(rng, options)

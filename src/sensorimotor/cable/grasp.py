@@ -462,25 +462,64 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
 
 @njit(cache=True)
 def _patch_grid(x: float, y: float, ax: float, ay: float, length: int, half: int, w: int,
-                h: int) -> tuple[np.ndarray, np.ndarray, bool]:
-    """The sample grid of :func:`_plug_beyond`'s patch, (2 half + 1, length + 1) float32
-    maps for ``cv2.remap``: ``(x, y) + j (ax, ay) + i (-ay, ax)`` for ``j`` along and
-    ``i`` in ``-half..half`` across (in float64, in that order, then rounded), and
-    whether all of it lies in a ``w`` by ``h`` picture.
+                h: int, below: int = -1) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The sample grid of :func:`_plug_beyond`'s patch, (below + half + 1, length + 1)
+    float32 maps for ``cv2.remap``: ``(x, y) + j (ax, ay) + i (-ay, ax)`` for ``j`` along
+    and ``i`` in ``-below..half`` across (in float64, in that order, then rounded;
+    ``below`` -1: ``half``), and whether all of it lies in a ``w`` by ``h`` picture.
 
     Compiled: one pass over the grid, where NumPy took a dozen.
     """
-    mx = np.empty((2 * half + 1, length + 1), dtype=np.float32)
-    my = np.empty((2 * half + 1, length + 1), dtype=np.float32)
+    if below < 0:
+        below = half
+    mx = np.empty((below + half + 1, length + 1), dtype=np.float32)
+    my = np.empty((below + half + 1, length + 1), dtype=np.float32)
     inside = True
-    for i in range(2 * half + 1):
-        a = float(i - half)
+    for i in range(below + half + 1):
+        a = float(i - below)
         for j in range(length + 1):
             mx[i, j] = x + j * ax + a * -ay
             my[i, j] = y + j * ay + a * ax
             if mx[i, j] < 0 or mx[i, j] > w - 1 or my[i, j] < 0 or my[i, j] > h - 1:
                 inside = False
     return mx, my, inside
+
+
+def _one_sided(tx: float, ty: float, ax: float, ay: float, w: int, h: int, want: int,
+               wide: int, least: int) -> tuple[int, int, int]:
+    """The look-ahead of :func:`_plug_beyond` beside a border: ``(half, below, length)``
+    with one side ``wide`` rows across and the other narrowed (not under ``least``) to
+    reach the furthest along the axis, up to ``want`` samples; length 0 where no such
+    patch holds the tip's row."""
+    def room(side: int, sgn: int) -> float:
+        # how far along the axis the patch's edge row ``side`` px off it on the normal's
+        # ``sgn`` side stays in the picture (-1 where its first pixel is outside)
+        x0, y0 = tx + sgn * side * -ay, ty + sgn * side * ax
+        if not (0 <= x0 <= w - 1 and 0 <= y0 <= h - 1):
+            return -1.0
+        most = float(want)
+        for c, d, hi in ((x0, ax, w - 1), (y0, ay, h - 1)):
+            if d > 1e-9:
+                most = min(most, (hi - c) / d)
+            elif d < -1e-9:
+                most = min(most, -c / d)
+        return most
+
+    best = (wide, wide, 0)
+    for sgn in (-1, 1):  # the side that narrows: -1 the rows below the axis
+        far = room(wide, -sgn)
+        if far < 0:
+            continue
+        for side in range(wide, least - 1, -1):
+            near = room(side, sgn)
+            if near < 0:
+                continue
+            length = int(max(0.0, min(far, near) - 1.0)) if min(far, near) < want else want
+            if length > best[2]:
+                best = (wide, side, length) if sgn < 0 else (side, wide, length)
+            if length >= want:
+                break
+    return best
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
@@ -527,10 +566,17 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
             half, length = half_try, length_try
         if length >= want:
             break
+    below = half  # the rows on the normal's negative side
     if length < max(opts.min_connector_px, width) + 2:
-        return None
+        # a plug lying along the border, within two widths of it: the side towards the
+        # border narrowed to what fits (at least a width and 2 px: a plug's half width
+        # and some table), the other side as wide as before
+        half, below, length = _one_sided(tx, ty, ax, ay, w, h, want,
+                                         math.ceil(2.0 * width) + 2, math.ceil(width) + 2)
+        if length < max(opts.min_connector_px, width) + 2:
+            return None
     nrm = np.array([-axis[1], axis[0]])
-    mx, my, inside_all = _patch_grid(tx, ty, ax, ay, length, half, w, h)
+    mx, my, inside_all = _patch_grid(tx, ty, ax, ay, length, half, w, h, below)
     if not inside_all:
         return None  # the tip itself is too close to the border
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR)  # (uint8: the residual converts)
@@ -539,7 +585,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         on_cable = cv2.remap(mask.view(np.uint8) if mask.dtype == np.bool_ else
                              (mask != 0).view(np.uint8), mx, my, cv2.INTER_NEAREST)
         cable = cv2.dilate(on_cable, np.ones((5, 5), np.uint8)).astype(bool)
-    centre = half  # the row on the end's axis
+    centre = below  # the row on the end's axis
     dist, table, noise = _table_residual(patch, centre, cable)  # dist: (across, along)
     noise += 1.0
     level = 0.25 * opts.connector_color_distance
