@@ -1173,6 +1173,13 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
             off_ax, wid_ax = cross_sections(mask, chords, along, half)
             plug_wide = np.isfinite(off_ax) & (
                 wid_ax > opts.connector_width_factor * cable_width_px)
+            if np.count_nonzero(plug_wide) < 3 and _share(wide[first:last]) <= 0.5:
+                # a plug seen by its colour whose lighter ridge matches the table: the
+                # mask splits it along its length into two strips (a fork), the trace
+                # follows one, and the chords read one strip; across the slit closed
+                off_ax, wid_ax = _closed_sections(mask, chords, along, half, cable_width_px)
+                plug_wide = np.isfinite(off_ax) & (
+                    wid_ax > opts.connector_width_factor * cable_width_px)
             if np.count_nonzero(plug_wide) >= 3:
                 c = c + float(median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
@@ -1230,6 +1237,24 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     cues = [name for name, f in (("width", wide), ("colour", coloured))
             if _share(f[first:last]) > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
+
+
+def _closed_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray, half: int,
+                     width: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`cross_sections` of ``mask`` closed (an ellipse ``max(3, 0.6 width)`` across,
+    odd) over the sections' box only: slits narrower than that close."""
+    side = max(3, math.ceil(0.6 * width) | 1)
+    h, w = mask.shape
+    reach = half + side
+    u0 = max(0, math.floor(float(points[:, 0].min())) - reach)
+    v0 = max(0, math.floor(float(points[:, 1].min())) - reach)
+    u1 = min(w, math.ceil(float(points[:, 0].max())) + reach + 1)
+    v1 = min(h, math.ceil(float(points[:, 1].max())) + reach + 1)
+    box = np.ascontiguousarray(mask[v0:v1, u0:u1]).astype(np.uint8)
+    closed = cv2.morphologyEx(box, cv2.MORPH_CLOSE,
+                              cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side)))
+    return cross_sections(closed, points - np.array([u0, v0], dtype=np.float64), tangents,
+                          half)
 
 
 def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
