@@ -1107,18 +1107,19 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                 last = seam
     if last == first and not bare and not rejected:
         # neither cue held (nor was a run of colour rejected): a plug whose colour lies
-        # just under the step from the cable's (under strong light both wash out towards
-        # white) and whose ragged mask is no wider than the cable; its colour change is
+        # under the step from the cable's, by up to half of it (under strong light both
+        # wash out towards white: a grey plug on a white cable differs by 25-35 levels)
+        # and whose ragged mask is no wider than the cable; its colour change is
         # still steady along it (a striped cable's or a shade's is not), and it ends in a
         # seam, a sharp fall down to the cable's own level, which stays there behind it
         reach = math.ceil(shortest)
-        if dcol.size > reach and float(median(dcol[1:reach + 1])) >= 0.75 * step:
+        if dcol.size > reach and float(median(dcol[1:reach + 1])) >= 0.5 * step:
             cut = _sharp_step(dcol, 0, min(dcol.size, math.ceil(opts.max_connector_px) + 1),
                               shortest, cable_width_px)
             if cut is not None:
                 run = np.sort(dcol[1:cut])  # (the end face's blurred sample left out)
                 level = float(median(run))
-                if level >= 0.75 * step and float(run[run.size // 10]) >= 0.6 * level:
+                if level >= 0.5 * step and float(run[run.size // 10]) >= 0.6 * level:
                     first, last = 0, cut
     if bare:
         first = last = 0
