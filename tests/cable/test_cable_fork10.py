@@ -66,3 +66,18 @@ def test_a_grey_plug_on_a_white_cable_in_strong_light(bench_cable_scene):
     got = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - scene.ends_uv[1]))))
     assert np.hypot(*(got.end_uv - scene.ends_uv[1])) < 3.0
     assert np.hypot(*(got.connector_uv - scene.connector_uv[1])) < 5.0
+
+
+def test_a_strand_beside_a_thin_plug_mask_is_not_taken_for_its_second_strip(
+        bench_cable_scene):
+    # normal light, seed 3, image 87: the red plug's mask is a thin line along its axis
+    # and a loop of the white cable passes within a few pixels of it; closed, the chords
+    # spanned line and strand, and the plug's centre moved off it and was lost; the far
+    # strip is not of the plug's colour, so the chords are kept as the mask gives them
+    scene = bench_cable_scene(3, 0, 87, "normal")
+    result = estimate_grasps(scene.image)
+    true_end = np.array([436.0, 258.0])
+    k = int(np.argmin(np.hypot(*(scene.ends_uv - true_end).T)))
+    got = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - scene.ends_uv[k]))))
+    assert np.hypot(*(got.end_uv - scene.ends_uv[k])) < 5.0
+    assert np.hypot(*(got.connector_uv - scene.connector_uv[k])) < 5.0

@@ -1178,9 +1178,20 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                 # a plug seen by its colour whose lighter ridge matches the table: the
                 # mask splits it along its length into two strips (a fork), the trace
                 # follows one, and the chords read one strip; across the slit closed
-                off_ax, wid_ax = _closed_sections(mask, chords, along, half, cable_width_px)
-                plug_wide = np.isfinite(off_ax) & (
-                    wid_ax > opts.connector_width_factor * cable_width_px)
+                # (both strips are of the plug's colour: a strand of cable beside a plug
+                # whose mask is a thin line, closed onto it, is not)
+                off_c, wid_c = _closed_sections(mask, chords, along, half, cable_width_px)
+                wide_c = np.isfinite(off_c) & (
+                    wid_c > opts.connector_width_factor * cable_width_px)
+                if np.count_nonzero(wide_c) >= 3:
+                    nrm = np.array([-axis[1], axis[0]])
+                    mid = chords[wide_c][len(chords[wide_c]) // 2]
+                    o, q = float(median(off_c[wide_c])), 0.25 * float(median(wid_c[wide_c]))
+                    strips = _bilinear_colour(image, np.array([mid + (o - q) * nrm,
+                                                               mid + (o + q) * nrm]))
+                    plug_colour = median(colour[first:last], axis=0)
+                    if float(np.max(np.abs(strips - plug_colour))) <= step:
+                        off_ax, plug_wide = off_c, wide_c
             if np.count_nonzero(plug_wide) >= 3:
                 c = c + float(median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
     base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
