@@ -1634,13 +1634,17 @@ def segment_cable(image: np.ndarray,
                   options: SegmentOptions | None = None) -> Segmentation | NoCable:
     """Stage 1 of the pipeline: the cable's mask and contour in a colour image.
 
-    Tries the binarisations of ``options.methods`` in turn (:func:`binarize`): Otsu on
-    the colour distance from the median colour, then from a smooth background model,
-    then on the grey image, moving on where the histogram is not bimodal or no elongated
-    blob comes out. (Grey alone, the paper's choice, loses a cable as grey as its table
-    and a plug darker than the table under a cable lighter than it.) Then it cleans the mask
-    with an opening and a closing whose size follows the image size, and keeps the
-    longest elongated blob (:func:`select_cable`).
+    Tries the binarisations of ``options.methods`` in turn (:func:`binarize`), by default
+    Otsu on the residue against a smooth background model, then on the colour distance
+    from the median colour, then on the grey image, moving on where the histogram is not
+    bimodal or no elongated blob comes out. (Grey alone, the paper's choice, loses a
+    cable as grey as its table and a plug darker than the table under a cable lighter
+    than it.) Then it cleans the mask with an opening and a closing whose size follows
+    the image size, and keeps the longest elongated blob (:func:`select_cable`).
+    Where every binarisation failed and the background residue was refused only for its
+    Otsu eta, just under ``min_eta`` (down to ``thin_cable_eta``), its split is taken once
+    more for a blob at least ``thin_cable_length_per_px`` times the shorter side long: a
+    thin cable on a strongly clouded table.
 
     Parameters
     ----------
