@@ -1119,7 +1119,11 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
             if cut is not None:
                 run = np.sort(dcol[1:cut])  # (the end face's blurred sample left out)
                 level = float(median(run))
-                if level >= 0.5 * step and float(run[run.size // 10]) >= 0.6 * level:
+                # (under 3/4 of the step, a plug at least 1.5 widths long: a bare tip's
+                # end face, shaded, can differ by as much over a width)
+                if (level >= 0.75 * step or (level >= 0.5 * step
+                                             and cut - 1 >= 1.5 * cable_width_px)) \
+                        and float(run[run.size // 10]) >= 0.6 * level:
                     first, last = 0, cut
     if bare:
         first = last = 0
