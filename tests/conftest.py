@@ -45,3 +45,12 @@ def bench_cable_scene():
             simulate_cable_scene(rng, options)
         return simulate_cable_scene(rng, options)
     return draw
+
+
+@pytest.fixture
+def end_near():
+    """A function ``(result, uv) -> CableEnd``: the end of a ``CableGrasps`` nearest the
+    point ``uv`` (the true end it is scored against)."""
+    def nearest(result, uv):
+        return min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - uv))))
+    return nearest

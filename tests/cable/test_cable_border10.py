@@ -12,7 +12,7 @@ from sensorimotor.cable import estimate_grasps
 from sensorimotor.cable.grasp import _one_sided, _patch_grid
 
 
-def test_a_plug_along_the_lower_border_is_found(bench_cable_scene):
+def test_a_plug_along_the_lower_border_is_found(bench_cable_scene, end_near):
     # the clutter condition (index 5) of seed 14, image 53: a white plug on a grey table,
     # its axis 0.1 rad off the border 25 px below it; the patch 2 widths + 2 px each side
     # reached past the border after 6 px, and the end fell 19 px short, on the cable's tip
@@ -20,7 +20,7 @@ def test_a_plug_along_the_lower_border_is_found(bench_cable_scene):
     result = estimate_grasps(scene.image)
     assert result
     true_end = scene.ends_uv[int(np.argmax(scene.ends_uv[:, 1]))]  # the lower one
-    end = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - true_end))))
+    end = end_near(result, true_end)
     assert np.hypot(*(end.end_uv - true_end)) < 5.0
     assert np.all(np.isfinite(end.connector_uv))  # the plug, not a bare end
 

@@ -45,19 +45,19 @@ def test_a_strand_beyond_the_closing_is_not_joined():
 
 
 @pytest.mark.parametrize(("seed", "index", "end"), [(12, 22, 1), (10, 19, 1), (12, 90, 1)])
-def test_a_forked_plug_is_centred(bench_cable_scene, seed, index, end):
+def test_a_forked_plug_is_centred(bench_cable_scene, seed, index, end, end_near):
     # bench normal-light scenes (condition 0) whose plug the mask splits along its ridge;
     # the tip and the plug's centre were 5-7 px to the side
     scene = bench_cable_scene(seed, 0, index, "normal")
     result = estimate_grasps(scene.image)
     assert result
-    got = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - scene.ends_uv[end]))))
+    got = end_near(result, scene.ends_uv[end])
     assert np.hypot(*(got.end_uv - scene.ends_uv[end])) < 3.0
     assert np.hypot(*(got.connector_uv - scene.connector_uv[end])) < 3.0
 
 
 def test_a_strand_beside_a_thin_plug_mask_is_not_taken_for_its_second_strip(
-        bench_cable_scene):
+        bench_cable_scene, end_near):
     # normal light, seed 3, image 87: the red plug's mask is a thin line along its axis
     # and a loop of the white cable passes within a few pixels of it; closed, the chords
     # spanned line and strand, and the plug's centre moved off it and was lost; the far
@@ -66,6 +66,6 @@ def test_a_strand_beside_a_thin_plug_mask_is_not_taken_for_its_second_strip(
     result = estimate_grasps(scene.image)
     true_end = np.array([436.0, 258.0])
     k = int(np.argmin(np.hypot(*(scene.ends_uv - true_end).T)))
-    got = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - scene.ends_uv[k]))))
+    got = end_near(result, scene.ends_uv[k])
     assert np.hypot(*(got.end_uv - scene.ends_uv[k])) < 5.0
     assert np.hypot(*(got.connector_uv - scene.connector_uv[k])) < 5.0

@@ -38,12 +38,12 @@ def test_a_hue_that_fades_out_slowly_is_no_seam():
     assert _hue_seam(colour, CABLE, 0, 25, 45.0, 10.0) is None
 
 
-def test_the_plug_in_a_bench_shadow_is_found(bench_cable_scene):
+def test_the_plug_in_a_bench_shadow_is_found(bench_cable_scene, end_near):
     # bench draw: shadow (condition 4), seed 21, image 73, end B: a grey plug in a
     # shadow's rim across a blue cable; its colour run was refused as a shade before
     scene = bench_cable_scene(21, 4, 73, "shadow")
     result = estimate_grasps(scene.image)
-    pred = min(result.ends, key=lambda e: np.hypot(*(e.end_uv - scene.ends_uv[1])))
+    pred = end_near(result, scene.ends_uv[1])
     assert np.hypot(*(pred.end_uv - scene.ends_uv[1])) < 5.0
     assert np.hypot(*(pred.connector_uv - scene.connector_uv[1])) < 5.0
 

@@ -26,11 +26,11 @@ def test_a_connector_on_another_stretch_of_the_trace_is_on_the_trace():
     assert not _on_the_trace(line, off, 8.0)  # on the end's own stretch only
 
 
-def test_the_bench_tip_against_its_own_strand_is_bare(bench_cable_scene):
+def test_the_bench_tip_against_its_own_strand_is_bare(bench_cable_scene, end_near):
     # bench draw: gradient (condition 3), seed 0, image 47, end B: a bare tip at the
     # picture's bottom edge against another strand, taken for a connector by width
     scene = bench_cable_scene(0, 3, 47, "gradient")
     result = estimate_grasps(scene.image)
-    end = min(result.ends, key=lambda e: np.hypot(*(e.end_uv - scene.ends_uv[0])))
+    end = end_near(result, scene.ends_uv[0])
     assert np.hypot(*(end.end_uv - scene.ends_uv[0])) < 5.0
     assert np.isnan(end.connector_uv).all()

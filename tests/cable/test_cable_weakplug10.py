@@ -10,19 +10,19 @@ import numpy as np
 from sensorimotor.cable import estimate_grasps
 
 
-def test_a_grey_plug_on_a_white_cable_in_strong_light(bench_cable_scene):
+def test_a_grey_plug_on_a_white_cable_in_strong_light(bench_cable_scene, end_near):
     # high light (condition 2), seed 6, image 4: the plug differs from the washed-out
     # cable by 25-35 levels, under 3/4 of the colour step (45) that the fallback asked,
     # and its mask is only its ridge, narrower than the cable; its tip was found, its
     # connector not
     scene = bench_cable_scene(6, 2, 4, "high")
     result = estimate_grasps(scene.image)
-    got = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - scene.ends_uv[1]))))
+    got = end_near(result, scene.ends_uv[1])
     assert np.hypot(*(got.end_uv - scene.ends_uv[1])) < 3.0
     assert np.hypot(*(got.connector_uv - scene.connector_uv[1])) < 5.0
 
 
-def test_a_bare_tip_is_not_a_weak_plug(bench_cable_scene):
+def test_a_bare_tip_is_not_a_weak_plug(bench_cable_scene, end_near):
     # the clutter condition (index 5) of seed 21, image 64: the bare tip at (469, 193)
     # differs from the cable by half the step over some 8 px, a width; it took a plug
     # centred 4 px from the tip where the weak cue asked no more length than strong ones
@@ -30,6 +30,6 @@ def test_a_bare_tip_is_not_a_weak_plug(bench_cable_scene):
     result = estimate_grasps(scene.image)
     k = int(np.argmin(np.hypot(*(scene.ends_uv - np.array([469.0, 193.0])).T)))
     assert np.isnan(scene.connector_uv[k, 0])  # a bare end in truth
-    got = min(result.ends, key=lambda e: float(np.hypot(*(e.end_uv - scene.ends_uv[k]))))
+    got = end_near(result, scene.ends_uv[k])
     assert np.hypot(*(got.end_uv - scene.ends_uv[k])) < 5.0
     assert np.isnan(got.connector_uv[0])

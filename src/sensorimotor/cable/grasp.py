@@ -1189,7 +1189,8 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     wid_c > opts.connector_width_factor * cable_width_px)
                 if np.count_nonzero(wide_c) >= 3:
                     nrm = np.array([-axis[1], axis[0]])
-                    mid = chords[wide_c][len(chords[wide_c]) // 2]
+                    on_plug = chords[wide_c]
+                    mid = on_plug[len(on_plug) // 2]
                     o, q = float(median(off_c[wide_c])), 0.25 * float(median(wid_c[wide_c]))
                     strips = _bilinear_colour(image, np.array([mid + (o - q) * nrm,
                                                                mid + (o + q) * nrm]))
