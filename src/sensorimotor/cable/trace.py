@@ -1155,10 +1155,25 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     ndarray of shape (N,)
         0 at the first point.
     """
+    if points.dtype == np.float64 and points.ndim == 2 and len(points):
+        return _arc_length(points)
     d = points[1:] - points[:-1]
     out = np.empty(len(points))
     out[0] = 0.0
     np.cumsum(np.hypot(d[:, 0], d[:, 1]), out=out[1:])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _arc_length(points: np.ndarray) -> np.ndarray:
+    """:func:`arc_length` of float64 points, bit for bit as NumPy's ``hypot`` (the C
+    library's, as Numba's) and ``cumsum`` (a running sum) give it; compiled: it runs a
+    dozen times an image, and NumPy's five calls cost some 15 microseconds each time."""
+    out = np.empty(len(points))
+    out[0] = 0.0
+    for i in range(1, len(points)):
+        out[i] = out[i - 1] + math.hypot(points[i, 0] - points[i - 1, 0],
+                                         points[i, 1] - points[i - 1, 1])
     return out
 
 
@@ -1177,6 +1192,11 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     n = values.size if axis is None else values.shape[0]
     if n == 0:
         return np.median(values, axis=axis)
+    if values.dtype == np.float64:  # (the compiled sorts: NumPy's calls cost more)
+        if axis is None and values.ndim == 1:
+            return _median_1d(values)
+        if axis == 0 and values.ndim == 2:
+            return _median_columns(values)
     k = n // 2
     if n <= 64:
         a = np.sort(values, axis=None if axis is None else 0)
@@ -1189,6 +1209,26 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
         lo, hi = np.float64(lo) if axis is None else lo.astype(np.float64), hi
     mid = (lo + hi) / 2
     return mid if axis is not None else float(mid)
+
+
+@njit(cache=True, nogil=True)
+def _median_1d(values: np.ndarray) -> float:
+    """:func:`median` of a non-empty float64 vector."""
+    a = np.sort(values)
+    k = len(a) // 2
+    return float(a[k]) if len(a) % 2 else (a[k - 1] + a[k]) / 2
+
+
+@njit(cache=True, nogil=True)
+def _median_columns(values: np.ndarray) -> np.ndarray:
+    """:func:`median` per column of a float64 (N, C) array, N > 0."""
+    n, m = values.shape
+    k = n // 2
+    out = np.empty(m)
+    for j in range(m):
+        a = np.sort(values[:, j])
+        out[j] = a[k] if n % 2 else (a[k - 1] + a[k]) / 2
+    return out
 
 
 def point_at_arc_length(points: np.ndarray, s: np.ndarray | float) -> np.ndarray:
