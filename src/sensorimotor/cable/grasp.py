@@ -378,18 +378,82 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
             idx = np.flatnonzero(~on_cable)
             flat, design = flat.take(idx), design.take(idx, axis=0)
     values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
-    values = values.astype(np.float64)
-    # least squares by the normal equations (3 unknowns per channel), once more without
-    # the outliers
-    coef = np.linalg.solve(design.T @ design, design.T @ values)
-    res = _channel_max(np.abs(values - design @ coef))
-    keep = np.flatnonzero(res <= 3.0 * (float(median(res)) + 0.5))
-    d, v = design.take(keep, axis=0), values.take(keep, axis=0)
-    coef = np.linalg.solve(d.T @ d, d.T @ v)
+    coef = _plane_fit(values, design)
     ramp_a, ramp_l = _plane_ramps(n_a, n_l)
     dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
     table = coef[0] + (row / n_a) * coef[1]
     return dist, table, float(median(dist.reshape(-1).take(flat)))
+
+
+@njit(cache=True, nogil=True)
+def _solve3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x = b`` for a 3x3 ``a`` and (3, m) ``b``: Gaussian elimination with partial
+    pivoting (LAPACK's ``gesv`` in three rows); NaN where ``a`` is singular."""
+    a, b = a.copy(), b.copy()
+    for col in range(3):
+        piv = col
+        for r in range(col + 1, 3):
+            if abs(a[r, col]) > abs(a[piv, col]):
+                piv = r
+        if a[piv, col] == 0.0:
+            return np.full(b.shape, np.nan)
+        if piv != col:
+            for k in range(3):
+                a[col, k], a[piv, k] = a[piv, k], a[col, k]
+            for k in range(b.shape[1]):
+                b[col, k], b[piv, k] = b[piv, k], b[col, k]
+        for r in range(col + 1, 3):
+            f = a[r, col] / a[col, col]
+            for k in range(col, 3):
+                a[r, k] -= f * a[col, k]
+            for k in range(b.shape[1]):
+                b[r, k] -= f * b[col, k]
+    x = np.empty(b.shape)
+    for k in range(b.shape[1]):
+        for r in range(2, -1, -1):
+            t = b[r, k]
+            for j in range(r + 1, 3):
+                t -= a[r, j] * x[j, k]
+            x[r, k] = t / a[r, r]
+    return x
+
+
+@njit(cache=True, nogil=True)
+def _plane_fit(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+    """The planes of :func:`_table_residual`, (3, 3) a column per channel: least squares
+    by the normal equations over the (K, 3) ``design`` rows and (K, 3) ``values``, once
+    more without the samples whose largest channel residual exceeds 3 (median + 0.5).
+
+    Compiled: NumPy's dozen calls over a few hundred rows cost five times the work.
+    """
+    n = values.shape[0]
+    coef = np.zeros((3, 3))
+    res = np.empty(n)
+    keep = np.ones(n, dtype=np.bool_)
+    for rnd in range(2):
+        g = np.zeros((3, 3))
+        r = np.zeros((3, 3))
+        for i in range(n):
+            if not keep[i]:
+                continue
+            for p in range(3):
+                for q in range(3):
+                    g[p, q] += design[i, p] * design[i, q]
+                    r[p, q] += design[i, p] * values[i, q]
+        coef = _solve3(g, r)
+        if rnd == 1:
+            break
+        for i in range(n):
+            most = 0.0
+            for k in range(3):
+                fit = design[i, 0] * coef[0, k] + design[i, 1] * coef[1, k] \
+                    + design[i, 2] * coef[2, k]
+                most = max(most, abs(values[i, k] - fit))
+            res[i] = most
+        level = 3.0 * (float(np.median(res)) + 0.5)
+        for i in range(n):
+            keep[i] = res[i] <= level
+    return coef
 
 
 @njit(cache=True)
@@ -438,26 +502,31 @@ def _face_after(profile: np.ndarray, plateau: float, last: int, width: float,
     return k
 
 
+@njit(cache=True, nogil=True)
 def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
-                width: float) -> int | None:
+                width: float) -> int:
     """The first sharp fall in ``profile[start:stop]``, at least ``shortest`` samples in:
     the index just past a sample at 3/4 or more of the median before it, where within
     ``max(3, 0.5 width)`` samples (an object's edge, blurred by a pixel or two) the
     profile falls below 0.4 of that median and then stays there for a cable's width;
-    ``None`` where there is none."""
+    -1 where there is none.
+
+    Compiled: a median of the growing run for every sample took 0.3 ms a call in NumPy.
+    """
     reach = max(3, math.ceil(0.5 * width))
     hold = max(3, math.ceil(width))
     for k in range(start + math.ceil(shortest) - 1, stop - 1):
-        level = float(median(profile[start:k + 1]))
+        level = float(np.median(profile[start:k + 1]))
         if profile[k] < 0.75 * level:
             continue
-        low = np.flatnonzero(profile[k + 1:k + 1 + reach] < 0.4 * level)
-        if not low.size:
+        for f in range(k + 1, min(k + 1 + reach, len(profile))):
+            if profile[f] < 0.4 * level:
+                break
+        else:
             continue
-        f = k + 1 + int(low[0])
         if f + hold <= len(profile) and float(profile[f:f + hold].max()) < 0.4 * level:
             return k + 1
-    return None
+    return -1
 
 
 @njit(cache=True)
@@ -642,7 +711,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         # then a sharp step at most where the run ends, down to the streak's fainter level
         cut = _sharp_step(profile, best - len(runs), best, max(opts.min_connector_px, width),
                           width)
-        if cut is None:
+        if cut < 0:
             return None
         runs = runs[:cut - (best - len(runs))]
         best = cut
@@ -1116,7 +1185,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         if dcol.size > reach and float(median(dcol[1:reach + 1])) >= 0.5 * step:
             cut = _sharp_step(dcol, 0, min(dcol.size, math.ceil(opts.max_connector_px) + 1),
                               shortest, cable_width_px)
-            if cut is not None:
+            if cut >= 0:
                 run = np.sort(dcol[1:cut])  # (the end face's blurred sample left out)
                 level = float(median(run))
                 # (under 3/4 of the step, a plug at least 1.5 widths long: a bare tip's
