@@ -585,15 +585,25 @@ def _topology_cues(mask: np.ndarray, centerline: np.ndarray, ends_uv: list[np.nd
     how far uncovered mask reaches on from the centerline's end, both in widths; and the
     longest untraced strand."""
     cum = arc_length(centerline)
-    against = []
-    for side, end in enumerate(ends_uv):
-        far = centerline[(cum if side == 0 else cum[-1] - cum) > 4.0 * width]
-        against.append(float(np.sqrt(np.min(np.sum((far - end) ** 2, axis=1)))) / width
-                       if len(far) else math.inf)
+    against = [_nearest_beyond(centerline, cum, 4.0 * width, side == 1, float(end[0]),
+                               float(end[1])) / width for side, end in enumerate(ends_uv)]
     left, u0, v0 = _uncovered(mask, centerline, width, bbox)
     missed = [max(steps, 0) / width for _, _, steps in _past_ends(left, u0, v0, centerline,
                                                                     width)]
     return against, missed, _longest_strand(left, width)
+
+
+@njit(cache=True, nogil=True)
+def _nearest_beyond(centerline: np.ndarray, cum: np.ndarray, least: float, from_last: bool,
+                    x: float, y: float) -> float:
+    """The distance from ``(x, y)`` to the nearest point of the centerline more than
+    ``least`` along it from its first point (``from_last``: from its last); inf for none.
+    (Compiled: a boolean gather and a strided sum of squares cost 30 us a call.)"""
+    best = math.inf
+    for i in range(len(centerline)):
+        if (cum[-1] - cum[i] if from_last else cum[i]) > least:
+            best = min(best, (centerline[i, 0] - x) ** 2 + (centerline[i, 1] - y) ** 2)
+    return math.sqrt(best)
 
 
 def _tip_start(mask: np.ndarray, tip: np.ndarray, width: float
