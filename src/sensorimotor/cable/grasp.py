@@ -292,23 +292,34 @@ def _edge_along(score: np.ndarray, origin: np.ndarray, direction: np.ndarray,
     the score, sampled every 0.25 px up to ``reach + 2``, last falls below half of it
     (linear interpolation), or ``reach`` where it never rises above.
     """
+    return _edge_along_kernel(np.ascontiguousarray(score), float(origin[0]), float(origin[1]),
+                              float(direction[0]), float(direction[1]), float(reach))
+
+
+@njit(cache=True, nogil=True)
+def _edge_along_kernel(score: np.ndarray, ox: float, oy: float, dx: float, dy: float,
+                       reach: float) -> float:
+    """:func:`_edge_along` (compiled: it ran a dozen NumPy calls, 30 us, an end)."""
     t = np.arange(0.0, reach + 2.0, 0.25)
-    vals = _bilinear(np.ascontiguousarray(score), origin + t[:, None] * direction)
+    pts = np.empty((len(t), 2))
+    for i in range(len(t)):
+        pts[i, 0] = ox + t[i] * dx
+        pts[i, 1] = oy + t[i] * dy
+    vals = _bilinear(score, pts)
     # (``t[i]`` is ``i / 4`` exactly: the samples with ``t <= x`` are the first
-    # ``floor(4 x) + 1``; a slice, where a mask and its boolean index took two calls)
+    # ``floor(4 x) + 1``)
     inner = vals[:math.floor(4.0 * max(reach - 2.0, 0.5)) + 1]
     if inner.size == 0:
         return reach
-    half = 0.5 * float(median(inner))
-    above = np.flatnonzero(vals >= half)
-    if half <= 0 or above.size == 0:
-        return reach
-    i = int(above[-1])
-    if i + 1 >= len(t):
+    half = 0.5 * np.median(inner)
+    i = len(vals) - 1
+    while i >= 0 and not vals[i] >= half:
+        i -= 1
+    if half <= 0 or i < 0 or i + 1 >= len(t):
         return reach
     v0, v1 = vals[i], vals[i + 1]
     f = (v0 - half) / (v0 - v1) if v0 != v1 else 0.0
-    return float(t[i] + f * (t[i + 1] - t[i]))
+    return t[i] + f * (t[i + 1] - t[i])
 
 
 @functools.lru_cache(maxsize=16)
