@@ -1197,6 +1197,8 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
             return _median_1d(values)
         if axis == 0 and values.ndim == 2:
             return _median_columns(values)
+    elif values.dtype == np.float32 and axis is None and values.ndim == 1:
+        return _median_1d_f32(values)
     k = n // 2
     if n <= 64:
         a = np.sort(values, axis=None if axis is None else 0)
@@ -1217,6 +1219,14 @@ def _median_1d(values: np.ndarray) -> float:
     a = np.sort(values)
     k = len(a) // 2
     return float(a[k]) if len(a) % 2 else (a[k - 1] + a[k]) / 2
+
+
+@njit(cache=True, nogil=True)
+def _median_1d_f32(values: np.ndarray) -> float:
+    """:func:`median` of a non-empty float32 vector (the middle two's mean in float32)."""
+    a = np.sort(values)
+    k = len(a) // 2
+    return float(a[k]) if len(a) % 2 else float((a[k - 1] + a[k]) / np.float32(2.0))
 
 
 @njit(cache=True, nogil=True)
