@@ -584,10 +584,7 @@ def _unwrapped_span(theta: np.ndarray) -> float:
 
 def fit_line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Total least-squares line: (centroid (2,), unit direction (2,), residuals (N,))."""
-    p = np.asarray(points, dtype=np.float64)
-    c = p.sum(axis=0) / len(p)  # (p.mean(axis=0) bit for bit, without its overhead)
-    q = p - c
-    d = principal_direction(q)
+    c, q, d = _fit_line(np.ascontiguousarray(points, dtype=np.float64))
     return c, d, q @ np.array([-d[1], d[0]])
 
 
@@ -597,10 +594,48 @@ def principal_direction(centred: np.ndarray) -> np.ndarray:
     The major eigenvector of the 2x2 scatter matrix in closed form, at angle
     ``atan2(2 Sxy, Sxx - Syy) / 2`` (the first right singular vector, up to sign).
     """
-    x, y = centred[:, 0], centred[:, 1]
-    sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
+    return _principal_direction(np.ascontiguousarray(centred, dtype=np.float64))
+
+
+# Compiled: the pipeline fits a dozen short lines an image, where NumPy's calls cost
+# several times the arithmetic. The scatter's sums run in the order in which NumPy's
+# ``x @ y`` on a column of an (N, 2) array ran them (OpenBLAS's strided ``ddot``: two
+# running sums over groups of four, then the rest into the first), which keeps every
+# output as it was when the pipeline's thresholds were set (any order is as accurate),
+# and now on every machine, whatever BLAS its NumPy has.
+@njit(cache=True, nogil=True)
+def _column_dot(q: np.ndarray, a: int, b: int) -> float:
+    n = q.shape[0]
+    t1 = t2 = 0.0
+    i = 0
+    while i < (n & -4):
+        t1 += q[i, a] * q[i, b] + q[i + 2, a] * q[i + 2, b]
+        t2 += q[i + 1, a] * q[i + 1, b] + q[i + 3, a] * q[i + 3, b]
+        i += 4
+    while i < n:
+        t1 += q[i, a] * q[i, b]
+        i += 1
+    return t1 + t2
+
+
+@njit(cache=True, nogil=True)
+def _principal_direction(q: np.ndarray) -> np.ndarray:
+    sxx, syy, sxy = _column_dot(q, 0, 0), _column_dot(q, 1, 1), _column_dot(q, 0, 1)
     th = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
     return np.array([math.cos(th), math.sin(th)])
+
+
+@njit(cache=True, nogil=True)
+def _fit_line(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The centroid, the centred points and the principal direction of :func:`fit_line`
+    (the centroid a running sum, as NumPy's ``sum(axis=0)`` over rows)."""
+    c = np.zeros(2)
+    for i in range(p.shape[0]):
+        c[0] += p[i, 0]
+        c[1] += p[i, 1]
+    c /= p.shape[0]
+    q = p - c
+    return c, q, _principal_direction(q)
 
 
 def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,
