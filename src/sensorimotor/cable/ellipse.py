@@ -629,13 +629,16 @@ def _principal_direction(q: np.ndarray) -> np.ndarray:
 def _fit_line(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The centroid, the centred points and the principal direction of :func:`fit_line`
     (the centroid a running sum, as NumPy's ``sum(axis=0)`` over rows)."""
-    c = np.zeros(2)
+    cx = cy = 0.0
     for i in range(p.shape[0]):
-        c[0] += p[i, 0]
-        c[1] += p[i, 1]
-    c /= p.shape[0]
-    q = p - c
-    return c, q, _principal_direction(q)
+        cx += p[i, 0]
+        cy += p[i, 1]
+    cx, cy = cx / p.shape[0], cy / p.shape[0]
+    q = np.empty(p.shape)
+    for i in range(p.shape[0]):  # (loops: array expressions compile for seconds)
+        q[i, 0] = p[i, 0] - cx
+        q[i, 1] = p[i, 1] - cy
+    return np.array([cx, cy]), q, _principal_direction(q)
 
 
 def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,

@@ -33,6 +33,7 @@ from sensorimotor.cable.ellipse import (
 )
 from sensorimotor.cable.trace import (
     _mask_bytes,
+    _median_value,
     arc_length,
     cross_sections,
     median,
@@ -311,7 +312,7 @@ def _edge_along_kernel(score: np.ndarray, ox: float, oy: float, dx: float, dy: f
     inner = vals[:math.floor(4.0 * max(reach - 2.0, 0.5)) + 1]
     if inner.size == 0:
         return reach
-    half = 0.5 * np.median(inner)
+    half = 0.5 * _median_value(inner)
     i = len(vals) - 1
     while i >= 0 and not vals[i] >= half:
         i -= 1
@@ -461,7 +462,7 @@ def _plane_fit(values: np.ndarray, design: np.ndarray) -> np.ndarray:
                     + design[i, 2] * coef[2, k]
                 most = max(most, abs(values[i, k] - fit))
             res[i] = most
-        level = 3.0 * (float(np.median(res)) + 0.5)
+        level = 3.0 * (_median_value(res) + 0.5)
         for i in range(n):
             keep[i] = res[i] <= level
     return coef
@@ -527,7 +528,7 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
     reach = max(3, math.ceil(0.5 * width))
     hold = max(3, math.ceil(width))
     for k in range(start + math.ceil(shortest) - 1, stop - 1):
-        level = float(np.median(profile[start:k + 1]))
+        level = _median_value(profile[start:k + 1])
         if profile[k] < 0.75 * level:
             continue
         for f in range(k + 1, min(k + 1 + reach, len(profile))):
@@ -535,8 +536,12 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
                 break
         else:
             continue
-        if f + hold <= len(profile) and float(profile[f:f + hold].max()) < 0.4 * level:
-            return k + 1
+        if f + hold <= len(profile):
+            most = profile[f]
+            for m in range(f + 1, f + hold):  # (a loop: a slice's max compiles for long)
+                most = max(most, profile[m])
+            if most < 0.4 * level:
+                return k + 1
     return -1
 
 

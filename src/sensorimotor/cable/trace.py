@@ -1192,13 +1192,12 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     n = values.size if axis is None else values.shape[0]
     if n == 0:
         return np.median(values, axis=axis)
-    if values.dtype == np.float64:  # (the compiled sorts: NumPy's calls cost more)
+    if values.dtype == np.float64 or values.dtype == np.float32:
+        # (compiled: NumPy's calls cost more than the selection)
         if axis is None and values.ndim == 1:
-            return _median_1d(values)
-        if axis == 0 and values.ndim == 2:
+            return _median_value(values)
+        if axis == 0 and values.ndim == 2 and values.dtype == np.float64:
             return _median_columns(values)
-    elif values.dtype == np.float32 and axis is None and values.ndim == 1:
-        return _median_1d_f32(values)
     k = n // 2
     if n <= 64:
         a = np.sort(values, axis=None if axis is None else 0)
@@ -1214,30 +1213,57 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
 
 
 @njit(cache=True, nogil=True)
-def _median_1d(values: np.ndarray) -> float:
-    """:func:`median` of a non-empty float64 vector."""
-    a = np.sort(values)
-    k = len(a) // 2
-    return float(a[k]) if len(a) % 2 else (a[k - 1] + a[k]) / 2
+def _middle_two(values: np.ndarray) -> tuple:
+    """The ``n // 2 - 1``-th and ``n // 2``-th smallest of a non-empty vector (the
+    same one twice for odd ``n``), by quickselect on a copy.
+
+    Hand-written, not ``np.sort`` or ``np.median`` in Numba: those compile for seconds
+    per dtype (a sort of the few dozen values here is no faster).
+    """
+    a = values.copy()
+    n = len(a)
+    k = n // 2
+    lo, hi = 0, n - 1
+    while lo < hi:  # Hoare's partition around the middle element, then the side with k
+        pivot = a[(lo + hi) // 2]
+        i, j = lo, hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break  # a[k] equals the pivot, between the two sides
+    if n % 2:
+        return a[k], a[k]
+    below = a[0]  # everything before k is at most a[k]: the largest of it is next
+    for m in range(1, k):
+        below = max(below, a[m])
+    return below, a[k]
 
 
 @njit(cache=True, nogil=True)
-def _median_1d_f32(values: np.ndarray) -> float:
-    """:func:`median` of a non-empty float32 vector (the middle two's mean in float32)."""
-    a = np.sort(values)
-    k = len(a) // 2
-    return float(a[k]) if len(a) % 2 else float((a[k - 1] + a[k]) / np.float32(2.0))
+def _median_value(values: np.ndarray) -> float:
+    """:func:`median` of a non-empty vector, in compiled code (the middle two's mean
+    in the values' own float type, as NumPy's)."""
+    lo, hi = _middle_two(values)
+    return float(lo) if len(values) % 2 else float((lo + hi) / 2)
 
 
 @njit(cache=True, nogil=True)
 def _median_columns(values: np.ndarray) -> np.ndarray:
-    """:func:`median` per column of a float64 (N, C) array, N > 0."""
-    n, m = values.shape
-    k = n // 2
-    out = np.empty(m)
-    for j in range(m):
-        a = np.sort(values[:, j])
-        out[j] = a[k] if n % 2 else (a[k - 1] + a[k]) / 2
+    """:func:`median` per column of an (N, C) array, N > 0."""
+    out = np.empty(values.shape[1])
+    for j in range(values.shape[1]):
+        out[j] = _median_value(values[:, j])
     return out
 
 
