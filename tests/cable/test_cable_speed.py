@@ -13,11 +13,14 @@ import cv2
 import numpy as np
 import pytest
 
-from sensorimotor.cable.ellipse import _unwrapped_span
+from sensorimotor.cable.ellipse import _unwrapped_span, fit_line, principal_direction
 from sensorimotor.cable.grasp import (
     _bilinear,
+    _edge_along,
     _march_mask,
     _plane_design,
+    _sharp_step,
+    _solve3,
     _table_residual,
 )
 from sensorimotor.cable.segment import (
@@ -28,6 +31,7 @@ from sensorimotor.cable.segment import (
     otsu_bimodality,
     select_cable,
 )
+from sensorimotor.cable.trace import arc_length, median
 
 
 def _tie_rich(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
@@ -226,11 +230,98 @@ def test_table_residual_per_plane_matches_the_broadcast_formula():
         for image in (patch, patch.astype(np.float32)):
             dist, table, noise = _table_residual(image, n_a // 2)
             d0, t0, n0 = _table_residual_plain(image, n_a // 2)
+            # (the compiled fit sums and eliminates in its own order: the planes agree
+            # to the last few bits, which the float32 distances do not see)
             np.testing.assert_array_equal(dist, d0)
-            np.testing.assert_array_equal(table, t0)
+            np.testing.assert_allclose(table, t0, rtol=1e-12, atol=0)
             assert noise == n0
     flat, design = _plane_design(12, 10)
     assert not flat.flags.writeable and not design.flags.writeable
     rows, cols = np.divmod(flat, 10)
     np.testing.assert_array_equal(design[:, 1] * 12, rows)
     np.testing.assert_array_equal(np.rint(design[:, 2] * 10), cols)
+
+
+def test_median_is_numpys_median_bit_for_bit():
+    # (odd and even counts, ties, sorted and reversed runs, float32: the quickselect's
+    # middle two and their mean in the values' own type)
+    rng = np.random.default_rng(21)
+    for trial in range(3000):
+        n = int(rng.integers(1, 300))
+        kind = trial % 4
+        if kind == 0:
+            v = rng.normal(size=n) * 40
+        elif kind == 1:
+            v = rng.integers(0, 5, n).astype(np.float64)
+        elif kind == 2:
+            v = np.sort(rng.normal(size=n))[::-1].copy()
+        else:
+            v = (rng.normal(size=n) * 1e3).astype(np.float32)
+        got = median(v)
+        assert isinstance(got, float)
+        assert got == float(np.median(v).astype(v.dtype)), (trial, n)
+        m = rng.normal(size=(n, 3))
+        np.testing.assert_array_equal(median(m, axis=0), np.median(m, axis=0))
+
+
+def test_arc_length_and_line_fit_match_the_numpy_formulas():
+    rng = np.random.default_rng(22)
+    for n in (1, 2, 3, 4, 5, 7, 8, 9, 31, 64, 257):
+        p = np.cumsum(rng.normal(size=(n, 2)) * 3, axis=0) + 300
+        for q in (p, p[::-1]):  # (a reversed view: strided rows)
+            d = q[1:] - q[:-1]
+            want = np.concatenate([[0.0], np.cumsum(np.hypot(d[:, 0], d[:, 1]))])
+            np.testing.assert_array_equal(arc_length(q), want)
+        if n < 2:
+            continue
+        c = p.sum(axis=0) / n
+        x, y = (p - c)[:, 0], (p - c)[:, 1]
+        th = 0.5 * math.atan2(2.0 * float(x @ y), float(x @ x) - float(y @ y))
+        got_c, got_d, got_res = fit_line(p)
+        np.testing.assert_array_equal(got_c, c)
+        np.testing.assert_allclose(got_d, [math.cos(th), math.sin(th)], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got_res, (p - c) @ np.array([-got_d[1], got_d[0]]),
+                                   rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(principal_direction(p - c), got_d)
+    # a line along v: the direction is (0, +-1), residuals the offsets across
+    c, d, res = fit_line(np.array([[5.0, 0.0], [6.0, 1.0], [6.0, 2.0], [5.0, 3.0]]))
+    assert abs(d[0]) < 1e-12 and abs(abs(d[1]) - 1.0) < 1e-12
+    np.testing.assert_allclose(np.abs(res), 0.5)
+
+
+def test_solve3_against_lapack_and_on_a_singular_system():
+    rng = np.random.default_rng(23)
+    for _ in range(200):
+        a = rng.normal(size=(3, 3))
+        b = rng.normal(size=(3, 3))
+        np.testing.assert_allclose(_solve3(a, b), np.linalg.solve(a, b), rtol=1e-9, atol=1e-9)
+    singular = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 0.0]])
+    assert np.isnan(_solve3(singular, np.ones((3, 3)))).all()
+
+
+def test_sharp_step_finds_the_first_sharp_fall():
+    # a fall at sample 12: found from the first sample whose look-ahead (3 samples for a
+    # width of 5, max(3, width / 2)) reaches it, the run cut just past that sample
+    profile = np.concatenate([np.full(12, 30.0), np.full(10, 2.0)])
+    assert _sharp_step(profile, 0, len(profile), 4.0, 5.0) == 10
+    # a soft fall (over ten samples) is no object's edge
+    soft = np.concatenate([np.full(12, 30.0), np.linspace(30.0, 2.0, 10), np.full(8, 2.0)])
+    assert _sharp_step(soft, 0, len(soft), 4.0, 5.0) == -1
+    # a fall that rises again within a cable's width is a dip, not a face
+    dip = np.concatenate([np.full(12, 30.0), np.full(2, 2.0), np.full(10, 30.0)])
+    assert _sharp_step(dip, 0, len(dip), 4.0, 5.0) == -1
+    # float32 profiles (the plug patches') give the same answer
+    assert _sharp_step(profile.astype(np.float32), 0, len(profile), 4.0, 5.0) == 10
+
+
+def test_edge_along_puts_the_tip_at_the_half_contrast_crossing():
+    score = np.zeros((40, 80), np.uint8)
+    score[:, :50] = 200  # a cable ending at u = 49.5 (the step between pixels 49 and 50)
+    # (the ray read up to its reach + 2: past the edge)
+    tip = _edge_along(score, np.array([20.0, 20.0]), np.array([1.0, 0.0]), 29.0)
+    assert tip == pytest.approx(29.5, abs=1e-9)  # from u = 20 on: 49.5 - 20
+    # a ray that stops short of the edge keeps the mask's reach
+    assert _edge_along(score, np.array([20.0, 20.0]), np.array([1.0, 0.0]), 25.0) == 25.0
+    # no contrast on the ray: the mask's reach is kept
+    assert _edge_along(np.zeros((40, 80), np.uint8), np.array([20.0, 20.0]),
+                       np.array([1.0, 0.0]), 25.0) == 25.0

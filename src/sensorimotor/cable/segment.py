@@ -22,6 +22,8 @@ import cv2
 import numpy as np
 from numba import njit
 
+from sensorimotor.cable.trace import median
+
 __all__ = [
     "NoCable",
     "SegmentOptions",
@@ -1562,7 +1564,7 @@ def edge_sharpness(values: np.ndarray, contour: np.ndarray, step: float,
     if len(contour) == 0 or not step > 1.0:
         return math.inf
     pts = np.ascontiguousarray(contour[::max(1, int(stride))], dtype=np.int64)
-    return float(np.median(_outline_slopes(np.ascontiguousarray(values), pts))) / step
+    return median(_outline_slopes(np.ascontiguousarray(values), pts)) / step
 
 
 @njit(cache=True)
