@@ -16,6 +16,7 @@ import pytest
 from sensorimotor.cable.ellipse import _unwrapped_span, fit_line, principal_direction
 from sensorimotor.cable.grasp import (
     _bilinear,
+    _clean_samples,
     _edge_along,
     _march_mask,
     _plane_design,
@@ -325,3 +326,42 @@ def test_edge_along_puts_the_tip_at_the_half_contrast_crossing():
     # no contrast on the ray: the mask's reach is kept
     assert _edge_along(np.zeros((40, 80), np.uint8), np.array([20.0, 20.0]),
                        np.array([1.0, 0.0]), 25.0) == 25.0
+
+
+def _clean_samples_plain(off, width, s, w, s_grasp, factor):
+    """grasp_tangent's choice of samples as first written, in NumPy."""
+    good = np.isfinite(off) & (width <= 1.3 * w + 1.0)
+    strip = good & (width < 0.7 * w)
+    if strip.any() and np.count_nonzero(good & ~strip) >= 5:
+        ref = float(np.median(off[good & ~strip]))
+        good &= ~(strip & (np.abs(off - ref) > 0.15 * w))
+    clean = good.mean() if good.size else 0.0
+    if factor > 0 and np.count_nonzero(good) >= 5:
+        own = max(w, float(np.sort(width[good])[np.count_nonzero(good) // 4]))
+        single = good & (width <= factor * own + 1.0)
+        before, after = s < s_grasp, s > s_grasp
+        if np.count_nonzero(single) >= max(5, 0.5 * np.count_nonzero(good)) and all(
+                np.count_nonzero(single & side) >= min(3, np.count_nonzero(good & side))
+                for side in (before, after)):
+            good = single
+    if np.count_nonzero(good) < 5:
+        good = np.isfinite(off)
+    return good, clean
+
+
+def test_grasp_samples_match_the_numpy_choice():
+    rng = np.random.default_rng(24)
+    for trial in range(2000):
+        n = int(rng.integers(0, 60))
+        w = float(rng.uniform(4, 14))
+        width = np.round(w * rng.choice([0.5, 1.0, 1.0, 1.0, 1.2, 1.6], n)
+                         + rng.normal(0, 1, n))
+        off = rng.normal(0, 0.3 * w, n)
+        off[rng.random(n) < 0.1] = np.nan
+        s = np.arange(n, dtype=np.float64) + float(rng.uniform(0, 5))
+        s_grasp = float(rng.uniform(0, n + 5))
+        factor = float(rng.choice([0.0, 1.15]))
+        got, clean = _clean_samples(off, width, s, w, s_grasp, factor)
+        want, clean0 = _clean_samples_plain(off, width, s, w, s_grasp, factor)
+        np.testing.assert_array_equal(got, want, err_msg=str(trial))
+        assert clean == clean0

@@ -32,6 +32,7 @@ from sensorimotor.cable.ellipse import (
     tangent_at,
 )
 from sensorimotor.cable.trace import (
+    _kth_smallest,
     _mask_bytes,
     _median_value,
     arc_length,
@@ -1460,31 +1461,9 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     pts, s, tan = resample_polyline(from_end, opts.sample_spacing_px, (lo, hi))
     half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
-    good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0)
-    # a run narrower than 0.7 widths whose middle lies more than 0.15 widths aside from
-    # the others' is one strip of a mask split along the cable (by a highlight or a dark
-    # core as light as the table): its middle lies about a quarter width off the cable's
-    strip = good & (width < 0.7 * cable_width_px)
-    if strip.any() and np.count_nonzero(good & ~strip) >= 5:
-        ref = float(median(off[good & ~strip]))
-        good &= ~(strip & (np.abs(off - ref) > 0.15 * cable_width_px))
-    clean = _share(good) if good.size else 0.0
-    if opts.single_width_factor > 0 and np.count_nonzero(good) >= 5:
-        # where another strand touches the cable or crosses it at a shallow angle, the
-        # run holds both and its middle lies off the cable's, yet it may be under 1.3
-        # widths: runs wider than the cable's own width here (the lower quartile of the
-        # runs: a strand beside only adds) are left out where enough samples stay on both
-        # sides of the grasp point (else the fit would be extrapolated)
-        own = max(cable_width_px, float(np.sort(width[good])[np.count_nonzero(good) // 4]))
-        single = good & (width <= opts.single_width_factor * own + 1.0)
-        before, after = s < s_grasp, s > s_grasp
-        if np.count_nonzero(single) >= max(5, 0.5 * np.count_nonzero(good)) and all(
-                np.count_nonzero(single & side) >= min(3, np.count_nonzero(good & side))
-                for side in (before, after)):
-            good = single
-    if np.count_nonzero(good) < 5:
-        good = np.isfinite(off)
-    if np.count_nonzero(good) < 5:
+    good, clean = _clean_samples(off, width, s, cable_width_px, s_grasp,
+                                 opts.single_width_factor)
+    if good.sum() < 5:
         return None
     idx = np.flatnonzero(good)  # (gathers by index: cheaper than four boolean indexings)
     centred = pts.take(idx, axis=0) + off.take(idx)[:, None] * _normals(tan.take(idx, axis=0))
@@ -1502,6 +1481,76 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     tangent = Tangent(tangent.point, -tangent.direction, tangent.method, tangent.residual_px,
                       tangent.ellipse, tangent.arc_span_deg, tangent.note)
     return grasp_uv, tangent, clean
+
+
+@njit(cache=True, nogil=True)
+def _clean_samples(off: np.ndarray, width: np.ndarray, s: np.ndarray, cable_width_px: float,
+                   s_grasp: float, single_width_factor: float) -> tuple[np.ndarray, float]:
+    """The samples of :func:`grasp_tangent` that fit the tangent (a bool per sample),
+    and the share of clean ones.
+
+    Samples with a run (``off`` finite) at most 1.3 widths (+ 1 px) wide are clean, but
+    for one strip of a mask split along the cable (by a highlight or a dark core as
+    light as the table): a run narrower than 0.7 widths whose middle lies more than
+    0.15 widths aside from the others' (their median), where five others are left.
+    Where another strand touches the cable or crosses it at a shallow angle, the run
+    holds both and its middle lies off the cable's, yet it may be under 1.3 widths:
+    runs wider than ``single_width_factor`` times the cable's own width here (the lower
+    quartile of the clean runs: a strand beside only adds) are left out, where at least
+    five samples and half the clean ones stay, and on each side of the grasp point
+    three (or all that side's clean ones; else the fit would be extrapolated). Fewer
+    than five left: every sample with a run.
+
+    Compiled: two dozen NumPy calls on some forty samples cost 40 us an end.
+    """
+    n = len(off)
+    good = np.empty(n, dtype=np.bool_)
+    strip = np.empty(n, dtype=np.bool_)
+    n_strip = n_plain = 0
+    for i in range(n):
+        good[i] = np.isfinite(off[i]) and width[i] <= 1.3 * cable_width_px + 1.0
+        strip[i] = good[i] and width[i] < 0.7 * cable_width_px
+        n_strip += strip[i]
+        n_plain += good[i] and not strip[i]
+    if n_strip and n_plain >= 5:
+        plain = np.empty(n_plain)
+        m = 0
+        for i in range(n):
+            if good[i] and not strip[i]:
+                plain[m] = off[i]
+                m += 1
+        ref = _median_value(plain)
+        for i in range(n):
+            if strip[i] and abs(off[i] - ref) > 0.15 * cable_width_px:
+                good[i] = False
+    n_good = good.sum()
+    clean = n_good / n if n else 0.0
+    if single_width_factor > 0 and n_good >= 5:
+        runs = np.empty(n_good)
+        m = 0
+        for i in range(n):
+            if good[i]:
+                runs[m] = width[i]
+                m += 1
+        own = max(cable_width_px, _kth_smallest(runs, n_good // 4))
+        single = np.empty(n, dtype=np.bool_)
+        n_single = single_before = single_after = good_before = good_after = 0
+        for i in range(n):
+            single[i] = good[i] and width[i] <= single_width_factor * own + 1.0
+            n_single += single[i]
+            if s[i] < s_grasp:
+                single_before += single[i]
+                good_before += good[i]
+            if s[i] > s_grasp:
+                single_after += single[i]
+                good_after += good[i]
+        if n_single >= max(5, 0.5 * n_good) and single_before >= min(3, good_before) \
+                and single_after >= min(3, good_after):
+            good = single
+    if good.sum() < 5:
+        for i in range(n):
+            good[i] = np.isfinite(off[i])
+    return good, clean
 
 
 def world_pose(camera: Any, grasp_uv: np.ndarray, direction: np.ndarray, table_z: float,

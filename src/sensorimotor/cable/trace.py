@@ -1213,18 +1213,16 @@ def median(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
 
 
 @njit(cache=True, nogil=True)
-def _middle_two(values: np.ndarray) -> tuple:
-    """The ``n // 2 - 1``-th and ``n // 2``-th smallest of a non-empty vector (the
-    same one twice for odd ``n``), by quickselect on a copy.
+def _select(a: np.ndarray, k: int) -> None:
+    """Reorder ``a`` in place so that ``a[k]`` is its k-th smallest, none before it
+    larger, none after it smaller (quickselect: Hoare's partition around the middle
+    element, then the side that holds ``k``).
 
-    Hand-written, not ``np.sort`` or ``np.median`` in Numba: those compile for seconds
-    per dtype (a sort of the few dozen values here is no faster).
+    Hand-written, not ``np.sort``, ``np.partition`` or ``np.median`` in Numba: those
+    compile for seconds per dtype (a sort of the few dozen values here is no faster).
     """
-    a = values.copy()
-    n = len(a)
-    k = n // 2
-    lo, hi = 0, n - 1
-    while lo < hi:  # Hoare's partition around the middle element, then the side with k
+    lo, hi = 0, len(a) - 1
+    while lo < hi:
         pivot = a[(lo + hi) // 2]
         i, j = lo, hi
         while i <= j:
@@ -1241,7 +1239,25 @@ def _middle_two(values: np.ndarray) -> tuple:
         elif k >= i:
             lo = i
         else:
-            break  # a[k] equals the pivot, between the two sides
+            return  # a[k] equals the pivot, between the two sides
+
+
+@njit(cache=True, nogil=True)
+def _kth_smallest(values: np.ndarray, k: int) -> float:
+    """``np.sort(values)[k]`` of a vector (on a copy)."""
+    a = values.copy()
+    _select(a, k)
+    return a[k]
+
+
+@njit(cache=True, nogil=True)
+def _middle_two(values: np.ndarray) -> tuple:
+    """The ``n // 2 - 1``-th and ``n // 2``-th smallest of a non-empty vector (the
+    same one twice for odd ``n``), on a copy."""
+    a = values.copy()
+    n = len(a)
+    k = n // 2
+    _select(a, k)
     if n % 2:
         return a[k], a[k]
     below = a[0]  # everything before k is at most a[k]: the largest of it is next
