@@ -17,6 +17,7 @@ from sensorimotor.cable.ellipse import _unwrapped_span, fit_line, principal_dire
 from sensorimotor.cable.grasp import (
     _bilinear,
     _clean_samples,
+    _connector_cues,
     _edge_along,
     _march_mask,
     _plane_design,
@@ -365,3 +366,31 @@ def test_grasp_samples_match_the_numpy_choice():
         want, clean0 = _clean_samples_plain(off, width, s, w, s_grasp, factor)
         np.testing.assert_array_equal(got, want, err_msg=str(trial))
         assert clean == clean0
+
+
+def test_connector_cues_match_the_numpy_formulas():
+    rng = np.random.default_rng(25)
+    for trial in range(1500):
+        n = int(rng.integers(1, 70))
+        w = float(rng.uniform(4, 14))
+        width = np.round(w * rng.choice([1.0, 1.0, 1.6, 2.2], n) + rng.normal(0, 1, n))
+        s = np.cumsum(rng.uniform(0.8, 1.2, n))
+        ok = rng.random(n) > 0.1
+        cable = rng.uniform(0, 255, 3)
+        colour = cable + rng.normal(0, 8, (n, 3))
+        colour[: int(rng.integers(0, n + 1))] += rng.choice([0.0, 60.0])  # a plug, or none
+        step = float(rng.uniform(12, 40))
+        wide, local, dcol, coloured, flag = _connector_cues(colour, width, s, ok, 1.4 * w,
+                                                            cable, step)
+        w0 = width > 1.4 * w
+        inner = (s > 0.5 * s[-1]) & ok
+        if np.count_nonzero(inner & ~w0) >= 5:
+            inner &= ~w0
+        l0 = np.median(colour[inner], axis=0) if np.count_nonzero(inner) >= 5 else cable
+        d0 = np.abs(colour - l0).max(axis=1)
+        c0 = d0 > step
+        if ok.any() and np.count_nonzero(c0 & ok) / np.count_nonzero(ok) > 0.8:
+            c0[:] = False
+        for got, want in ((wide, w0), (local, l0), (dcol, d0), (coloured, c0),
+                          (flag, (w0 | c0) & ok)):
+            np.testing.assert_array_equal(got, want, err_msg=str(trial))

@@ -34,6 +34,7 @@ from sensorimotor.cable.ellipse import (
 from sensorimotor.cable.trace import (
     _kth_smallest,
     _mask_bytes,
+    _median_columns,
     _median_value,
     arc_length,
     cross_sections,
@@ -1104,6 +1105,65 @@ def _hue_seam(colour: np.ndarray, local: np.ndarray, first: int, last: int, step
     return seam
 
 
+@njit(cache=True, nogil=True)
+def _connector_cues(colour: np.ndarray, width: np.ndarray, s: np.ndarray, ok: np.ndarray,
+                    wide_above: float, cable_color: np.ndarray, step: float) -> tuple:
+    """:func:`_find_connector`'s per-sample cues along an end's searched stretch:
+    ``(wide, local, dcol, coloured, flag)``.
+
+    ``wide``: runs wider than ``wide_above``. ``local``: the cable's colour here, the
+    median of the inner half of the stretch (light varies over the picture) on the mask,
+    its runs as wide as the cable only where there are five (on a short end stretch the
+    inner half may hold the other end's plug or a crossing, whose colour then hid this
+    plug's); the whole cable's ``cable_color`` where fewer than five are left.
+    ``dcol``: each sample's largest channel difference from it; ``coloured``: over
+    ``step``, none where more than 0.8 of the samples on the mask are (no reference
+    colour here: the inner half lies on a plug or a crossing; width alone then);
+    ``flag``: wide or coloured, on the mask.
+
+    Compiled: two dozen NumPy calls on some sixty samples, 25 us a call.
+    """
+    n = len(s)
+    wide = np.empty(n, dtype=np.bool_)
+    inner = np.empty(n, dtype=np.bool_)
+    n_inner = n_plain = 0
+    for i in range(n):
+        wide[i] = width[i] > wide_above
+        inner[i] = s[i] > 0.5 * s[-1] and ok[i]
+        n_inner += inner[i]
+        n_plain += inner[i] and not wide[i]
+    if n_plain >= 5:
+        for i in range(n):
+            inner[i] = inner[i] and not wide[i]
+        n_inner = n_plain
+    if n_inner >= 5:
+        rows = np.empty((n_inner, 3))
+        m = 0
+        for i in range(n):
+            if inner[i]:
+                rows[m] = colour[i]
+                m += 1
+        local = _median_columns(rows)
+    else:
+        local = cable_color.copy()
+    dcol = np.empty(n)
+    coloured = np.empty(n, dtype=np.bool_)
+    n_ok = n_coloured = 0
+    for i in range(n):
+        most = abs(colour[i, 0] - local[0])
+        most = max(most, abs(colour[i, 1] - local[1]))
+        dcol[i] = max(most, abs(colour[i, 2] - local[2]))
+        coloured[i] = dcol[i] > step
+        n_ok += ok[i]
+        n_coloured += coloured[i] and ok[i]
+    if n_ok and n_coloured / n_ok > 0.8:
+        coloured[:] = False
+    flag = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        flag[i] = (wide[i] or coloured[i]) and ok[i]
+    return wide, local, dcol, coloured, flag
+
+
 # the points beside a plug's end where the table is read: (along the axis, across in
 # half plug widths plus 3 px), six of them
 _SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
@@ -1129,29 +1189,14 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if lead:
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
         ok, centres, colour = ok[lead:], centres[lead:], colour[lead:]
-    wide = width > opts.connector_width_factor * cable_width_px
-    # the cable's colour here: the inner half of the searched stretch (light varies over
-    # the picture), or the whole cable's where the stretch is short; its runs as wide as
-    # the cable only, where there are enough (on a short end stretch the inner half may
-    # hold the other end's plug or a crossing, whose colour then hid this plug's)
-    inner_half = (s > 0.5 * s[-1]) & ok
-    if np.count_nonzero(inner_half & ~wide) >= 5:
-        inner_half &= ~wide
-    local = median(colour[inner_half], axis=0) if np.count_nonzero(inner_half) >= 5 \
-        else cable_color
     step = opts.connector_color_distance
     if table_color is not None:
         contrast = _largest_gap(np.asarray(cable_color, dtype=np.float64),
                                 np.asarray(table_color, dtype=np.float64))
         step = min(step, max(0.5 * contrast, 12.0))
-    diff = np.abs(colour - local)
-    dcol = _channel_max(diff)  # (also read by the seam and steady-colour checks below)
-    coloured = dcol > step
-    n_ok = np.count_nonzero(ok)  # (the share of coloured samples on the mask, by counts)
-    if n_ok and np.count_nonzero(coloured & ok) / n_ok > 0.8:  # no reference colour here
-        coloured[:] = False  # (the stretch's inner half lies on a plug or a crossing):
-        # width alone
-    flag = (wide | coloured) & ok
+    wide, local, dcol, coloured, flag = _connector_cues(
+        colour, width, s, ok, opts.connector_width_factor * cable_width_px,
+        np.asarray(cable_color, dtype=np.float64), step)
     # the run starts at the tip, give or take the blurred end face (a slanted plug face
     # cuts the first cross-sections short for up to a width)
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
