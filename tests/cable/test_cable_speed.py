@@ -20,10 +20,12 @@ from sensorimotor.cable.grasp import (
     _connector_cues,
     _edge_along,
     _march_mask,
+    _normals,
     _plane_design,
     _sharp_step,
     _solve3,
     _table_residual,
+    recentre_near_end,
 )
 from sensorimotor.cable.segment import (
     _clean,
@@ -394,3 +396,53 @@ def test_connector_cues_match_the_numpy_formulas():
         for got, want in ((wide, w0), (local, l0), (dcol, d0), (coloured, c0),
                           (flag, (w0 | c0) & ok)):
             np.testing.assert_array_equal(got, want, err_msg=str(trial))
+
+
+def _recentre_plain(mask, from_end, upto_px, width_px, spacing_px, from_px=0.0):
+    """recentre_near_end as first written, in NumPy."""
+    from sensorimotor.cable.trace import cross_sections, resample_polyline
+
+    cum = arc_length(from_end)
+    upto = min(float(upto_px), float(cum[-1]))
+    first = max(float(from_px), 0.0) + spacing_px
+    if upto < first + spacing_px:
+        return from_end
+    pts, s, tan = resample_polyline(from_end, spacing_px, (first, upto))
+    half = math.ceil(1.5 * width_px) + 1
+    off, width = cross_sections(mask, pts, tan, half)
+    h, w = mask.shape
+    inside = (pts[:, 0] >= half) & (pts[:, 0] <= w - 1 - half) & (pts[:, 1] >= half) \
+        & (pts[:, 1] <= h - 1 - half)
+    good = np.isfinite(off) & (width <= 1.3 * width_px + 1.0) & inside \
+        & (width >= 0.7 * width_px) & (np.abs(off) <= width_px)
+    if np.count_nonzero(good) < 3 or float(np.abs(off[good]).max()) < 0.25 * width_px + 1.0:
+        return from_end
+    idx = np.flatnonzero(good)
+    centred = pts[idx] + off[idx][:, None] * _normals(tan[idx])
+    if len(centred) >= 3:
+        centred[1:-1] = (centred[:-2] + centred[1:-1] + centred[2:]) / 3.0
+    return np.vstack([from_end[cum < first - 0.5 * spacing_px], centred,
+                      from_end[cum > s[-1] + 0.5 * spacing_px]])
+
+
+def test_recentre_near_end_matches_the_numpy_formulas():
+    # a bent band of mask and chords cutting its corner (some run off the picture)
+    rng = np.random.default_rng(26)
+    moved = 0
+    for trial in range(60):
+        mask = np.zeros((120, 160), np.uint8)
+        t = np.linspace(0.0, 1.0, 40)
+        radius = float(rng.uniform(25, 70))
+        arc = np.stack([20 + radius * np.sin(2.2 * t), 100 - radius * (1 - np.cos(2.2 * t))], 1)
+        arc += rng.uniform(-15, 40, 2)
+        w = float(rng.uniform(5, 11))
+        cv2.polylines(mask, [np.rint(arc).astype(np.int32)], False, 1, thickness=round(w))
+        chords = arc[::6] + rng.normal(0, 1.5, (len(arc[::6]), 2))
+        for line in (chords, chords[::-1]):  # (a reversed view too)
+            for from_px in (0.0, 6.0):
+                got = recentre_near_end(mask.astype(bool), line, 30.0, w, 1.0, from_px)
+                want = _recentre_plain(mask.astype(bool), line, 30.0, w, 1.0, from_px)
+                assert (got is line) == (want is line)
+                np.testing.assert_array_equal(got, want, err_msg=str(trial))
+                moved += got is not line
+    assert moved > 20  # (the comparison covers moved centerlines, not only unmoved ones)

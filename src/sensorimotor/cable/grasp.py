@@ -1449,23 +1449,66 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
     pts, s, tan = resample_polyline(from_end, spacing_px, (first, upto))
     half = math.ceil(1.5 * cable_width_px) + 1
     off, width = cross_sections(mask, pts, tan, half)
-    # (a section the picture's border cuts short has its middle off the cable's)
-    h, w = mask.shape
-    inside = (pts[:, 0] >= half) & (pts[:, 0] <= w - 1 - half) & (pts[:, 1] >= half) \
-        & (pts[:, 1] <= h - 1 - half)
-    good = np.isfinite(off) & (width <= 1.3 * cable_width_px + 1.0) & inside \
-        & (width >= 0.7 * cable_width_px) & (np.abs(off) <= cable_width_px)
-    if np.count_nonzero(good) < 3:
-        return from_end
-    if float(np.abs(off[good]).max()) < 0.25 * cable_width_px + 1.0:
-        return from_end  # the chords follow the cable: moving them adds only noise
-    idx = np.flatnonzero(good)  # (gathers by index: cheaper than three boolean indexings)
-    centred = pts.take(idx, axis=0) + off.take(idx)[:, None] * _normals(tan.take(idx, axis=0))
-    if len(centred) >= 3:  # the runs' pixel steps smoothed over three samples
-        centred[1:-1] = (centred[:-2] + centred[1:-1] + centred[2:]) / 3.0
-    head = from_end[cum < first - 0.5 * spacing_px]
-    beyond = from_end[cum > s[-1] + 0.5 * spacing_px]
-    return np.vstack([head, centred, beyond])
+    moved, line = _recentred(np.ascontiguousarray(from_end, dtype=np.float64), cum, pts,
+                             s[-1], tan, off, width, float(cable_width_px), half,
+                             mask.shape[1], mask.shape[0], first, float(spacing_px))
+    return line if moved else from_end
+
+
+@njit(cache=True, nogil=True)
+def _recentred(from_end: np.ndarray, cum: np.ndarray, pts: np.ndarray, s_last: float,
+               tan: np.ndarray, off: np.ndarray, width: np.ndarray, cable_width_px: float,
+               half: int, w: int, h: int, first: float, spacing_px: float
+               ) -> tuple[bool, np.ndarray]:
+    """:func:`recentre_near_end` from its samples' cross-sections: (whether the
+    centerline moved, the moved centerline).
+
+    Compiled: a dozen NumPy calls on some forty samples and three gathers, 40 us an end;
+    the same arithmetic in the same order (the normal ``(-t_v, t_u)``, the three-sample
+    mean of the unsmoothed points).
+    """
+    n = len(off)
+    good = np.empty(n, dtype=np.bool_)
+    n_good = 0
+    most = 0.0
+    for i in range(n):
+        # (a section the picture's border cuts short has its middle off the cable's)
+        inside = half <= pts[i, 0] <= w - 1 - half and half <= pts[i, 1] <= h - 1 - half
+        good[i] = np.isfinite(off[i]) and width[i] <= 1.3 * cable_width_px + 1.0 \
+            and inside and width[i] >= 0.7 * cable_width_px and abs(off[i]) <= cable_width_px
+        if good[i]:
+            n_good += 1
+            most = max(most, abs(off[i]))
+    if n_good < 3 or most < 0.25 * cable_width_px + 1.0:
+        return False, from_end  # (the chords follow the cable: moving them adds noise)
+    moved = np.empty((n_good, 2))
+    m = 0
+    for i in range(n):
+        if good[i]:
+            moved[m, 0] = pts[i, 0] + off[i] * -tan[i, 1]
+            moved[m, 1] = pts[i, 1] + off[i] * tan[i, 0]
+            m += 1
+    centred = moved.copy()
+    for m in range(1, n_good - 1):  # the runs' pixel steps smoothed over three samples
+        for k in range(2):
+            centred[m, k] = (moved[m - 1, k] + moved[m, k] + moved[m + 1, k]) / 3.0
+    n_head = n_beyond = 0
+    for i in range(len(cum)):
+        n_head += cum[i] < first - 0.5 * spacing_px
+        n_beyond += cum[i] > s_last + 0.5 * spacing_px
+    out = np.empty((n_head + n_good + n_beyond, 2))
+    m = 0
+    for i in range(len(cum)):
+        if cum[i] < first - 0.5 * spacing_px:
+            out[m] = from_end[i]
+            m += 1
+    out[m:m + n_good] = centred
+    m += n_good
+    for i in range(len(cum)):
+        if cum[i] > s_last + 0.5 * spacing_px:
+            out[m] = from_end[i]
+            m += 1
+    return True, out
 
 
 def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
