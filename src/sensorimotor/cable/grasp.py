@@ -1141,11 +1141,14 @@ def _connector_cues(colour: np.ndarray, width: np.ndarray, s: np.ndarray, ok: np
         m = 0
         for i in range(n):
             if inner[i]:
-                rows[m] = colour[i]
+                for k in range(3):  # (scalar loops: array assignments compile for long)
+                    rows[m, k] = colour[i, k]
                 m += 1
         local = _median_columns(rows)
     else:
-        local = cable_color.copy()
+        local = np.empty(3)
+        for k in range(3):
+            local[k] = cable_color[k]
     dcol = np.empty(n)
     coloured = np.empty(n, dtype=np.bool_)
     n_ok = n_coloured = 0
@@ -1157,7 +1160,8 @@ def _connector_cues(colour: np.ndarray, width: np.ndarray, s: np.ndarray, ok: np
         n_ok += ok[i]
         n_coloured += coloured[i] and ok[i]
     if n_ok and n_coloured / n_ok > 0.8:
-        coloured[:] = False
+        for i in range(n):
+            coloured[i] = False
     flag = np.empty(n, dtype=np.bool_)
     for i in range(n):
         flag[i] = (wide[i] or coloured[i]) and ok[i]
@@ -1488,25 +1492,25 @@ def _recentred(from_end: np.ndarray, cum: np.ndarray, pts: np.ndarray, s_last: f
             moved[m, 0] = pts[i, 0] + off[i] * -tan[i, 1]
             moved[m, 1] = pts[i, 1] + off[i] * tan[i, 0]
             m += 1
-    centred = moved.copy()
-    for m in range(1, n_good - 1):  # the runs' pixel steps smoothed over three samples
-        for k in range(2):
-            centred[m, k] = (moved[m - 1, k] + moved[m, k] + moved[m + 1, k]) / 3.0
     n_head = n_beyond = 0
     for i in range(len(cum)):
         n_head += cum[i] < first - 0.5 * spacing_px
         n_beyond += cum[i] > s_last + 0.5 * spacing_px
+    # (scalar loops throughout: array assignments compile for seconds)
     out = np.empty((n_head + n_good + n_beyond, 2))
     m = 0
     for i in range(len(cum)):
         if cum[i] < first - 0.5 * spacing_px:
-            out[m] = from_end[i]
+            out[m, 0], out[m, 1] = from_end[i, 0], from_end[i, 1]
             m += 1
-    out[m:m + n_good] = centred
+    for j in range(n_good):  # the runs' pixel steps smoothed over three samples
+        for k in range(2):
+            out[m + j, k] = moved[j, k] if j == 0 or j == n_good - 1 else \
+                (moved[j - 1, k] + moved[j, k] + moved[j + 1, k]) / 3.0
     m += n_good
     for i in range(len(cum)):
         if cum[i] > s_last + 0.5 * spacing_px:
-            out[m] = from_end[i]
+            out[m, 0], out[m, 1] = from_end[i, 0], from_end[i, 1]
             m += 1
     return True, out
 
@@ -1551,7 +1555,7 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
     off, width = cross_sections(mask, pts, tan, half)
     good, clean = _clean_samples(off, width, s, cable_width_px, s_grasp,
                                  opts.single_width_factor)
-    if good.sum() < 5:
+    if np.count_nonzero(good) < 5:
         return None
     idx = np.flatnonzero(good)  # (gathers by index: cheaper than four boolean indexings)
     centred = pts.take(idx, axis=0) + off.take(idx)[:, None] * _normals(tan.take(idx, axis=0))
@@ -1611,7 +1615,9 @@ def _clean_samples(off: np.ndarray, width: np.ndarray, s: np.ndarray, cable_widt
         for i in range(n):
             if strip[i] and abs(off[i] - ref) > 0.15 * cable_width_px:
                 good[i] = False
-    n_good = good.sum()
+    n_good = 0
+    for i in range(n):  # (counts by loops: array reductions compile for long)
+        n_good += good[i]
     clean = n_good / n if n else 0.0
     if single_width_factor > 0 and n_good >= 5:
         runs = np.empty(n_good)
@@ -1634,8 +1640,8 @@ def _clean_samples(off: np.ndarray, width: np.ndarray, s: np.ndarray, cable_widt
                 good_after += good[i]
         if n_single >= max(5, 0.5 * n_good) and single_before >= min(3, good_before) \
                 and single_after >= min(3, good_after):
-            good = single
-    if good.sum() < 5:
+            good, n_good = single, n_single
+    if n_good < 5:
         for i in range(n):
             good[i] = np.isfinite(off[i])
     return good, clean

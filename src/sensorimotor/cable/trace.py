@@ -1278,8 +1278,11 @@ def _median_value(values: np.ndarray) -> float:
 def _median_columns(values: np.ndarray) -> np.ndarray:
     """:func:`median` per column of an (N, C) array, N > 0."""
     out = np.empty(values.shape[1])
+    column = np.empty(values.shape[0])  # (contiguous: no strided build of the selection)
     for j in range(values.shape[1]):
-        out[j] = _median_value(values[:, j])
+        for i in range(values.shape[0]):
+            column[i] = values[i, j]
+        out[j] = _median_value(column)
     return out
 
 
