@@ -39,7 +39,8 @@ from sensorimotor.cable.segment import (
 from sensorimotor.cable.trace import (
     Trace,
     TraceOptions,
-    _at_arc_length,
+    _interp_at,
+    _median_columns,
     arc_length,
     cross_sections,
     find_start,
@@ -300,12 +301,25 @@ def _default_options() -> CableOptions:
 
 
 def _cable_colour(image: np.ndarray, centerline: np.ndarray) -> np.ndarray:
-    cum = arc_length(centerline)
-    s = cum[-1] * (0.25 + 0.5 / 24 * np.arange(25))  # 25 samples over the middle half
-    pts = np.rint(_at_arc_length(centerline, cum, s)).astype(np.intp)
-    u = np.minimum(np.maximum(pts[:, 0], 0), image.shape[1] - 1)
-    v = np.minimum(np.maximum(pts[:, 1], 0), image.shape[0] - 1)
-    return median(image[v, u].astype(np.float64), axis=0)
+    """The cable's median BGR colour, (3,): 25 pixels along the middle half of the
+    centerline, each the one nearest its point."""
+    line = np.ascontiguousarray(centerline, dtype=np.float64)
+    return _colour_along(np.ascontiguousarray(image), line, arc_length(line))
+
+
+@njit(cache=True, nogil=True)
+def _colour_along(image: np.ndarray, line: np.ndarray, cum: np.ndarray) -> np.ndarray:
+    """:func:`_cable_colour` (compiled: its nine NumPy calls took 40 us; the points
+    interpolated as ``np.interp`` gives them, rounded half to even as ``np.rint``)."""
+    h, w = image.shape[:2]
+    rows = np.empty((25, 3))
+    for i in range(25):
+        x, y = _interp_at(line, cum, cum[-1] * (0.25 + 0.5 / 24 * i))
+        u = min(max(int(np.rint(x)), 0), w - 1)
+        v = min(max(int(np.rint(y)), 0), h - 1)
+        for k in range(3):
+            rows[i, k] = image[v, u, k]
+    return _median_columns(rows)
 
 
 @njit(cache=True, nogil=True)
