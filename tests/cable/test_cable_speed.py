@@ -19,6 +19,7 @@ from sensorimotor.cable.grasp import (
     _clean_samples,
     _connector_cues,
     _edge_along,
+    _look_ahead,
     _march_mask,
     _normals,
     _plane_design,
@@ -446,3 +447,88 @@ def test_recentre_near_end_matches_the_numpy_formulas():
                 np.testing.assert_array_equal(got, want, err_msg=str(trial))
                 moved += got is not line
     assert moved > 20  # (the comparison covers moved centerlines, not only unmoved ones)
+
+
+def _look_ahead_plain(tx, ty, ax, ay, w, h, want, width, least):
+    """_plug_beyond's look-ahead as first written, in Python floats."""
+    def inside(x, y):
+        return 0 <= x <= w - 1 and 0 <= y <= h - 1
+
+    def room(side, sgn):
+        x0, y0 = tx + sgn * side * -ay, ty + sgn * side * ax
+        if not inside(x0, y0):
+            return -1.0
+        most = float(want)
+        for c, d, hi in ((x0, ax, w - 1), (y0, ay, h - 1)):
+            if d > 1e-9:
+                most = min(most, (hi - c) / d)
+            elif d < -1e-9:
+                most = min(most, -c / d)
+        return most
+
+    half, length = -1, -1
+    for half_try in (math.ceil(3.0 * width) + 2, math.ceil(2.0 * width) + 2):
+        length_try = want
+        for _ in range(2):
+            if all(inside(tx + length_try * ax + sgn * half_try * -ay,
+                          ty + length_try * ay + sgn * half_try * ax) for sgn in (-1, 1)):
+                break
+            rooms = []
+            for sgn in (-1, 1):
+                p0 = (tx + sgn * half_try * -ay, ty + sgn * half_try * ax)
+                for c, d, hi in ((p0[0], ax, w - 1), (p0[1], ay, h - 1)):
+                    if d > 1e-9:
+                        rooms.append((hi - c) / d)
+                    elif d < -1e-9:
+                        rooms.append(-c / d)
+            length_try = int(max(0.0, min(rooms) - 1.0)) if rooms else length_try
+        if not all(inside(tx + sgn * half_try * -ay, ty + sgn * half_try * ax)
+                   for sgn in (-1, 1)):
+            length_try = 0
+        if length_try > length:
+            half, length = half_try, length_try
+        if length >= want:
+            break
+    below = half
+    if length < least:
+        wide, narrow = math.ceil(2.0 * width) + 2, math.ceil(width) + 2
+        half, below, length = wide, wide, 0
+        for sgn in (-1, 1):
+            far = room(wide, -sgn)
+            if far < 0:
+                continue
+            for side in range(wide, narrow - 1, -1):
+                near = room(side, sgn)
+                if near < 0:
+                    continue
+                got = int(max(0.0, min(far, near) - 1.0)) if min(far, near) < want else want
+                if got > length:
+                    half, below, length = (wide, side, got) if sgn < 0 else (side, wide, got)
+                if got >= want:
+                    break
+        if length < least:
+            return half, below, -1
+    return half, below, length
+
+
+def test_look_ahead_matches_the_python_version():
+    # tips all over a 640x480 picture, most near its border, axes every way
+    rng = np.random.default_rng(27)
+    cut = 0
+    for trial in range(20000):
+        width = float(rng.uniform(3, 14))
+        near = rng.random() < 0.8
+        tx = float(rng.choice([rng.uniform(0, 3 * width), rng.uniform(637 - 3 * width, 639)])
+                   if near and rng.random() < 0.5 else rng.uniform(0, 639))
+        ty = float(rng.choice([rng.uniform(0, 3 * width), rng.uniform(477 - 3 * width, 479)])
+                   if near else rng.uniform(0, 479))
+        a = float(rng.uniform(-math.pi, math.pi))
+        if rng.random() < 0.2:  # along a border
+            a = float(rng.choice([0.0, math.pi / 2, math.pi, -math.pi / 2]))
+        ax, ay = math.cos(a), math.sin(a)
+        want = math.ceil(min(60.0, 5.0 * width + 10.0))
+        least = max(4.0, width) + 2
+        got = _look_ahead(tx, ty, ax, ay, 640, 480, want, width, least)
+        assert got == _look_ahead_plain(tx, ty, ax, ay, 640, 480, want, width, least), trial
+        cut += 0 <= got[2] < want
+    assert cut > 2000  # (most draws cut the look-ahead short: the border logic is covered)

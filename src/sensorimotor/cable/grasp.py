@@ -572,41 +572,108 @@ def _patch_grid(x: float, y: float, ax: float, ay: float, length: int, half: int
     return mx, my, inside
 
 
+@njit(cache=True, nogil=True)
+def _room(tx: float, ty: float, ax: float, ay: float, w: int, h: int, want: int, side: int,
+          sgn: int) -> float:
+    """How far along the axis (up to ``want``) the row of :func:`_plug_beyond`'s patch
+    ``side`` px off it on the normal's ``sgn`` side stays in a ``w`` by ``h`` picture;
+    -1 where its first pixel is outside."""
+    x0, y0 = tx + sgn * side * -ay, ty + sgn * side * ax
+    if not (0 <= x0 <= w - 1 and 0 <= y0 <= h - 1):
+        return -1.0
+    most = float(want)
+    for c, d, hi in ((x0, ax, w - 1), (y0, ay, h - 1)):
+        if d > 1e-9:
+            most = min(most, (hi - c) / d)
+        elif d < -1e-9:
+            most = min(most, -c / d)
+    return most
+
+
+@njit(cache=True, nogil=True)
 def _one_sided(tx: float, ty: float, ax: float, ay: float, w: int, h: int, want: int,
                wide: int, least: int) -> tuple[int, int, int]:
     """The look-ahead of :func:`_plug_beyond` beside a border: ``(half, below, length)``
     with one side ``wide`` rows across and the other narrowed (not under ``least``) to
     reach the furthest along the axis, up to ``want`` samples; length 0 where no such
     patch holds the tip's row."""
-    def room(side: int, sgn: int) -> float:
-        # how far along the axis the patch's edge row ``side`` px off it on the normal's
-        # ``sgn`` side stays in the picture (-1 where its first pixel is outside)
-        x0, y0 = tx + sgn * side * -ay, ty + sgn * side * ax
-        if not (0 <= x0 <= w - 1 and 0 <= y0 <= h - 1):
-            return -1.0
-        most = float(want)
-        for c, d, hi in ((x0, ax, w - 1), (y0, ay, h - 1)):
-            if d > 1e-9:
-                most = min(most, (hi - c) / d)
-            elif d < -1e-9:
-                most = min(most, -c / d)
-        return most
-
-    best = (wide, wide, 0)
+    best_half, best_below, best_length = wide, wide, 0
     for sgn in (-1, 1):  # the side that narrows: -1 the rows below the axis
-        far = room(wide, -sgn)
+        far = _room(tx, ty, ax, ay, w, h, want, wide, -sgn)
         if far < 0:
             continue
         for side in range(wide, least - 1, -1):
-            near = room(side, sgn)
+            near = _room(tx, ty, ax, ay, w, h, want, side, sgn)
             if near < 0:
                 continue
             length = int(max(0.0, min(far, near) - 1.0)) if min(far, near) < want else want
-            if length > best[2]:
-                best = (wide, side, length) if sgn < 0 else (side, wide, length)
+            if length > best_length:
+                if sgn < 0:
+                    best_half, best_below, best_length = wide, side, length
+                else:
+                    best_half, best_below, best_length = side, wide, length
             if length >= want:
                 break
-    return best
+    return best_half, best_below, best_length
+
+
+@njit(cache=True, nogil=True)
+def _look_ahead(tx: float, ty: float, ax: float, ay: float, w: int, h: int, want: int,
+                width: float, least: float) -> tuple[int, int, int]:
+    """The patch of :func:`_plug_beyond` past the tip ``(tx, ty)`` along the unit axis
+    ``(ax, ay)``: ``(half, below, length)``, its rows on the normal's positive and
+    negative sides and its samples along the axis; length -1 where none is ``least``
+    long.
+
+    The look-ahead, ``want`` samples, is shortened to stay inside the picture; where
+    that cuts it short, a narrower one (the table 2 widths beside the axis, not 3) may
+    reach further: a plug lying slanted towards the border ran out of its look-ahead
+    before its far face, one along the border within 3 widths of it had none. Where
+    neither is ``least`` long (a plug lying along the border, within two widths of it),
+    the side towards the border is narrowed to what fits (at least a width and 2 px: a
+    plug's half width and some table), the other side as wide as before.
+    """
+    half, length = -1, -1
+    for half_try in (math.ceil(3.0 * width) + 2, math.ceil(2.0 * width) + 2):
+        length_try = want
+        for _ in range(2):
+            fits = True
+            for sgn in (-1, 1):
+                x = tx + length_try * ax + sgn * half_try * -ay
+                y = ty + length_try * ay + sgn * half_try * ax
+                fits = fits and 0 <= x <= w - 1 and 0 <= y <= h - 1
+            if fits:
+                break
+            room, found = 0.0, False
+            for sgn in (-1, 1):
+                x0, y0 = tx + sgn * half_try * -ay, ty + sgn * half_try * ax
+                for c, d, hi in ((x0, ax, w - 1), (y0, ay, h - 1)):
+                    r = 0.0
+                    if d > 1e-9:
+                        r = (hi - c) / d
+                    elif d < -1e-9:
+                        r = -c / d
+                    else:
+                        continue
+                    room = r if not found else min(room, r)
+                    found = True
+            if found:
+                length_try = int(max(0.0, room - 1.0))
+        for sgn in (-1, 1):
+            x, y = tx + sgn * half_try * -ay, ty + sgn * half_try * ax
+            if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
+                length_try = 0  # the tip itself lies too close to the border
+        if length_try > length:
+            half, length = half_try, length_try
+        if length >= want:
+            break
+    below = half  # the rows on the normal's negative side
+    if length < least:
+        half, below, length = _one_sided(tx, ty, ax, ay, w, h, want,
+                                         math.ceil(2.0 * width) + 2, math.ceil(width) + 2)
+        if length < least:
+            return half, below, -1
+    return half, below, length
 
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
@@ -619,49 +686,11 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     """
     want = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
     h, w = image.shape[:2]
-    half, length = -1, -1
-    # the look-ahead shortened to stay inside the picture; where that cuts it short, a
-    # narrower one (the table 2 widths beside the axis, not 3) may reach further: a plug
-    # lying slanted towards the border ran out of its look-ahead before its far face, one
-    # along the border within 3 widths of it had none
-    # (in Python floats, the same operations in the same order as on the 2-vectors: a
-    # NumPy call per 2-vector costs more than the arithmetic)
     tx, ty, ax, ay = float(tip[0]), float(tip[1]), float(axis[0]), float(axis[1])
-
-    def inside(x: float, y: float) -> bool:
-        return 0 <= x <= w - 1 and 0 <= y <= h - 1
-
-    for half_try in (math.ceil(3.0 * width) + 2, math.ceil(2.0 * width) + 2):
-        length_try = want
-        for _ in range(2):
-            if all(inside(tx + length_try * ax + sgn * half_try * -ay,
-                          ty + length_try * ay + sgn * half_try * ax) for sgn in (-1, 1)):
-                break
-            room = []
-            for sgn in (-1, 1):
-                p0 = (tx + sgn * half_try * -ay, ty + sgn * half_try * ax)
-                for c, d, hi in ((p0[0], ax, w - 1), (p0[1], ay, h - 1)):
-                    if d > 1e-9:
-                        room.append((hi - c) / d)
-                    elif d < -1e-9:
-                        room.append(-c / d)
-            length_try = int(max(0.0, min(room) - 1.0)) if room else length_try
-        if not all(inside(tx + sgn * half_try * -ay, ty + sgn * half_try * ax)
-                   for sgn in (-1, 1)):
-            length_try = 0  # the tip itself lies too close to the border
-        if length_try > length:
-            half, length = half_try, length_try
-        if length >= want:
-            break
-    below = half  # the rows on the normal's negative side
-    if length < max(opts.min_connector_px, width) + 2:
-        # a plug lying along the border, within two widths of it: the side towards the
-        # border narrowed to what fits (at least a width and 2 px: a plug's half width
-        # and some table), the other side as wide as before
-        half, below, length = _one_sided(tx, ty, ax, ay, w, h, want,
-                                         math.ceil(2.0 * width) + 2, math.ceil(width) + 2)
-        if length < max(opts.min_connector_px, width) + 2:
-            return None
+    half, below, length = _look_ahead(tx, ty, ax, ay, w, h, want, float(width),
+                                      max(opts.min_connector_px, width) + 2)
+    if length < 0:
+        return None
     nrm = np.array([-axis[1], axis[0]])
     mx, my, inside_all = _patch_grid(tx, ty, ax, ay, length, half, w, h, below)
     if not inside_all:
