@@ -912,6 +912,18 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     return joined if joined.found or not plain.found else plain
 
 
+@njit(cache=True, nogil=True)
+def _bounds(points: np.ndarray) -> tuple[float, float, float, float]:
+    """The box of (N, 2) points, N > 0: (u_min, v_min, u_max, v_max) (compiled: four
+    reductions over an axis of a small array cost 20 us)."""
+    u_lo = u_hi = points[0, 0]
+    v_lo = v_hi = points[0, 1]
+    for i in range(1, len(points)):
+        u_lo, u_hi = min(u_lo, points[i, 0]), max(u_hi, points[i, 0])
+        v_lo, v_hi = min(v_lo, points[i, 1]), max(v_hi, points[i, 1])
+    return u_lo, v_lo, u_hi, v_hi
+
+
 def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
                  cable_width_px: float, opts: GraspOptions) -> np.ndarray:
     """The mask around an end's searched stretch with gaps up to ~0.4 cable widths
@@ -931,7 +943,7 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
     k = max(3, round(0.4 * cable_width_px) | 1)
     pad = math.ceil(3.0 * cable_width_px) + k + 2
     h, w = mask.shape
-    (u_lo, v_lo), (u_hi, v_hi) = near.min(axis=0).tolist(), near.max(axis=0).tolist()
+    u_lo, v_lo, u_hi, v_hi = _bounds(np.ascontiguousarray(near, dtype=np.float64))
     u0, u1 = max(0, math.floor(u_lo) - pad), min(w, math.ceil(u_hi) + pad + 1)
     v0, v1 = max(0, math.floor(v_lo) - pad), min(h, math.ceil(v_hi) + pad + 1)
     if u1 <= u0 or v1 <= v0:
@@ -939,14 +951,16 @@ def _closed_near(mask: np.ndarray, from_end: np.ndarray, cum: np.ndarray,
     # across the end's direction only: a stripe along the axis closes, the plug's ragged
     # outline and its corners with the cable stay as they are
     ref = from_end[min(int(cum.searchsorted(2.0 * cable_width_px)), len(cum) - 1)]
-    d = from_end[0] - ref
-    if not (d[0] or d[1]):
+    # (in Python floats: the same arithmetic as on the 2-vectors, without NumPy's calls)
+    du, dv = float(from_end[0, 0]) - float(ref[0]), float(from_end[0, 1]) - float(ref[1])
+    if not (du or dv):
         return mask
-    d = d / math.hypot(d[0], d[1])
+    norm = math.hypot(du, dv)
+    du, dv = du / norm, dv / norm
     kernel = np.zeros((k, k), np.uint8)
     r = 0.5 * (k - 1)
-    cv2.line(kernel, (round(r - r * d[1]), round(r + r * d[0])),
-             (round(r + r * d[1]), round(r - r * d[0])), 1)
+    cv2.line(kernel, (round(r - r * dv), round(r + r * du)), (round(r + r * dv), round(r - r * du)),
+             1)
     crop = mask[v0:v1, u0:u1]  # (a bool mask read as 0/1 bytes in place: no copy)
     crop = crop.view(np.uint8) if crop.dtype == np.bool_ else crop.astype(np.uint8)
     closed = cv2.morphologyEx(crop, cv2.MORPH_CLOSE, kernel)
