@@ -39,13 +39,14 @@ from sensorimotor.cable.segment import (
 from sensorimotor.cable.trace import (
     Trace,
     TraceOptions,
+    _arc_length,
     _interp_at,
     _median_columns,
+    _project,
     arc_length,
     cross_sections,
     find_start,
     median,
-    project_to_polyline,
     resample_polyline,
     trace_cable,
 )
@@ -447,15 +448,40 @@ def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
     A cable curling back near its end (or a trace that did) passes close to the tip
     further along; a projection onto the whole line cut everything up to there off.
     """
-    cum = arc_length(line)
-    head = line[:min(len(line), int(np.searchsorted(cum, 2.0 * reach)) + 2)]
-    s_tip, _ = project_to_polyline(head, tip)
-    first = int(np.searchsorted(cum, s_tip + 0.5, side="right"))  # the first beyond it
+    points = np.ascontiguousarray(line, dtype=np.float64)
+    if len(points) < 2:
+        raise ValueError(f"line: must have shape (N >= 2, 2), got {points.shape}")
+    first, new_line, new_widths, new_wide = _restarted(
+        points, np.ascontiguousarray(widths, dtype=np.float64), np.ascontiguousarray(wide),
+        float(tip[0]), float(tip[1]), float(reach))
     if first == len(line):
         return line, widths, wide
-    return (np.vstack([tip, line[first:]]), np.concatenate([widths[first:first + 1],
-                                                            widths[first:]]),
-            np.concatenate([[False], wide[first:]]))
+    return new_line, new_widths, new_wide
+
+
+@njit(cache=True, nogil=True)
+def _restarted(line: np.ndarray, widths: np.ndarray, wide: np.ndarray, tx: float, ty: float,
+               reach: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_start_at_tip`: the first vertex beyond the tip's projection and the
+    restarted line, widths and flags (compiled: its projection, searches and three
+    concatenations cost 35 us an end)."""
+    cum = _arc_length(line)
+    head = np.ascontiguousarray(line[:min(len(line), np.searchsorted(cum, 2.0 * reach) + 2)])
+    s_tip, _ = _project(head, tx, ty)
+    first = np.searchsorted(cum, s_tip + 0.5, side="right")  # the first beyond it
+    n = len(line) - first + 1
+    out_line = np.empty((max(n, 1), 2))
+    out_widths = np.empty(max(n, 1))
+    out_wide = np.zeros(max(n, 1), dtype=np.bool_)
+    out_line[0, 0], out_line[0, 1] = tx, ty
+    if first < len(line):
+        out_widths[0] = widths[first]
+        for i in range(first, len(line)):
+            out_line[i - first + 1, 0] = line[i, 0]
+            out_line[i - first + 1, 1] = line[i, 1]
+            out_widths[i - first + 1] = widths[i]
+            out_wide[i - first + 1] = wide[i]
+    return first, out_line, out_widths, out_wide
 
 
 STRAND_WIDTHS = 7.0  # a strand left out this long (cable widths) asks for another trace
