@@ -29,6 +29,7 @@ from sensorimotor.cable.grasp import (
     recentre_near_end,
 )
 from sensorimotor.cable.segment import (
+    _blob_levels,
     _clean,
     _downsample_area,
     _ellipse_element,
@@ -532,3 +533,48 @@ def test_look_ahead_matches_the_python_version():
         assert got == _look_ahead_plain(tx, ty, ax, ay, 640, 480, want, width, least), trial
         cut += 0 <= got[2] < want
     assert cut > 2000  # (most draws cut the look-ahead short: the border logic is covered)
+
+
+def _blob_levels_plain(values, mask, step):
+    """_blob_levels as first written: masked cv2.calcHist histograms and their medians."""
+    def histogram_median(levels, counts):
+        cum = np.cumsum(counts)
+        n = round(float(cum[-1]))
+        lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
+        return 0.5 * (float(levels[lo]) + float(levels[hi]))
+
+    levels = np.arange(256, dtype=np.float64)
+    small_v = np.ascontiguousarray(values[step // 2::step, step // 2::step])
+    small_m = np.ascontiguousarray(mask[step // 2::step, step // 2::step]).view(np.uint8)
+    on = cv2.calcHist([small_v], [0], small_m, [256], [0, 256]).ravel()
+    if not on.any():
+        on = cv2.calcHist([values], [0], mask.view(np.uint8), [256], [0, 256]).ravel()
+    blob = histogram_median(levels, on)
+    counts = cv2.calcHist([small_v], [0], cv2.compare(small_m, 0, cv2.CMP_EQ), [256],
+                          [0, 256]).ravel()
+    if not counts.any():
+        return blob, math.inf, math.inf
+    level = histogram_median(levels, counts)
+    deviation = np.abs(levels - level)
+    order = np.argsort(deviation, kind="stable")
+    return blob, level, 1.4826 * histogram_median(deviation[order], counts[order]) + 0.5
+
+
+def test_blob_levels_match_the_calchist_medians():
+    rng = np.random.default_rng(28)
+    for trial in range(300):
+        h, w = (int(x) for x in rng.integers(16, 120, 2))
+        values = _tie_rich(rng, (h, w)) if trial % 2 else np.clip(
+            rng.normal(40, 12, (h, w)), 0, 255).astype(np.uint8)
+        mask = np.zeros((h, w), bool)
+        kind = trial % 5
+        if kind == 0:  # a thin line the stride misses: read at full resolution
+            mask[:, 3] = True
+        elif kind == 1:  # everything: no table left
+            mask[:] = True
+        else:
+            u0, v0 = int(rng.integers(0, w - 4)), int(rng.integers(0, h - 4))
+            mask[v0:v0 + int(rng.integers(2, 40)), u0:u0 + int(rng.integers(2, 40))] = True
+            values[mask] = np.clip(values[mask].astype(int) + 90, 0, 255)
+        step = int(rng.choice([1, 4, 8]))
+        assert _blob_levels(values, mask, step) == _blob_levels_plain(values, mask, step), trial

@@ -1516,23 +1516,77 @@ def _blob_levels(values: np.ndarray, mask: np.ndarray, step: int
     if values.dtype != np.uint8:
         values = np.clip(np.nan_to_num(values), 0, 255).astype(np.uint8)
     mask = np.ascontiguousarray(mask, dtype=bool)
-    small_v = np.ascontiguousarray(values[step // 2::step, step // 2::step])
-    small_m = np.ascontiguousarray(mask[step // 2::step, step // 2::step]).view(np.uint8)
-    # (medians from 256-bin histograms, cv2.calcHist's under a mask: np.median's values
-    # without gathering the pixels and sorting them)
-    on = cv2.calcHist([small_v], [0], small_m, [256], [0, 256]).ravel()
-    if not on.any():  # a blob thinner than the stride: read it at full resolution
-        on = cv2.calcHist([values], [0], mask.view(np.uint8), [256], [0, 256]).ravel()
-    blob = _histogram_median(_LEVELS, on)
-    counts = cv2.calcHist([small_v], [0], cv2.compare(small_m, 0, cv2.CMP_EQ), [256],
-                          [0, 256]).ravel()
-    if not counts.any():
+    return _levels_kernel(np.ascontiguousarray(values), mask.view(np.uint8), step)
+
+
+@njit(cache=True, nogil=True)
+def _levels_kernel(values: np.ndarray, mask: np.ndarray, step: int
+                   ) -> tuple[float, float, float]:
+    """:func:`_blob_levels` of an 8-bit score image and a 0/1 mask: medians from 256-bin
+    histograms of every ``step``-th pixel (from ``step // 2``) on and off the mask (of
+    every pixel on it where none of those is: a blob thinner than the stride), as
+    ``np.median`` gives them, and the table's spread from the histogram of its
+    deviations from its median.
+
+    Compiled: one pass for both histograms, where three masked ``cv2.calcHist`` calls, a
+    mask comparison and a sort of the 256 deviations took some 80 us.
+    """
+    on = np.zeros(256, np.int64)
+    off = np.zeros(256, np.int64)
+    h, w = values.shape
+    for v in range(step // 2, h, step):
+        for u in range(step // 2, w, step):
+            if mask[v, u]:
+                on[values[v, u]] += 1
+            else:
+                off[values[v, u]] += 1
+    if on.sum() == 0:
+        for v in range(h):
+            for u in range(w):
+                if mask[v, u]:
+                    on[values[v, u]] += 1
+    blob = _counts_median(on)
+    if off.sum() == 0:
         return blob, math.inf, math.inf
-    level = _histogram_median(_LEVELS, counts)
-    deviation = np.abs(_LEVELS - level)
-    order = np.argsort(deviation, kind="stable")
-    spread = 1.4826 * _histogram_median(deviation[order], counts[order]) + 0.5
-    return blob, level, spread
+    level = _counts_median(off)
+    # the deviations |i - level| in increasing order (ties in any order: equal values),
+    # walking out from the level both ways
+    dev = np.empty(256)
+    dev_counts = np.empty(256, np.int64)
+    lo, hi = math.floor(level), math.floor(level) + 1
+    for m in range(256):
+        if hi > 255 or (lo >= 0 and level - lo <= hi - level):
+            dev[m], dev_counts[m] = level - lo, off[lo]
+            lo -= 1
+        else:
+            dev[m], dev_counts[m] = hi - level, off[hi]
+            hi += 1
+    return blob, level, 1.4826 * _weighted_median(dev, dev_counts) + 0.5
+
+
+@njit(cache=True, nogil=True)
+def _counts_median(counts: np.ndarray) -> float:
+    """The median of the levels 0..255 each repeated ``counts`` times (as np.median)."""
+    return _weighted_median(np.arange(256.0), counts)
+
+
+@njit(cache=True, nogil=True)
+def _weighted_median(values: np.ndarray, counts: np.ndarray) -> float:
+    """The median of sorted ``values`` each repeated ``counts`` times, as np.median gives
+    it: the mean of the two middle ones where their number is even."""
+    n = 0
+    for c in counts:
+        n += c
+    lo = hi = -1
+    total = 0
+    for i in range(len(counts)):  # the first values whose running count passes each rank
+        total += counts[i]
+        if lo < 0 and total > (n - 1) // 2:
+            lo = i
+        if total > n // 2:
+            hi = i
+            break
+    return 0.5 * (values[lo] + values[hi])
 
 
 def edge_sharpness(values: np.ndarray, contour: np.ndarray, step: float,
@@ -1594,15 +1648,6 @@ def _outline_slopes(values: np.ndarray, pts: np.ndarray) -> np.ndarray:
                     best = g
         out[k] = math.sqrt(best) / 8.0
     return out
-
-
-def _histogram_median(values: np.ndarray, counts: np.ndarray) -> float:
-    """The median of ``values`` (sorted) each repeated ``counts`` times, as np.median
-    gives it: the mean of the two middle ones where their number is even."""
-    cum = np.cumsum(counts)
-    n = round(float(cum[-1]))
-    lo, hi = np.searchsorted(cum, ((n - 1) // 2, n // 2), side="right").tolist()
-    return 0.5 * (float(values[lo]) + float(values[hi]))
 
 
 def _texture_refusal(values: np.ndarray, blob: Segmentation, opts: SegmentOptions,
