@@ -466,9 +466,15 @@ def _restarted(line: np.ndarray, widths: np.ndarray, wide: np.ndarray, tx: float
     restarted line, widths and flags (compiled: its projection, searches and three
     concatenations cost 35 us an end)."""
     cum = _arc_length(line)
-    head = np.ascontiguousarray(line[:min(len(line), np.searchsorted(cum, 2.0 * reach) + 2)])
-    s_tip, _ = _project(head, tx, ty)
-    first = np.searchsorted(cum, s_tip + 0.5, side="right")  # the first beyond it
+    # (searches by loops, the head by a slice of the rows: NumPy's search and a copy
+    # compile for seconds in Numba)
+    n_head = 0
+    while n_head < len(cum) and cum[n_head] < 2.0 * reach:
+        n_head += 1
+    s_tip, _ = _project(line[:min(len(line), n_head + 2)], tx, ty)
+    first = 0
+    while first < len(cum) and cum[first] <= s_tip + 0.5:  # the first beyond it
+        first += 1
     n = len(line) - first + 1
     out_line = np.empty((max(n, 1), 2))
     out_widths = np.empty(max(n, 1))

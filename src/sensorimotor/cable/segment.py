@@ -1540,15 +1540,21 @@ def _levels_kernel(values: np.ndarray, mask: np.ndarray, step: int
                 on[values[v, u]] += 1
             else:
                 off[values[v, u]] += 1
-    if on.sum() == 0:
+    n_on = n_off = 0
+    for level in range(256):  # (loops: array reductions compile for long)
+        n_on += on[level]
+        n_off += off[level]
+    if n_on == 0:
         for v in range(h):
             for u in range(w):
                 if mask[v, u]:
                     on[values[v, u]] += 1
-    blob = _counts_median(on)
-    if off.sum() == 0:
+    lo, hi = _middle_ranks(on)
+    blob = 0.5 * (float(lo) + float(hi))
+    if n_off == 0:
         return blob, math.inf, math.inf
-    level = _counts_median(off)
+    lo, hi = _middle_ranks(off)
+    level = 0.5 * (float(lo) + float(hi))
     # the deviations |i - level| in increasing order (ties in any order: equal values),
     # walking out from the level both ways
     dev = np.empty(256)
@@ -1565,27 +1571,29 @@ def _levels_kernel(values: np.ndarray, mask: np.ndarray, step: int
 
 
 @njit(cache=True, nogil=True)
-def _counts_median(counts: np.ndarray) -> float:
-    """The median of the levels 0..255 each repeated ``counts`` times (as np.median)."""
-    return _weighted_median(np.arange(256.0), counts)
-
-
-@njit(cache=True, nogil=True)
-def _weighted_median(values: np.ndarray, counts: np.ndarray) -> float:
-    """The median of sorted ``values`` each repeated ``counts`` times, as np.median gives
-    it: the mean of the two middle ones where their number is even."""
+def _middle_ranks(counts: np.ndarray) -> tuple[int, int]:
+    """The entries of a histogram where its running count first passes ranks
+    ``(n - 1) // 2`` and ``n // 2``: the two middle values' (one twice for odd ``n``)."""
     n = 0
-    for c in counts:
-        n += c
+    for c in range(len(counts)):
+        n += counts[c]
     lo = hi = -1
     total = 0
-    for i in range(len(counts)):  # the first values whose running count passes each rank
+    for i in range(len(counts)):
         total += counts[i]
         if lo < 0 and total > (n - 1) // 2:
             lo = i
         if total > n // 2:
             hi = i
             break
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def _weighted_median(values: np.ndarray, counts: np.ndarray) -> float:
+    """The median of sorted ``values`` each repeated ``counts`` times, as np.median gives
+    it: the mean of the two middle ones where their number is even."""
+    lo, hi = _middle_ranks(counts)
     return 0.5 * (values[lo] + values[hi])
 
 
