@@ -37,7 +37,7 @@ from sensorimotor.cable.segment import (
     otsu_bimodality,
     select_cable,
 )
-from sensorimotor.cable.trace import arc_length, median
+from sensorimotor.cable.trace import arc_length, cross_sections, median, resample_polyline
 
 
 def _tie_rich(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
@@ -402,8 +402,6 @@ def test_connector_cues_match_the_numpy_formulas():
 
 def _recentre_plain(mask, from_end, upto_px, width_px, spacing_px, from_px=0.0):
     """recentre_near_end as first written, in NumPy."""
-    from sensorimotor.cable.trace import cross_sections, resample_polyline
-
     cum = arc_length(from_end)
     upto = min(float(upto_px), float(cum[-1]))
     first = max(float(from_px), 0.0) + spacing_px
