@@ -636,14 +636,12 @@ def _look_ahead(tx: float, ty: float, ax: float, ay: float, w: int, h: int, want
     half, length = -1, -1
     for half_try in (math.ceil(3.0 * width) + 2, math.ceil(2.0 * width) + 2):
         length_try = want
-        for _ in range(2):
-            fits = True
-            for sgn in (-1, 1):
-                x = tx + length_try * ax + sgn * half_try * -ay
-                y = ty + length_try * ay + sgn * half_try * ax
-                fits = fits and 0 <= x <= w - 1 and 0 <= y <= h - 1
-            if fits:
-                break
+        fits = True
+        for sgn in (-1, 1):
+            x = tx + length_try * ax + sgn * half_try * -ay
+            y = ty + length_try * ay + sgn * half_try * ax
+            fits = fits and 0 <= x <= w - 1 and 0 <= y <= h - 1
+        if not fits:  # cut to where both edge rows leave the picture
             room, found = 0.0, False
             for sgn in (-1, 1):
                 x0, y0 = tx + sgn * half_try * -ay, ty + sgn * half_try * ax
@@ -1441,10 +1439,9 @@ def _closed_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray,
     side = max(3, math.ceil(0.6 * width) | 1)
     h, w = mask.shape
     reach = half + side
-    u0 = max(0, math.floor(float(points[:, 0].min())) - reach)
-    v0 = max(0, math.floor(float(points[:, 1].min())) - reach)
-    u1 = min(w, math.ceil(float(points[:, 0].max())) + reach + 1)
-    v1 = min(h, math.ceil(float(points[:, 1].max())) + reach + 1)
+    u_lo, v_lo, u_hi, v_hi = _bounds(np.ascontiguousarray(points, dtype=np.float64))
+    u0, v0 = max(0, math.floor(u_lo) - reach), max(0, math.floor(v_lo) - reach)
+    u1, v1 = min(w, math.ceil(u_hi) + reach + 1), min(h, math.ceil(v_hi) + reach + 1)
     box = np.ascontiguousarray(mask[v0:v1, u0:u1]).astype(np.uint8)
     closed = cv2.morphologyEx(box, cv2.MORPH_CLOSE,
                               cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side)))
