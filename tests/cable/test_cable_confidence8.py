@@ -54,10 +54,11 @@ def test_an_end_against_its_own_strand_is_measured_in_widths():
     assert missed == [0.0, 0.0] and strand == 0.0
 
 
-@pytest.mark.parametrize(("index", "end"), [(5, 0), (27, 1), (29, 0)])
+@pytest.mark.parametrize(("index", "end"), [(27, 1), (29, 0)])
 def test_the_wrong_ends_of_bench_scenes_get_a_low_confidence(index, end):
-    # normal light, seed 0 (condition 0): the three images with a failed end; each wrong
-    # end lies against another strand or leaves mask uncovered beyond it
+    # normal light, seed 0 (condition 0): the images with a failed end; each wrong end
+    # lies against another strand or leaves mask uncovered beyond it (image 5's end A,
+    # once among them, is now right: tests/cable/test_cable_ownstrand12.py)
     rng = np.random.default_rng([0, 0])
     for _ in range(index):
         simulate_cable_scene(rng, CableSceneOptions(lighting="normal"))

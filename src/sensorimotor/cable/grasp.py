@@ -846,7 +846,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                    options: GraspOptions | None = None,
                    score: np.ndarray | None = None,
                    table_color: np.ndarray | None = None, *,
-                   bare: bool = False) -> ConnectorEstimate:
+                   bare: bool = False, beyond: bool = True) -> ConnectorEstimate:
     """Stage 4: the tip of one end and its connector, where one is seen.
 
     The last stretch of the centerline is resampled every pixel and re-centred across
@@ -877,6 +877,9 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         (at most half the cable's largest channel difference from the table).
     bare : bool
         Take the end for one without a connector: only its tip.
+    beyond : bool
+        Look past the mask's tip for a plug the mask missed (off where something else
+        lies there: another strand that the end butts against).
 
     Returns
     -------
@@ -886,7 +889,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     cum = arc_length(from_end)  # (read by the searched stretch and the closing)
     sampled = _end_samples(from_end, float(cum[-1]), opts)  # the same for every mask
     plain = _find_connector(mask, image, from_end, cable_width_px, cable_color, opts, score,
-                            table_color, bare, sampled)
+                            table_color, bare, sampled, beyond)
     closed = _closed_near(mask, from_end, cum, cable_width_px, opts)
     if closed is mask or bare:
         return plain
@@ -894,7 +897,7 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # joins a strand lying close beside the cable, which then reads wide all along (no
     # connector): a connector seen only in the plain mask is kept
     joined = _find_connector(closed, image, from_end, cable_width_px, cable_color, opts,
-                             score, table_color, False, sampled)
+                             score, table_color, False, sampled, beyond)
     if joined.found and plain.found:
         # a plug whose rest the plain mask missed was found beyond its end, at a tip
         # further out than the closed mask's: there the closing joined the plug's inner
@@ -1217,10 +1220,11 @@ _SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)]
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
-                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray]
-                    ) -> ConnectorEstimate:
+                    bare: bool, sampled: tuple[np.ndarray, np.ndarray, np.ndarray],
+                    beyond: bool = True) -> ConnectorEstimate:
     """:func:`find_connector`; ``bare``: take the end for one without a connector;
-    ``sampled``: :func:`_end_samples` of ``from_end``."""
+    ``sampled``: :func:`_end_samples` of ``from_end``; ``beyond``: look past the tip for
+    a plug the mask missed."""
     pts, s, tan = sampled
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
@@ -1395,8 +1399,8 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # a plug the mask missed beats a colour drift inside the mask; but no plug sits
     # beyond one the mask holds, wider than the cable (the table's texture would pass)
     in_mask = found and _share(wide[first:last]) > 0.5
-    plug = None if in_mask else _plug_beyond(image, end, axis, cable_width_px, opts,
-                                             cable_color, mask)
+    plug = None if in_mask or not beyond else _plug_beyond(image, end, axis, cable_width_px,
+                                                           opts, cable_color, mask)
     if plug is not None and found:
         # the mask may hold the plug's inner part only (a plug whose colour stands out
         # from the table in few channels comes out ragged): a plug beyond of the same
@@ -1426,7 +1430,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     length = float(np.dot(end - inner, axis))
     if length < max(opts.min_connector_px, cable_width_px):  # too short: a bare end
         return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
-                               score, table_color, True, sampled)
+                               score, table_color, True, sampled, beyond)
     cues = [name for name, f in (("width", wide), ("colour", coloured))
             if _share(f[first:last]) > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")

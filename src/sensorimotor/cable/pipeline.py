@@ -24,6 +24,8 @@ from sensorimotor.cable.grasp import (
     ConnectorEstimate,
     GraspOptions,
     GraspPose,
+    _bilinear_colour,
+    _largest_gap,
     find_connector,
     grasp_tangent,
     undirected_angle_deg,
@@ -436,6 +438,187 @@ def _on_the_trace(line: np.ndarray, con: ConnectorEstimate, width: float) -> boo
         return False
     d2 = ((far - con.connector_uv) ** 2).sum(axis=1)
     return bool(d2.min() <= width * width)
+
+
+OWN_STRETCH_WIDTHS = 4.0  # "another stretch" of the trace: this many widths on along it
+
+
+def _off_own_stretch(line: np.ndarray, width: float) -> tuple[int, np.ndarray] | None:
+    """Where the centerline from this end's tip leaves another stretch of itself, or
+    None where its tip lies on no other stretch.
+
+    An end that butts against a strand of its own cable (a plug's face against it, at
+    a T or at a slant) is one blob with the strand in the mask; the trace runs on along
+    the strand, up to where it traced it before, and ends there, on the strand. Its
+    first vertices then lie within half a width of the centerline more than
+    ``OWN_STRETCH_WIDTHS`` widths on. Returns the index of the first vertex off that
+    stretch and the point, between it and the vertex before, where the line first
+    lies half a width from it (0.5 px steps): the end's own tip, at the strand's edge.
+    """
+    if len(line) < 2:
+        return None
+    k, tx, ty = _leaves_stretch(np.ascontiguousarray(line, dtype=np.float64),
+                                OWN_STRETCH_WIDTHS * width, 0.5 * width)
+    return (k, np.array([tx, ty])) if k else None
+
+
+@njit(cache=True, nogil=True)
+def _distance_on(line: np.ndarray, cum: np.ndarray, least: float, x: float, y: float
+                 ) -> float:
+    """The distance from ``(x, y)`` to the segments of ``line`` that start more than
+    ``least`` along it (inf for none)."""
+    best = math.inf
+    for i in range(len(line) - 1):
+        if cum[i] <= least:
+            continue
+        ax, ay = line[i, 0], line[i, 1]
+        abx, aby = line[i + 1, 0] - ax, line[i + 1, 1] - ay
+        len2 = abx * abx + aby * aby
+        f = 0.0
+        if len2 > 0.0:
+            f = min(max(((x - ax) * abx + (y - ay) * aby) / len2, 0.0), 1.0)
+        best = min(best, math.hypot(ax + f * abx - x, ay + f * aby - y))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _leaves_stretch(line: np.ndarray, least: float, near: float
+                    ) -> tuple[int, float, float]:
+    """:func:`_off_own_stretch`: ``(k, u, v)``, ``k`` 0 where the tip is off (compiled:
+    it runs for every end, and nearly every tip is off at its first vertex)."""
+    cum = _arc_length(line)
+    k = 0
+    while k < len(line) and _distance_on(line, cum, cum[k] + least, line[k, 0],
+                                         line[k, 1]) < near:
+        k += 1
+    if k == 0 or k == len(line):
+        return 0, math.nan, math.nan
+    ax, ay = line[k - 1, 0], line[k - 1, 1]
+    dx, dy = line[k, 0] - ax, line[k, 1] - ay
+    seg = math.hypot(dx, dy)
+    t = 0.5
+    while t < seg:
+        x, y = ax + t / seg * dx, ay + t / seg * dy
+        if _distance_on(line, cum, cum[k - 1] + t + least, x, y) >= near:
+            return k, x, y
+        t += 0.5
+    return k, line[k, 0], line[k, 1]
+
+
+def _without_stretch(mask: np.ndarray, line: np.ndarray, width: float) -> np.ndarray:
+    """A copy of ``mask`` with the other stretch that an end butts against taken out
+    near its tip ``line[0]``: the centerline more than ``OWN_STRETCH_WIDTHS`` widths on,
+    within 3.5 widths of the tip, drawn a width and 2 px thick. The end is then a blob
+    of its own, and its connector, its axis and the march to its tip read it alone."""
+    cum = arc_length(line)
+    far = (cum > OWN_STRETCH_WIDTHS * width) & (np.hypot(*(line - line[0]).T) <= 3.5 * width)
+    far[:-1] |= far[1:]  # (each run with a vertex more either side: whole segments)
+    far[1:] |= far[:-1].copy()
+    out = mask.astype(np.uint8)
+    runs = np.flatnonzero(np.diff(np.concatenate([[0], far.astype(np.int8), [0]])))
+    thick = round(width) + 2
+    for a, b in zip(runs[::2], runs[1::2]):
+        pts = np.round(line[a:b]).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(out, [pts], False, 0, thickness=thick)
+    return out.view(bool)
+
+
+def _turn(a: np.ndarray, b: np.ndarray) -> float:
+    """How far (radians) a path turns coming in along ``-a`` and going out along ``b``
+    (both pointing away from the junction): 0 straight through."""
+    return math.acos(min(1.0, max(-1.0, -float(np.dot(a, b)))))
+
+
+def _off_strand(line: np.ndarray, widths: np.ndarray, wide: np.ndarray, width: float,
+                image: np.ndarray | None = None, step: float = 0.0
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The centerline from an end's tip, its widths and wide flags, where the tip lies
+    on another stretch of the trace (:func:`_off_own_stretch`), or None elsewhere.
+
+    Three branches meet at such a junction: the end's own (where the line leaves the
+    other stretch), and the other stretch coming in and going on. The cable runs
+    straight through two of them and the third ends there, against it:
+
+    - the other stretch runs straight on (a plug's face butting against a strand passing
+      by, the trace run on along the strand): the line starts where it leaves it;
+    - the end's branch runs straight on into the stretch's outgoing branch (the trace
+      took the wrong branch at a Y, the incoming one, whose plug lay against the
+      strand): the incoming branch is the end, and the line is rerouted, from that
+      branch's tip back along the trace to the junction, and on along the outgoing one;
+    - the end's branch runs straight into the incoming one: the tip lies where the
+      trace put it; nothing changes.
+
+    Nor does anything change where, with ``image`` given, the colour along the tip's
+    run on the stretch (its median) differs by more than ``step`` (largest channel) from
+    the stretch's colour both before and after the junction: something else lies on top
+    of the strand there (a plug across it, whose end lies beyond).
+    """
+    off = _off_own_stretch(line, width)
+    if off is None:
+        return None
+    k, tip = off
+    cum = arc_length(line)
+    s_p = float(cum[k - 1] + math.hypot(*(tip - line[k - 1])))
+    first = int(np.searchsorted(cum, s_p + OWN_STRETCH_WIDTHS * width, side="right"))
+    if first >= len(line):
+        return None
+    s_j, _ = _project(np.ascontiguousarray(line[first - 1:]), float(tip[0]), float(tip[1]))
+    s_j += float(cum[first - 1])
+    reach = 2.5 * width
+    junction = np.array(_interp_at(line, cum, s_j))
+
+    def away(at: float, frm: np.ndarray) -> np.ndarray:
+        d = np.array(_interp_at(line, cum, at)) - frm
+        return d / max(math.hypot(d[0], d[1]), 1e-12)
+
+    if image is not None:
+        # (the run along the stretch up to where the end leaves it: on the strand, or
+        # on what lies across it)
+        run = np.array([_interp_at(line, cum, t) for t in np.linspace(0.0, s_p, 2 + int(s_p))])
+        on = np.asarray(median(_bilinear_colour(image, run), axis=0))
+        cols = _bilinear_colour(image, np.array([_interp_at(line, cum, s_j - reach),
+                                                 _interp_at(line, cum, s_j + reach)]))
+        if min(_largest_gap(on, cols[0]), _largest_gap(on, cols[1])) > step:
+            return None
+    own = away(s_p + reach, tip)
+    incoming, outgoing = away(s_j - reach, junction), away(s_j + reach, junction)
+    turns = (_turn(incoming, outgoing), _turn(own, outgoing), _turn(own, incoming))
+    if s_j + reach > cum[-1] or turns[0] <= min(turns[1:]):
+        return (np.vstack([tip, line[k:]]), np.concatenate([widths[k:k + 1], widths[k:]]),
+                np.concatenate([[False], wide[k:]]))
+    if turns[2] < turns[1]:
+        return None
+    # the incoming branch's tip: back from the junction, where it first lies half a
+    # width from the strand (the end's own branch near the junction, and the outgoing
+    # one from a width past it)
+    near_own = np.flatnonzero(cum <= s_p + 3.0 * width)
+    on_out = np.flatnonzero(cum >= s_j + width)
+    ts = np.arange(0.0, min(4.0 * width, s_j - s_p - OWN_STRETCH_WIDTHS * width), 0.5)
+    probe = np.array([_interp_at(line, cum, s_j - t) for t in ts]).reshape(-1, 2)
+    gap = np.minimum(_distances(probe, line[near_own[0]:near_own[-1] + 2]),
+                     _distances(probe, line[on_out[0] - 1:]) if on_out.size else np.inf)
+    leaves = np.flatnonzero(gap >= 0.5 * width)
+    s_tip = s_j - float(ts[leaves[0]]) if leaves.size else s_j
+    # ... then back along the trace to its old tip, and on along the outgoing branch
+    # from the old tip's place on it
+    s_t, _ = _project(np.ascontiguousarray(line[first - 1:]), float(line[0, 0]),
+                      float(line[0, 1]))
+    before = np.flatnonzero(cum < s_tip)
+    after = np.flatnonzero(cum > max(s_j, s_t + float(cum[first - 1])))
+    order = np.concatenate([before[::-1], after])
+    head = int(before[-1])
+    return (np.vstack([_interp_at(line, cum, s_tip), line[order]]),
+            np.concatenate([widths[head:head + 1], widths[order]]),
+            np.concatenate([[False], wide[order]]))
+
+
+def _distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """The distance from each of ``points`` (M, 2) to the polyline (K >= 2, 2)."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    rel = points[:, None, :] - a[None]
+    f = np.clip((rel * ab).sum(axis=2) / np.maximum((ab * ab).sum(axis=1), 1e-12), 0.0, 1.0)
+    return np.hypot(*(rel - f[..., None] * ab).transpose(2, 0, 1)).min(axis=1)
 
 
 def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
@@ -969,21 +1152,32 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     colour = _cable_colour(bgr, trace.centerline)
     step = max(1, int(math.sqrt(bgr.shape[0] * bgr.shape[1] / 4096)))
     table = _median_colour(np.ascontiguousarray(bgr[::step, ::step]))  # most of the picture
+    # (the colour step of a connector, as find_connector takes it)
+    step_colour = min(opts.grasp.connector_color_distance,
+                      max(0.5 * _largest_gap(colour, table), 12.0))
     ends = []
     line, widths, wide = trace.centerline, trace.widths, trace.wide
     for side in (0, 1):
         if side == 1:
             line, widths, wide = line[::-1], widths[::-1], wide[::-1]
-        con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp, seg.score,
-                             table)
+        end_mask, moved = seg.mask, False
+        rerouted = _off_strand(line, widths, wide, width, bgr, step_colour)
+        if rerouted is not None:
+            # the tip lies on another stretch of the trace: the end butts against a
+            # strand of its own cable; the end is read where it leaves that stretch,
+            # with the strand taken out of the mask
+            line, widths, wide = rerouted
+            end_mask, moved = _without_stretch(seg.mask, line, width), True
+        con = find_connector(end_mask, bgr, line, width, colour, opts.grasp, seg.score,
+                             table, beyond=not moved)
         if con.cue == "width" and _on_the_trace(line, con, width):
             # a "connector" of the cable's own colour, only wider, lying on another
             # stretch of the trace: a bare tip butting against a strand of its own
             # cable (a T), the two read as one wide run
-            con = find_connector(seg.mask, bgr, line, width, colour, opts.grasp,
-                                 seg.score, table, bare=True)
+            con = find_connector(end_mask, bgr, line, width, colour, opts.grasp,
+                                 seg.score, table, bare=True, beyond=not moved)
         if not con.found:
-            tip = _against_strand(seg.mask, line, wide, width, opts.trace.wide_factor)
+            tip = _against_strand(end_mask, line, wide, width, opts.trace.wide_factor)
             if tip is not None:
                 con = replace(con, end_uv=tip)
         reach = 2.0 * width + (con.length_px if con.found else 0.0)
@@ -996,7 +1190,8 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         # beyond it, is not cut: the face found lies over a cable width inside)
         inside = min(con.end_uv[0] + 0.5, w - 0.5 - con.end_uv[0], con.end_uv[1] + 0.5,
                      h - 0.5 - con.end_uv[1])
-        cut = (bool(trace.truncated[side]) and not (con.found and inside > width)) \
+        cut = (bool(trace.truncated[side]) and not moved
+               and not (con.found and inside > width)) \
             or not (0.5 <= con.end_uv[0] <= w - 1.5 and 0.5 <= con.end_uv[1] <= h - 1.5)
         if cut and con.found:  # a cut end shows no whole connector
             con = replace(con, connector_uv=np.full(2, np.nan), length_px=0.0, cue="")
