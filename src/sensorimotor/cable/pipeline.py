@@ -467,18 +467,12 @@ def _distance_on(line: np.ndarray, cum: np.ndarray, least: float, x: float, y: f
                  ) -> float:
     """The distance from ``(x, y)`` to the segments of ``line`` that start more than
     ``least`` along it (inf for none)."""
-    best = math.inf
-    for i in range(len(line) - 1):
-        if cum[i] <= least:
-            continue
-        ax, ay = line[i, 0], line[i, 1]
-        abx, aby = line[i + 1, 0] - ax, line[i + 1, 1] - ay
-        len2 = abx * abx + aby * aby
-        f = 0.0
-        if len2 > 0.0:
-            f = min(max(((x - ax) * abx + (y - ay) * aby) / len2, 0.0), 1.0)
-        best = min(best, math.hypot(ax + f * abx - x, ay + f * aby - y))
-    return best
+    first = 0
+    while first < len(cum) and cum[first] <= least:
+        first += 1
+    if first >= len(line) - 1:
+        return math.inf
+    return _project(line[first:], x, y)[1]
 
 
 @njit(cache=True, nogil=True)
