@@ -773,6 +773,16 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         j -= 1
     if j + 1 < len(profile) and profile[j] > profile[j + 1]:
         span = j + float((profile[j] - 0.5 * plateau) / (profile[j] - profile[j + 1]))
+    # the plug's sides where its contrast falls to half that plateau: the low threshold
+    # also takes in the table's clouding beside a plug on a noisy table, and a run a
+    # plug's width wider on one side shifts its middle (columns with no such run, a
+    # ridge on the axis as light as the table, keep theirs)
+    half_on = cv2.morphologyEx((dist > 0.5 * plateau).view(np.uint8), cv2.MORPH_CLOSE,
+                               np.ones((gap, 1), np.uint8))
+    lo_h, hi_h = _axis_runs(half_on, centre, 0.6 * width)
+    first_col = best - len(runs)
+    runs = [(int(lo_h[first_col + i]), int(hi_h[first_col + i])) if lo_h[first_col + i] >= 0
+            else run for i, run in enumerate(runs)]
     mids = np.array([0.5 * (lo + hi) - centre for lo, hi in runs])
     lateral = float(median(mids))
     # the plug's own midline (the cable's axis, taken from a bare end just in front, may
