@@ -1,6 +1,7 @@
-"""A plug the mask missed, found beyond a bare tip, is centred across between the points
-where its contrast falls to half its plateau, not on the low threshold's runs, which
-also take in the table's clouding beside it."""
+"""Where a plug ends: one the mask missed, found beyond a bare tip, is centred across
+between the points where its contrast falls to half its plateau, not on the low
+threshold's runs, which also take in the table's clouding beside it; and a plug's far
+face lies where the colour leaves the plug's, also onto a table of another shade."""
 
 from __future__ import annotations
 
@@ -36,3 +37,24 @@ def test_the_bench_plug_on_a_clouded_table(bench_cable_scene, end_near):
     end = end_near(estimate_grasps(scene.image), truth)
     assert np.hypot(*(end.end_uv - truth)) < 5.0  # (the bench's tolerance; 6.6 px before)
     assert np.hypot(*(end.connector_uv - scene.connector_uv[1])) < 5.0
+
+
+def test_a_far_face_onto_a_table_of_another_shade_is_found():
+    from sensorimotor.cable.grasp import _plug_face
+
+    # the plug ends at u = 430; beyond it the table lies in a shadow's gradient, another
+    # colour than the table beside the plug's end (168, 88, 17): nearer the plug's colour
+    # than that, but far from the plug's own
+    image = np.full((40, 480, 3), (208, 158, 131), np.uint8)
+    image[:, :430] = (203, 124, 54)
+    image = cv2.GaussianBlur(image, (0, 0), 0.8)
+    plug = np.tile([203.0, 124.0, 54.0], (10, 1))
+    end = _plug_face(image, np.array([424.0, 20.0]), np.array([1.0, 0.0]), plug,
+                     np.array([168.5, 88.5, 17.0]), 8.0, 31.5)
+    assert abs(end[0] - 429.5) <= 1.0 and end[1] == 20.0
+    # on the blend of plug and table, where the table is the one given, as before
+    image[:, 430:] = (168, 88, 17)
+    image = cv2.GaussianBlur(image, (0, 0), 0.8)
+    end = _plug_face(image, np.array([424.0, 20.0]), np.array([1.0, 0.0]), plug,
+                     np.array([168.5, 88.5, 17.0]), 8.0, 31.5)
+    assert abs(end[0] - 429.5) <= 1.0

@@ -987,10 +987,12 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
                plug_colours: np.ndarray, table: np.ndarray, width: float,
                min_contrast: float) -> np.ndarray:
     """The plug's far face along its axis: where the colour, sampled every 0.5 px from
-    ``end`` outwards, first lies nearer the table's colour than the plug's (the mask
-    may end short of the face: a plug's lighter ridge or a part as light as the table
-    drops out of it). Moves ``end`` outwards by at most one cable width, or not at all
-    (nor where the plug's colour is within ``min_contrast`` of the table's).
+    ``end`` outwards, first lies nearer the table's colour than the plug's, or half way
+    from the plug's to the colour one width out where that differs from the plug's by
+    half of ``min_contrast`` or more (the mask may end short of the face: a plug's lighter ridge or a part as light as
+    the table drops out of it). Moves ``end``
+    outwards by at most one cable width, or not at all (nor where the plug's colour is
+    within ``min_contrast`` of the table's).
     """
     if len(plug_colours) < 3:
         return end
@@ -1000,15 +1002,21 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     t = np.arange(0.0, max(4.0, width) + 0.5, 0.5)
     cols = _bilinear_colour(image, end + t[:, None] * axis)
     d_plug = _channel_max(np.abs(cols - plug))
-    d_table = _channel_max(np.abs(cols - table))
-    # the first table-like sample (``argmax`` of the flags: 0 where there is none, all
+    # off the plug: nearer the table's colour than the plug's, or, where the colour at
+    # the reach is clearly not the plug's but off the blend of plug and table (the table
+    # beyond a shadow's gradient, a shade the side samples missed), half way from the
+    # plug's colour to that one (on the blend the two are one)
+    off = _channel_max(np.abs(cols - table))
+    beyond = _largest_gap(cols[-1], plug)
+    if beyond >= 0.5 * min_contrast:
+        off = np.minimum(off, 0.5 * beyond)
+    # the first sample off it (``argmax`` of the flags: 0 where there is none, all
     # plug-like: beyond the reach)
-    k = int((d_plug >= d_table).argmax())
+    k = int((d_plug >= off).argmax())
     if k <= 1:
         return end
-    # between the last plug-like sample and the first table-like one, where the two
-    # distances are equal
-    g0, g1 = d_table[k - 1] - d_plug[k - 1], d_table[k] - d_plug[k]
+    # between the last plug-like sample and the first one off, where the two are equal
+    g0, g1 = off[k - 1] - d_plug[k - 1], off[k] - d_plug[k]
     f = g0 / (g0 - g1) if g0 != g1 else 0.0
     return end + (t[k - 1] + f * (t[k] - t[k - 1])) * axis
 
