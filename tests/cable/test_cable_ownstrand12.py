@@ -4,6 +4,8 @@ branch where the two meet). The end is read where its own branch leaves the stra
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -17,7 +19,7 @@ WIDTH = 8.0
 def _path(*corners: tuple[float, float]) -> np.ndarray:
     """A polyline through ``corners``, a vertex every pixel."""
     pts = [np.array(corners[0], dtype=float)]
-    for a, b in zip(corners[:-1], corners[1:]):
+    for a, b in pairwise(corners):
         a, b = np.array(a, dtype=float), np.array(b, dtype=float)
         n = max(1, round(float(np.hypot(*(b - a)))))
         pts += [a + (b - a) * t for t in np.arange(1, n + 1) / n]
@@ -92,7 +94,7 @@ def test_an_end_straight_into_the_incoming_branch_is_left_as_it_is():
 def test_the_strand_is_taken_out_near_the_tip_only():
     line = _path((96, 42), (20, 40), (20, -30), (100, -30), (100, 200))
     mask = np.zeros((220, 140), dtype=bool)
-    for a, b in zip(line[:-1], line[1:]):
+    for a, b in pairwise(line):
         for t in np.linspace(0, 1, 5):
             u, v = np.round(a + t * (b - a)).astype(int)
             if v >= 0:

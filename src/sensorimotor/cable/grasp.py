@@ -989,8 +989,8 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     """The plug's far face along its axis: where the colour, sampled every 0.5 px from
     ``end`` outwards, first lies nearer the table's colour than the plug's, or half way
     from the plug's to the colour one width out where that differs from the plug's by
-    half of ``min_contrast`` or more (the mask may end short of the face: a plug's lighter ridge or a part as light as
-    the table drops out of it). Moves ``end``
+    half of ``min_contrast`` or more (the mask may end short of the face: a plug's
+    lighter ridge or a part as light as the table drops out of it). Moves ``end``
     outwards by at most one cable width, or not at all (nor where the plug's colour is
     within ``min_contrast`` of the table's).
     """

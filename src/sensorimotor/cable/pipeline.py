@@ -511,7 +511,7 @@ def _without_stretch(mask: np.ndarray, line: np.ndarray, width: float) -> np.nda
     out = mask.astype(np.uint8)
     runs = np.flatnonzero(np.diff(np.concatenate([[0], far.astype(np.int8), [0]])))
     thick = round(width) + 2
-    for a, b in zip(runs[::2], runs[1::2]):
+    for a, b in zip(runs[::2], runs[1::2], strict=True):
         pts = np.round(line[a:b]).astype(np.int32).reshape(-1, 1, 2)
         cv2.polylines(out, [pts], False, 0, thickness=thick)
     return out.view(bool)
