@@ -8,6 +8,8 @@ from itertools import pairwise
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import sensorimotor.cable.pipeline as pipeline
 from sensorimotor.cable import estimate_grasps
@@ -123,3 +125,25 @@ def test_the_bench_plug_against_its_own_strand(bench_cable_scene, end_near, monk
 @pytest.mark.parametrize("bad", [np.zeros((1, 2)), np.zeros((0, 2))])
 def test_too_short_a_line_is_on_no_stretch(bad):
     assert _off_own_stretch(bad, WIDTH) is None
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2 ** 32 - 1), n=st.integers(2, 80),
+       repeat=st.booleans(), scale=st.sampled_from([3.0, 10.0, 40.0]))
+def test_random_lines_give_a_consistent_line_or_none(seed, n, repeat, scale):
+    # random walks that come back on themselves (some with repeated vertices: steps of
+    # zero length); whatever the case, a line that starts on it, or None
+    rng = np.random.default_rng(seed)
+    line = np.cumsum(rng.normal(0.0, scale, (n, 2)), axis=0) + 200.0
+    if repeat:
+        line = np.repeat(line, 2, axis=0)
+    widths, wide = np.full(len(line), WIDTH), rng.random(len(line)) < 0.2
+    got = _off_strand(line, widths, wide, WIDTH)
+    if got is None:
+        return
+    new, new_widths, new_wide = got
+    assert new.ndim == 2 and new.shape[1] == 2 and len(new) >= 2
+    assert len(new) == len(new_widths) == len(new_wide)
+    assert np.isfinite(new).all() and new_wide.dtype == bool
+    # every vertex after the new tip is one of the line's own
+    assert all(np.any(np.all(line == p, axis=1)) for p in new[1:])
