@@ -1021,6 +1021,18 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     return end + (t[k - 1] + f * (t[k] - t[k - 1])) * axis
 
 
+def colour_step(opts: GraspOptions, cable_color: np.ndarray,
+                table_color: np.ndarray | None) -> float:
+    """The colour change (largest channel) that marks a connector: the option's, and in
+    dim light at most half the cable's largest channel difference from the table's
+    colour (down to 12 levels), as every colour difference shrinks with the contrast."""
+    if table_color is None:
+        return opts.connector_color_distance
+    contrast = _largest_gap(np.asarray(cable_color, dtype=np.float64),
+                            np.asarray(table_color, dtype=np.float64))
+    return min(opts.connector_color_distance, max(0.5 * contrast, 12.0))
+
+
 def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
              longest: float) -> tuple[int, int, bool]:
     """The run of flagged samples (majority of three) that starts within ``window``
@@ -1256,11 +1268,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if lead:
         pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
         ok, centres, colour = ok[lead:], centres[lead:], colour[lead:]
-    step = opts.connector_color_distance
-    if table_color is not None:
-        contrast = _largest_gap(np.asarray(cable_color, dtype=np.float64),
-                                np.asarray(table_color, dtype=np.float64))
-        step = min(step, max(0.5 * contrast, 12.0))
+    step = colour_step(opts, cable_color, table_color)
     wide, local, dcol, coloured, flag = _connector_cues(
         colour, width, s, ok, opts.connector_width_factor * cable_width_px,
         np.asarray(cable_color, dtype=np.float64), step)

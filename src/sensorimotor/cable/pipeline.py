@@ -26,6 +26,7 @@ from sensorimotor.cable.grasp import (
     GraspPose,
     _bilinear_colour,
     _largest_gap,
+    colour_step,
     find_connector,
     grasp_tangent,
     undirected_angle_deg,
@@ -608,11 +609,8 @@ def _off_strand(line: np.ndarray, widths: np.ndarray, wide: np.ndarray, width: f
 
 def _distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """The distance from each of ``points`` (M, 2) to the polyline (K >= 2, 2)."""
-    a, b = polyline[:-1], polyline[1:]
-    ab = b - a
-    rel = points[:, None, :] - a[None]
-    f = np.clip((rel * ab).sum(axis=2) / np.maximum((ab * ab).sum(axis=1), 1e-12), 0.0, 1.0)
-    return np.hypot(*(rel - f[..., None] * ab).transpose(2, 0, 1)).min(axis=1)
+    poly = np.ascontiguousarray(polyline, dtype=np.float64)
+    return np.array([_project(poly, float(x), float(y))[1] for x, y in points])
 
 
 def _start_at_tip(line: np.ndarray, widths: np.ndarray, wide: np.ndarray,
@@ -1146,9 +1144,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     colour = _cable_colour(bgr, trace.centerline)
     step = max(1, int(math.sqrt(bgr.shape[0] * bgr.shape[1] / 4096)))
     table = _median_colour(np.ascontiguousarray(bgr[::step, ::step]))  # most of the picture
-    # (the colour step of a connector, as find_connector takes it)
-    step_colour = min(opts.grasp.connector_color_distance,
-                      max(0.5 * _largest_gap(colour, table), 12.0))
+    step_colour = colour_step(opts.grasp, colour, table)  # (as find_connector's)
     ends = []
     line, widths, wide = trace.centerline, trace.widths, trace.wide
     for side in (0, 1):
