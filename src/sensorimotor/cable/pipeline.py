@@ -766,7 +766,8 @@ def _farthest_from(left: np.ndarray, x: float, y: float, r: float
 
 
 def _missed_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
-                 bbox: tuple[int, int, int, int]) -> list[np.ndarray | None]:
+                 bbox: tuple[int, int, int, int], uncovered: tuple | None = None
+                 ) -> list[np.ndarray | None]:
     """For each end of the trace (A, B), the tip of a stretch of cable it missed there,
     ``uv``, or None.
 
@@ -775,9 +776,11 @@ def _missed_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
     out to the true tip. That tip is the mask pixel farthest, within the uncovered mask
     (more than a width from the centerline), from that mask next to the end, found where
     it lies over ``MISSED_WIDTHS`` widths away; a plug's corners or the rest of an end
-    face, next to a true end, lie nearer.
+    face, next to a true end, lie nearer. (``uncovered``: :func:`_uncovered` of the
+    same, where the caller has it.)
     """
-    left, u0, v0 = _uncovered(mask, centerline, width, bbox)
+    left, u0, v0 = uncovered if uncovered is not None else \
+        _uncovered(mask, centerline, width, bbox)
     return [np.array([u, v], np.float64) if steps >= MISSED_WIDTHS * width else None
             for u, v, steps in _past_ends(left, u0, v0, centerline, width)]
 
@@ -877,7 +880,7 @@ def _doubled(centerline: np.ndarray, width: float) -> float:
 
 
 def _from_missed_tips(trace: Trace, strand: float, seg: Segmentation,
-                      options: TraceOptions) -> Trace:
+                      options: TraceOptions, uncovered: tuple | None = None) -> Trace:
     """``trace``, or a better one from the tip of a stretch it missed past one of its
     ends (:func:`_missed_tips`).
 
@@ -887,14 +890,15 @@ def _from_missed_tips(trace: Trace, strand: float, seg: Segmentation,
     ``trace`` leaves, :func:`_untraced_strand`) while ``trace`` does, or else misses
     fewer ends, and is at least 0.8 times as long (a trace stuck at once near the tip
     misses nothing at its ends but the cable); a join must add four widths at least, and
-    neither may run along itself nearly all the way (:func:`_doubled`).
+    neither may run along itself nearly all the way (:func:`_doubled`). (``uncovered``:
+    :func:`_uncovered` of ``trace``, where the caller has it.)
     """
     mask, width, box = seg.mask, seg.width_px, seg.bbox
-    missed = _missed_tips(mask, trace.centerline, width, box)
+    missed = _missed_tips(mask, trace.centerline, width, box, uncovered)
     side = next((k for k, t in enumerate(missed) if t is not None), None)
     if side is None:
         if strand >= MISSED_WIDTHS:
-            return _from_free_tip(trace, seg, options)
+            return _from_free_tip(trace, seg, options, uncovered)
         return trace
     tip = missed[side]
     again = _tip_start(mask, tip, width)
@@ -913,15 +917,18 @@ def _from_missed_tips(trace: Trace, strand: float, seg: Segmentation,
         if cand is None or arc_length(cand.centerline)[-1] < shortest \
                 or _doubled(cand.centerline, width) > 0.9:
             continue
-        got = (_untraced_strand(mask, cand.centerline, width, box) >= STRAND_WIDTHS,
-               sum(t is not None for t in _missed_tips(mask, cand.centerline, width, box)))
+        bare = _uncovered(mask, cand.centerline, width, box)
+        got = (_longest_strand(bare[0], width) >= STRAND_WIDTHS,
+               sum(t is not None for t in _missed_tips(mask, cand.centerline, width, box,
+                                                       bare)))
         if got < score:
             best, score = cand, got
     return best
 
 
 def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
-               bbox: tuple[int, int, int, int]) -> list[np.ndarray]:
+               bbox: tuple[int, int, int, int], uncovered: tuple | None = None
+               ) -> list[np.ndarray]:
     """The tips of the strands the trace left out that end free: ``uv`` each.
 
     A trace that took the wrong way at a crossing, back along a strand it had traced,
@@ -930,9 +937,11 @@ def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
     is left out. Such a strand (uncovered mask at most ``STRAND_THICKNESS`` widths thick, over
     ``MISSED_WIDTHS`` widths long) touches the trace's band at one end only; its other
     end, over two widths from the centerline, is the tip. (A strand missed between two
-    crossings touches it at both.)
+    crossings touches it at both.) (``uncovered``: :func:`_uncovered` of the same, where
+    the caller has it.)
     """
-    left, u0, v0 = _uncovered(mask, centerline, width, bbox)
+    left, u0, v0 = uncovered if uncovered is not None else \
+        _uncovered(mask, centerline, width, bbox)
     if cv2.countNonZero(left) < 1.5 * width * width:
         return []
     contours, _ = cv2.findContours(left, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -957,13 +966,15 @@ def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
     return tips
 
 
-def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions) -> Trace:
+def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions,
+                   uncovered: tuple | None = None) -> Trace:
     """``trace``, or the trace from the tip of a strand it left out that ends free
     (:func:`_free_tips`), where that one leaves no such strand out and misses no tip
     past its ends (:func:`_missed_tips`), is at least 0.8 times as long and does not run
-    along itself nearly all the way (:func:`_doubled`)."""
+    along itself nearly all the way (:func:`_doubled`). (``uncovered``: :func:`_uncovered`
+    of ``trace``, where the caller has it.)"""
     mask, width, box = seg.mask, seg.width_px, seg.bbox
-    tips = _free_tips(mask, trace.centerline, width, box)
+    tips = _free_tips(mask, trace.centerline, width, box, uncovered)
     if not tips:
         return trace
     again = _tip_start(mask, tips[0], width)
@@ -971,9 +982,12 @@ def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions) -> Tr
         return trace
     other = trace_cable(mask, again[0], again[1], width, options, seg.length_px, box=box)
     if arc_length(other.centerline)[-1] < 0.8 * arc_length(trace.centerline)[-1] \
-            or _doubled(other.centerline, width) > 0.9 \
-            or _free_tips(mask, other.centerline, width, box) \
-            or any(t is not None for t in _missed_tips(mask, other.centerline, width, box)):
+            or _doubled(other.centerline, width) > 0.9:
+        return trace
+    bare = _uncovered(mask, other.centerline, width, box)
+    if _free_tips(mask, other.centerline, width, box, bare) \
+            or any(t is not None for t in _missed_tips(mask, other.centerline, width, box,
+                                                       bare)):
         return trace
     return other
 
@@ -1112,7 +1126,9 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     # ended in a crossing it did not get through) and another does not; where the one
     # kept leaves such a strand, one more start away from the traces so far may meet
     # that crossing the other way
-    left = [_untraced_strand(seg.mask, t.centerline, seg.width_px, seg.bbox) for t in traces]
+    # (each trace's uncovered mask, kept for the look past its ends below)
+    bare = [_uncovered(seg.mask, t.centerline, seg.width_px, seg.bbox) for t in traces]
+    left = [_longest_strand(b[0], seg.width_px) for b in bare]
     if left[int(np.argmax(lengths))] >= STRAND_WIDTHS and len(starts) < 3 \
             and min(left) >= STRAND_WIDTHS:
         again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
@@ -1121,19 +1137,20 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             traces.append(trace_cable(seg.mask, again[0], again[1], seg.width_px,
                                       opts.trace, seg.length_px, box=seg.bbox))
             lengths.append(float(arc_length(traces[-1].centerline)[-1]))
-            left.append(_untraced_strand(seg.mask, traces[-1].centerline, seg.width_px,
-                                         seg.bbox))
+            bare.append(_uncovered(seg.mask, traces[-1].centerline, seg.width_px,
+                                   seg.bbox))
+            left.append(_longest_strand(bare[-1][0], seg.width_px))
     best = min(range(len(traces)), key=lambda k: (left[k] >= STRAND_WIDTHS, -lengths[k]))
-    trace, strand = traces[best], left[best]
+    trace, strand, uncovered = traces[best], left[best], bare[best]
     if left[best] >= STRAND_WIDTHS and len(traces) > 1:  # every one got stuck somewhere
         joined = _stitched(traces, seg.mask, seg.width_px, seg.bbox)
         if joined is not None:
-            trace, strand = joined, 0.0  # (a join leaves no long strand out)
+            trace, strand, uncovered = joined, 0.0, None  # (a join leaves no long strand)
     # a trace that ends where the cable does not (a wrong branch at a crossing, a bend
     # cut short) leaves the stretch out to the true tip beyond that end: trace from the
     # tip, and where that trace too stops short, join the two where the first one's end
     # lies on it; the one that misses fewest ends wins
-    trace = _from_missed_tips(trace, strand, seg, opts.trace)
+    trace = _from_missed_tips(trace, strand, seg, opts.trace, uncovered)
     t2 = time.perf_counter()
     timings["trace"] = t2 - t1
     length = float(arc_length(trace.centerline)[-1])
