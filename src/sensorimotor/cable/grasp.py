@@ -1347,6 +1347,14 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         sel = np.flatnonzero((s >= s[0] + 0.75 * cable_width_px)
                              & (s <= s[0] + max(3.0 * cable_width_px, 6.0)))
         behind = sel
+        if wide[sel].any():
+            # a short stub past a crossing (the trace came through it to a bare tip, or
+            # to a plug the mask missed): the crossing's runs are wide, their centres lie
+            # off the end's axis, and its axis and bend read from them point along the
+            # other strand; the trace's own points stand in for them there (through a
+            # crossing the windows go straight on)
+            centres = centres.copy()
+            centres[wide] = pts[wide]
     sel = sel[ok[sel]]
     if behind.size >= 3:
         on_behind = centres[behind]
