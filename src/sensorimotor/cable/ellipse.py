@@ -681,14 +681,18 @@ def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,
 
 
 def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
-               options: TangentOptions | None = None) -> Tangent:
+               options: TangentOptions | None = None, *, min_radius_px: float = 0.0
+               ) -> Tangent:
     """Stage 6: the cable's direction near ``query`` from the centerline ``points``.
 
     ``"auto"``: a straight stretch (total least-squares line RMS residual below
     ``straight_tol_px``) gives the line; otherwise an ellipse is fitted and the tangent
     taken at the point on it closest to ``query`` (Eberly); an ellipse that is not
-    found, too eccentric, far larger than the points' span, covers too small an arc or
-    fits badly is replaced by a smoothing-spline tangent.
+    found, too eccentric, far larger than the points' span, covers too small an arc,
+    fits badly or bends at the closest point tighter than ``min_radius_px`` (a cable
+    cannot bend tighter than half its width: an ellipse squashed into a needle, whose
+    tip lies at the query, is fitted to a path that does not bend there) is replaced by
+    a smoothing-spline tangent.
 
     Parameters
     ----------
@@ -701,6 +705,8 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
     query : ndarray of shape (2,)
         The grasp location, ``uv``.
     options : TangentOptions, optional
+    min_radius_px : float, optional
+        The tightest bend the cable can take (its radius of curvature, pixels).
 
     Returns
     -------
@@ -747,7 +753,7 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
                     note="no ellipse")
     # residual by Sampson's first-order distance |F| / |grad F| and the arc span by the
     # points' eccentric anomaly: both closed-form (Eberly's bisection is for the query)
-    rms, span, extent, au, av, tu, tv = _ellipse_stats(
+    rms, span, extent, au, av, tu, tv, radius = _ellipse_stats(
         p, float(ell.center[0]), float(ell.center[1]),
         float(ell.axes[0]), float(ell.axes[1]), float(ell.angle), float(query[0]),
         float(query[1]))
@@ -761,6 +767,8 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
             problems.append("small arc span")
         if rms > opts.max_residual_px:
             problems.append("residual")
+        if radius < min_radius_px:
+            problems.append("bends tighter than the cable can")
         if problems:
             return spline("ill-conditioned ellipse: " + ", ".join(problems), ell, span)
     t = np.array([tu, tv])
@@ -773,12 +781,13 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
 @njit(cache=True, nogil=True, error_model="numpy")
 def _ellipse_stats(p: np.ndarray, cu: float, cv: float, a: float, b: float, angle: float,
                    qu: float, qv: float) -> tuple[float, float, float, float, float, float,
-                                                  float]:
+                                                  float, float]:
     """What :func:`tangent_at` reads off a fitted ellipse (centre ``(cu, cv)``, semi-axes
     ``a >= b``, ``angle``) for its points (N, 2) and the query ``(qu, qv)``: (Sampson RMS
     residual, the points' arc span in degrees (their eccentric anomaly, unwrapped), the
     points' bounding-box diagonal, the closest point to the query (Eberly's bisection,
-    60 steps, :func:`_eberly`) and the unit tangent there).
+    60 steps, :func:`_eberly`), the unit tangent there and the ellipse's radius of
+    curvature there).
 
     Compiled: in NumPy a dozen calls on a few dozen points, and the bisection's sixty
     steps in Python floats.
@@ -825,4 +834,7 @@ def _ellipse_stats(p: np.ndarray, cu: float, cv: float, a: float, b: float, angl
     t0, t1 = -x1 / b2, x0 / a2
     tu, tv = c * t0 - s * t1, s * t0 + c * t1
     norm = math.sqrt(tu * tu + tv * tv)
-    return rms, span, extent, at_u, at_v, tu / norm, tv / norm
+    # ... and the radius of curvature there: (a^2 sin^2 t + b^2 cos^2 t)^1.5 / (a b) at the
+    # eccentric anomaly t, with (x0, x1) = (a cos t, b sin t)
+    radius = ((a * x1 / b) ** 2 + (b * x0 / a) ** 2) ** 1.5 / (a * b)
+    return rms, span, extent, at_u, at_v, tu / norm, tv / norm, radius

@@ -1646,7 +1646,8 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         _, _, res = fit_line(centred)
         if _rms(res) >= t_opts.straight_tol_px:  # it bends
             centred, sg = centred[near], sg[near]
-    tangent = tangent_at(centred, sg, s_grasp, grasp_uv, t_opts)
+    tangent = tangent_at(centred, sg, s_grasp, grasp_uv, t_opts,
+                         min_radius_px=0.5 * cable_width_px)
     # ``tangent_at`` points along increasing s (away from the tip): turn it round
     tangent = Tangent(tangent.point, -tangent.direction, tangent.method, tangent.residual_px,
                       tangent.ellipse, tangent.arc_span_deg, tangent.note)
