@@ -1371,10 +1371,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         c = centres[int(np.argmax(ok))]
         axis = tan[0].copy()
     # outwards: from the cable a few widths in to the tip (the tangent at the tip itself
-    # follows the trace's last, shortest step, which may point anywhere)
-    on_cable = np.flatnonzero(ok)  # (two rows by index: no boolean copy of them all)
-    back = centres[on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]]
-    outward = centres[on_cable[0]] - back
+    # follows the trace's last, shortest step, which may point anywhere); past a
+    # connector, from the cable behind it to the connector's samples (the trace may hook
+    # round inside a wide plug, out to a corner of its face or a spur of its mask there,
+    # and its tip then lies aside of the axis or even behind the connector's centre)
+    if found and behind.size >= 3 and sel.size:
+        outward = _centroid(centres[sel]) - cb
+    else:
+        on_cable = np.flatnonzero(ok)  # (two rows by index: no boolean copy of them all)
+        back = centres[on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]]
+        outward = centres[on_cable[0]] - back
     if not (outward[0] or outward[1]):
         outward = -tan[0]
     if np.dot(axis, outward) < 0:
