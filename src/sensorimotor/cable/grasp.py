@@ -522,8 +522,8 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
     """The first sharp fall in ``profile[start:stop]``, at least ``shortest`` samples in:
     the index just past a sample at 3/4 or more of the median before it, where within
     ``max(3, 0.5 width)`` samples (an object's edge, blurred by a pixel or two) the
-    profile falls below 0.4 of that median and then stays there for a cable's width;
-    -1 where there is none.
+    profile falls below 0.4 of that median and then stays there for a cable's width
+    (all samples but one); -1 where there is none.
 
     Compiled: a median of the growing run for every sample took 0.3 ms a call in NumPy.
     """
@@ -539,10 +539,15 @@ def _sharp_step(profile: np.ndarray, start: int, stop: int, shortest: float,
         else:
             continue
         if f + hold <= len(profile):
-            most = profile[f]
-            for m in range(f + 1, f + hold):  # (a loop: a slice's max compiles for long)
-                most = max(most, profile[m])
-            if most < 0.4 * level:
+            # (the largest but one: a single sample of noise, JPEG's on a cable washed
+            # out by strong light, does not lift the level behind the fall)
+            most = second = -math.inf
+            for m in range(f, f + hold):  # (a loop: a slice's max compiles for long)
+                if profile[m] > most:
+                    most, second = profile[m], most
+                elif profile[m] > second:
+                    second = profile[m]
+            if second < 0.4 * level:
                 return k + 1
     return -1
 
