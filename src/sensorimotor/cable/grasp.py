@@ -1252,6 +1252,50 @@ def _connector_cues(colour: np.ndarray, width: np.ndarray, s: np.ndarray, ok: np
 _SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
 
 
+SHADE_RATIO = 1.2  # a table this much darker (or lighter) beside a colour run: a shade
+SHADE_MATCH = 1.1  # ... and the cable darker by the same factor, to within this one
+
+
+def _shade_edge(image: np.ndarray, pts: np.ndarray, tan: np.ndarray, colour: np.ndarray,
+                width: np.ndarray, first: int, last: int, cable_width_px: float) -> bool:
+    """Whether the colour run ``colour[first:last]`` at an end (its samples ``pts``, the
+    trace's directions ``tan`` and the mask's runs across ``width`` there) is a shade's
+    edge across the cable, not a plug.
+
+    A shadow darkens the table and the cable by the same factor (light falls on both
+    alike); a plug leaves the table beside it as it is. The brightness (the sum of the
+    channels, a median) of the table each side of the trace, 1.25 cable widths off it
+    (clear of a plug the mask missed) or 3 px past the mask's run where that is wider,
+    at three samples along the run and at three on the cable behind it (past the seam,
+    within two widths), and that of the cable at the same places: a shade where the
+    table's ratio (run over behind) is at least ``SHADE_RATIO`` or at most its inverse,
+    and the cable's lies within ``SHADE_MATCH`` of it. (Over bench seeds 0-3 of the
+    shadow and 0-1 of the other conditions, the 4 shadow edges so read lay within 1.08
+    of it; of the 164 colour runs at plugs, the two with the table's ratio past 1.15
+    lay 1.37 and 2.1 off.)
+    """
+    n = len(pts)
+    start = last + 2
+    stop = min(n, last + 2 + round(2.0 * cable_width_px))
+    if stop - start < 3 or last - first < 3:
+        return False
+    where = [np.linspace(first, last - 1, 3).astype(np.int64),
+             np.linspace(start, stop - 1, 3).astype(np.int64)]
+    table, cable = [], []
+    for idx in where:
+        nrm = np.column_stack([-tan[idx, 1], tan[idx, 0]])
+        off = (np.maximum(0.5 * np.nan_to_num(width[idx]), 1.25 * cable_width_px)
+               + 3.0)[:, None]
+        sides = np.vstack([pts[idx] + off * nrm, pts[idx] - off * nrm])
+        table.append(float(median(_bilinear_colour(image, sides).sum(axis=1))))
+        cable.append(float(median(colour[idx].sum(axis=1))))
+    if min(table + cable) <= 0.0:
+        return False
+    r_table, r_cable = table[0] / table[1], cable[0] / cable[1]
+    return (r_table >= SHADE_RATIO or r_table <= 1.0 / SHADE_RATIO) \
+        and abs(math.log(r_cable / r_table)) <= math.log(SHADE_MATCH)
+
+
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
@@ -1316,6 +1360,12 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                 rejected = True
             else:
                 last = seam
+        elif _shade_edge(image, pts, tan, colour, width, first, last, cable_width_px):
+            # a shadow's edge across a bare end (its seam as sharp as a plug's): the table
+            # beside the run is darker, or lighter, than beside the cable behind it, by
+            # as much as the cable is; a plug leaves the table beside it as it is
+            first = last = 0
+            rejected = True
     if last == first and not bare and not rejected:
         # neither cue held (nor was a run of colour rejected): a plug whose colour lies
         # under the step from the cable's, by up to half of it (under strong light both
