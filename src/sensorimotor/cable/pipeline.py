@@ -665,6 +665,24 @@ def _restarted(line: np.ndarray, widths: np.ndarray, wide: np.ndarray, tx: float
     return first, out_line, out_widths, out_wide
 
 
+def _inner_edge_at(line: np.ndarray, con: ConnectorEstimate, reach: float) -> float:
+    """Where along ``line`` (arc length from its first point, the far face) the end's
+    connector ends: the projection of its inner edge (the centre's mirror image of the
+    face) onto the line's first ``2 reach`` px; at least the connector's length.
+
+    A plug is rigid, but the trace inside one wider than its windows may hook round, out
+    to a corner of its face: the line there is then longer than the plug, and the grasp
+    point, the grasp distance behind the connector's centre, fell short by as much as
+    the hook is long when the centre was put half the plug's length along the line."""
+    points = np.ascontiguousarray(line, dtype=np.float64)
+    cum = arc_length(points)
+    n_head = int(np.searchsorted(cum, 2.0 * reach))
+    inner = 2.0 * con.connector_uv - con.end_uv
+    s_inner, _ = _project(points[:min(len(points), n_head + 2)], float(inner[0]),
+                          float(inner[1]))
+    return max(float(s_inner), con.length_px)
+
+
 STRAND_WIDTHS = 7.0  # a strand left out this long (cable widths) asks for another trace
 
 
@@ -1206,9 +1224,12 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
             tip = _border_crossing(seg.mask, con.end_uv, width)
             line = np.vstack([tip, line[1:]])
             con = replace(con, end_uv=tip)
-        s_ref = 0.5 * con.length_px if con.found else 0.0
+        # the grasp distance runs from the connector's centre: half its length before its
+        # inner edge (not half its length along the line, which may hook round inside it)
+        s_inner = _inner_edge_at(line, con, reach) if con.found else 0.0
+        s_ref = s_inner - 0.5 * con.length_px if con.found else 0.0
         got = grasp_tangent(seg.mask, line, s_ref + opts.grasp.grasp_distance_px, width,
-                            opts.grasp, opts.tangent, 2.0 * s_ref)
+                            opts.grasp, opts.tangent, s_inner)
         if got is None:
             return NoCable(f"too few clean samples around the grasp point of end "
                            f"{'AB'[side]}", "grasp", timings)
