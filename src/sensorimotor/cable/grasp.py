@@ -1264,10 +1264,10 @@ def _shade_edge(image: np.ndarray, pts: np.ndarray, tan: np.ndarray, colour: np.
 
     A shadow darkens the table and the cable by the same factor (light falls on both
     alike); a plug leaves the table beside it as it is. The brightness (the sum of the
-    channels, a median) of the table each side of the trace, 1.25 cable widths off it
-    (clear of a plug the mask missed) or 3 px past the mask's run where that is wider,
-    at three samples along the run and at three on the cable behind it (past the seam,
-    within two widths), and that of the cable at the same places: a shade where the
+    channels, a median) of the table each side of the trace, 1.25 cable widths and 3 px
+    off it (clear of a plug the mask missed), or 3 px past the mask's run where that is
+    wider, at three samples along the run and at three on the cable behind it (past the
+    seam, within two widths), and that of the cable at the same places: a shade where the
     table's ratio (run over behind) is at least ``SHADE_RATIO`` or at most its inverse,
     and the cable's lies within ``SHADE_MATCH`` of it. (Over bench seeds 0-3 of the
     shadow and 0-1 of the other conditions, the 4 shadow edges so read lay within 1.08
