@@ -641,12 +641,7 @@ def _restarted(line: np.ndarray, widths: np.ndarray, wide: np.ndarray, tx: float
     restarted line, widths and flags (compiled: its projection, searches and three
     concatenations cost 35 us an end)."""
     cum = _arc_length(line)
-    # (searches by loops, the head by a slice of the rows: NumPy's search and a copy
-    # compile for seconds in Numba)
-    n_head = 0
-    while n_head < len(cum) and cum[n_head] < 2.0 * reach:
-        n_head += 1
-    s_tip, _ = _project(line[:min(len(line), n_head + 2)], tx, ty)
+    s_tip = _head_projection(line, cum, tx, ty, reach)
     first = 0
     while first < len(cum) and cum[first] <= s_tip + 0.5:  # the first beyond it
         first += 1
@@ -675,12 +670,25 @@ def _inner_edge_at(line: np.ndarray, con: ConnectorEstimate, reach: float) -> fl
     point, the grasp distance behind the connector's centre, fell short by as much as
     the hook is long when the centre was put half the plug's length along the line."""
     points = np.ascontiguousarray(line, dtype=np.float64)
-    cum = arc_length(points)
-    n_head = int(np.searchsorted(cum, 2.0 * reach))
     inner = 2.0 * con.connector_uv - con.end_uv
-    s_inner, _ = _project(points[:min(len(points), n_head + 2)], float(inner[0]),
-                          float(inner[1]))
-    return max(float(s_inner), con.length_px)
+    s_inner = _head_projection(points, arc_length(points), float(inner[0]),
+                               float(inner[1]), float(reach))
+    return max(s_inner, con.length_px)
+
+
+@njit(cache=True, nogil=True)
+def _head_projection(line: np.ndarray, cum: np.ndarray, tx: float, ty: float,
+                     reach: float) -> float:
+    """The arc length of ``(tx, ty)``'s projection onto the end's own stretch: the
+    vertices of ``line`` (its arc lengths ``cum``) less than ``2 reach`` px along it, and
+    the one after them (a cable curling back near its end passes close further on)."""
+    # (a search by a loop, the head by a slice of the rows: NumPy's search and a copy
+    # compile for seconds in Numba)
+    n_head = 0
+    while n_head < len(cum) and cum[n_head] < 2.0 * reach:
+        n_head += 1
+    s, _ = _project(line[:min(len(line), n_head + 2)], tx, ty)
+    return s
 
 
 STRAND_WIDTHS = 7.0  # a strand left out this long (cable widths) asks for another trace
