@@ -55,8 +55,8 @@ def test_the_bench_needle_ellipse(bench_cable_scene, end_near):
     # bench draw: shadow (condition 4), seed 5, image 45, end at (199, 139): the direct
     # fit around its grasp point is a needle (semi-axes 10.7 and 0.76 px, its radius of
     # curvature 3 px at the closest point, the cable 13 px wide), and its tangent lay
-    # 86 degrees off the cable's direction; the spline's lies 11 degrees off, still a
-    # miss (the centerline there comes out of a crossing), but no longer across the cable
+    # 86 degrees off the cable's direction; the cubic spline's lay 11 degrees off (the
+    # centerline there comes out of a crossing), the quadratic one's lies 3 degrees off
     from sensorimotor.cable.grasp import GraspOptions
     from sensorimotor.sim.cables import true_grasps
 
@@ -67,4 +67,4 @@ def test_the_bench_needle_ellipse(bench_cable_scene, end_near):
     end = end_near(result, scene.ends_uv[k])
     assert np.hypot(*(end.end_uv - scene.ends_uv[k])) < 5.0
     assert end.tangent_method != "ellipse"
-    assert angle_difference_deg(end.cable_angle_deg, truth.angle_deg[k]) < 15.0
+    assert angle_difference_deg(end.cable_angle_deg, truth.angle_deg[k]) < 5.0

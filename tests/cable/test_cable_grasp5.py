@@ -17,7 +17,8 @@ def test_grasp_tangent_follows_its_own_strand_where_another_lies_against_it(fact
     # a straight cable (9 px, along v = 240, tip at u = 100); another strand overlaps its
     # lower edge by 6 px from u = 142 to 163, just past the grasp point (u = 140): the
     # runs there read 12 px (under the 1.3 widths a crossing reads) with their middles
-    # 1.5 px low, and pulled the tangent 5.8 degrees round
+    # 1.5 px low, and pulled the tangent round (5.8 degrees with a cubic spline, 3.1
+    # with the quadratic one)
     yy, xx = np.mgrid[0:480, 0:640]
     mask = (np.abs(yy - 240) <= 4) & (xx >= 100)
     mask |= (np.abs(yy - 243) <= 4) & (xx >= 142) & (xx <= 163)
@@ -30,7 +31,7 @@ def test_grasp_tangent_follows_its_own_strand_where_another_lies_against_it(fact
         assert err <= 1.0
         assert abs(grasp_uv[1] - 240.0) <= 0.5
     else:
-        assert err > 5.0  # the case the width check is for
+        assert err > 2.5  # the case the width check is for
 
 
 def test_single_width_factor_must_be_non_negative():

@@ -642,11 +642,18 @@ def _fit_line(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,
-                   noise_px: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
-    """Smoothing-spline tangent: cubic smoothing splines ``u(s)``, ``v(s)``.
+                   noise_px: float = 1.0, degree: int = 2
+                   ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Smoothing-spline tangent: smoothing splines ``u(s)``, ``v(s)`` of ``degree``.
 
     FITPACK's smoothing spline (Dierckx 1975, ``scipy.interpolate.splrep``) with the
     smoothing condition ``sum residual^2 <= N noise_px^2`` per coordinate.
+
+    Quadratic by default: over the grasp window's 10-30 samples FITPACK's spline is one
+    polynomial piece, and a cubic one bends to follow the samples' 1-2 px wiggles
+    where a crossing or a plug's blur moved them (on the bench's ends that the ellipse
+    refused, seeds 0-7: median error 0.75 deg cubic, 0.51 quadratic; 12 ends past 5 deg
+    against 6).
 
     Parameters
     ----------
@@ -657,6 +664,8 @@ def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,
         Where to take the tangent.
     noise_px : float
         The expected scatter of the points about the cable's centre line, pixels.
+    degree : int
+        The splines' degree, 1 to 5 (FITPACK's range).
 
     Returns
     -------
@@ -668,9 +677,11 @@ def spline_tangent(points: np.ndarray, s: np.ndarray, s0: float,
     """
     from scipy.interpolate import splev, splrep
 
+    if not 1 <= degree <= 5:
+        raise ValueError(f"degree: must be 1 to 5, got {degree}")
     smooth = len(s) * noise_px ** 2
-    tck_u = splrep(s, points[:, 0], k=3, s=smooth)
-    tck_v = splrep(s, points[:, 1], k=3, s=smooth)
+    tck_u = splrep(s, points[:, 0], k=degree, s=smooth)
+    tck_v = splrep(s, points[:, 1], k=degree, s=smooth)
     d = np.array([splev(s0, tck_u, der=1), splev(s0, tck_v, der=1)], dtype=np.float64)
     point = np.array([splev(s0, tck_u), splev(s0, tck_v)], dtype=np.float64)
     res = np.hypot(splev(s, tck_u) - points[:, 0], splev(s, tck_v) - points[:, 1])
