@@ -992,13 +992,18 @@ def _free_tips(mask: np.ndarray, centerline: np.ndarray, width: float,
     return tips
 
 
+FREE_TIP_SHARE = 0.6  # a trace from a free tip at least this share of the one it replaces
+# (0.8 refused a trace that went straight through a crossing where the first had taken a
+# loop round to it: the loop, left out, may be a third of the cable; 0.5 mends the same)
+
+
 def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions,
                    uncovered: tuple | None = None) -> Trace:
     """``trace``, or the trace from the tip of a strand it left out that ends free
     (:func:`_free_tips`), where that one leaves no such strand out and misses no tip
-    past its ends (:func:`_missed_tips`), is at least 0.8 times as long and does not run
-    along itself nearly all the way (:func:`_doubled`). (``uncovered``: :func:`_uncovered`
-    of ``trace``, where the caller has it.)"""
+    past its ends (:func:`_missed_tips`), is at least ``FREE_TIP_SHARE`` times as long
+    and does not run along itself nearly all the way (:func:`_doubled`).
+    (``uncovered``: :func:`_uncovered` of ``trace``, where the caller has it.)"""
     mask, width, box = seg.mask, seg.width_px, seg.bbox
     tips = _free_tips(mask, trace.centerline, width, box, uncovered)
     if not tips:
@@ -1007,8 +1012,8 @@ def _from_free_tip(trace: Trace, seg: Segmentation, options: TraceOptions,
     if again is None:
         return trace
     other = trace_cable(mask, again[0], again[1], width, options, seg.length_px, box=box)
-    if arc_length(other.centerline)[-1] < 0.8 * arc_length(trace.centerline)[-1] \
-            or _doubled(other.centerline, width) > 0.9:
+    shortest = FREE_TIP_SHARE * arc_length(trace.centerline)[-1]
+    if arc_length(other.centerline)[-1] < shortest or _doubled(other.centerline, width) > 0.9:
         return trace
     bare = _uncovered(mask, other.centerline, width, box)
     if _free_tips(mask, other.centerline, width, box, bare) \
