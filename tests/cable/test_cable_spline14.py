@@ -1,7 +1,7 @@
 """The spline fallback is quadratic: over the grasp window's 10-30 samples FITPACK's
-smoothing spline is one polynomial piece, and a cubic piece's slope, nearly collinear
-with its cubic term, bends to follow the samples' scatter (a crossing's or a plug's blur
-moving the re-centred samples by a pixel or two)."""
+smoothing spline is one polynomial piece, and a cubic piece's slope (its linear term,
+nearly collinear with its cubic one over the window) follows the samples' scatter (a
+crossing's or a plug's blur moving the re-centred samples by a pixel or two)."""
 
 from __future__ import annotations
 
