@@ -340,7 +340,8 @@ def test_patch_grid_equals_the_array_formula() -> None:
 
 
 def test_centres_colours_equal_the_array_formula() -> None:
-    """Offsets with NaN (no run), samples beyond every border (clamped), half pixels."""
+    """Offsets with NaN (no run), samples beyond every border (clamped), half pixels;
+    runs under 3 px wide (the centre pixel alone) and wider (three pixels across)."""
     rng = np.random.default_rng(68)
     for trial in range(300):
         h, w = int(rng.integers(2, 50)), int(rng.integers(2, 50))
@@ -353,10 +354,20 @@ def test_centres_colours_equal_the_array_formula() -> None:
         tan = np.stack([np.cos(a), np.sin(a)], axis=1)
         off = rng.uniform(-6.0, 6.0, n)
         off[rng.random(n) < 0.3] = np.nan
+        width = np.where(np.isfinite(off), rng.integers(1, 8, n).astype(np.float64), np.nan)
         normals = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
         centres = pts + np.where(np.isfinite(off), off, 0.0)[:, None] * normals
+        across = np.where(width >= 3.0, 1.0, 0.0)[:, None]
+        want = np.zeros((n, 3))
+        for a in (-1.0, 0.0, 1.0):
+            at = centres + a * across * normals
+            u = np.clip(np.floor(at[:, 0] + 0.5).astype(np.intp), 0, w - 1)
+            v = np.clip(np.floor(at[:, 1] + 0.5).astype(np.intp), 0, h - 1)
+            want += image[v, u].astype(np.float64)
+        got_centres, got_colour = _centres_colours(pts, tan, off, width, image, w, h)
+        np.testing.assert_array_equal(got_centres, centres)
+        np.testing.assert_allclose(got_colour, want / 3.0, rtol=0, atol=1e-12)
+        narrow = ~(width >= 3.0)  # (the centre alone: its pixel's value exactly)
         u = np.clip(np.floor(centres[:, 0] + 0.5).astype(np.intp), 0, w - 1)
         v = np.clip(np.floor(centres[:, 1] + 0.5).astype(np.intp), 0, h - 1)
-        got_centres, got_colour = _centres_colours(pts, tan, off, image, w, h)
-        np.testing.assert_array_equal(got_centres, centres)
-        np.testing.assert_array_equal(got_colour, image[v, u].astype(np.float64))
+        np.testing.assert_array_equal(got_colour[narrow], image[v, u][narrow].astype(np.float64))

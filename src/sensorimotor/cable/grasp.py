@@ -1113,11 +1113,18 @@ def _end_samples(from_end: np.ndarray, total: float, opts: GraspOptions
 
 
 @njit(cache=True)
-def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, image: np.ndarray,
-                     w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, width: np.ndarray,
+                     image: np.ndarray, w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
     """The re-centred samples ``pts + off (-t_v, t_u)`` (``off`` 0 where NaN: no run),
-    (N, 2), and the colour of the pixel nearest each (``floor(. + 0.5)``, clamped into
-    the ``w`` by ``h`` picture) as float64, (N, 3).
+    (N, 2), and the colour at each as float64, (N, 3): the mean of the pixels nearest
+    it and 1 px either side across the cable (``floor(. + 0.5)``, clamped into the ``w``
+    by ``h`` picture), where its run is at least 3 px wide; else the pixel nearest it.
+
+    Three pixels across, not one: a re-centred sample jumps by a pixel across the cable
+    from one sample to the next (the runs' ends are whole pixels), and on a tube's shading
+    one pixel's colour then flickers by more than a plug's step (a shaded cable read as
+    "coloured" every other sample, a washed-out plug as not); on bench seeds 0-15, 20
+    ends mended, 7 broken (328 failed ends -> 315).
 
     Compiled: NumPy took some fifteen calls on these few dozen samples.
     """
@@ -1128,10 +1135,16 @@ def _centres_colours(pts: np.ndarray, tan: np.ndarray, off: np.ndarray, image: n
         o = off[i] if np.isfinite(off[i]) else 0.0
         centres[i, 0] = pts[i, 0] + o * -tan[i, 1]
         centres[i, 1] = pts[i, 1] + o * tan[i, 0]
-        u = min(max(math.floor(centres[i, 0] + 0.5), 0), w - 1)
-        v = min(max(math.floor(centres[i, 1] + 0.5), 0), h - 1)
+        across = 1.0 if width[i] >= 3.0 else 0.0  # (NaN, no run: the centre alone)
         for k in range(3):
-            colour[i, k] = image[v, u, k]
+            colour[i, k] = 0.0
+        for a in (-across, 0.0, across):
+            u = min(max(math.floor(centres[i, 0] - a * tan[i, 1] + 0.5), 0), w - 1)
+            v = min(max(math.floor(centres[i, 1] + a * tan[i, 0] + 0.5), 0), h - 1)
+            for k in range(3):
+                colour[i, k] += image[v, u, k]
+        for k in range(3):
+            colour[i, k] /= 3.0
     return centres, colour
 
 
@@ -1308,7 +1321,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
     ok = np.isfinite(off)
-    centres, colour = _centres_colours(pts, tan, off, np.ascontiguousarray(image),
+    centres, colour = _centres_colours(pts, tan, off, width, np.ascontiguousarray(image),
                                        mask.shape[1], mask.shape[0])
     nothing = np.array([np.nan, np.nan])  # (np.full's wrapper costs several times more)
     if len(pts) < 4 or np.count_nonzero(ok) < 3:
