@@ -1309,6 +1309,11 @@ def _shade_edge(image: np.ndarray, pts: np.ndarray, tan: np.ndarray, colour: np.
         and abs(math.log(r_cable / r_table)) <= math.log(SHADE_MATCH)
 
 
+# the shortest plug, in cable widths, where it is both wider than the cable and of
+# another colour (else one width); on bench seeds 0-15, 2 ends mended, none broken
+SHORT_PLUG_WIDTHS = 0.75
+
+
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
@@ -1344,6 +1349,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # samples between wide ones, still of the plug's colour, are the plug)
     bridged = _bridge_gaps(wide & ok, coloured, max(3, round(0.75 * cable_width_px)))
     w_first, w_last, _ = _tip_run(bridged, s, window, shortest, opts.max_connector_px)
+    least = shortest
+    if last == first and w_last == w_first:
+        # a short plug on a thick cable (14 px long on a cable whose mask is 13 px wide)
+        # is shorter than a width: where it is both wider and of another colour, 3/4 of
+        # a width will do (a blurred end face is neither, a crossing not of another colour)
+        least = max(opts.min_connector_px, SHORT_PLUG_WIDTHS * cable_width_px)
+        first, last, _ = _tip_run(wide & coloured & ok, s, window, least,
+                                  opts.max_connector_px)
+    if last == first:
+        least = shortest  # (the shortest connector: checked once its faces are found)
     # (past a plug's shoulder its colour bleeds into the cable for a few pixels: blur,
     # JPEG's halved chroma; where the two runs differ by more than half a width, the
     # shoulder is where the plug ends)
@@ -1536,7 +1551,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                          local_table, cable_width_px, step)
     inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
     length = float(np.dot(end - inner, axis))
-    if length < max(opts.min_connector_px, cable_width_px):  # too short: a bare end
+    if length < least:  # too short: a bare end
         return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
                                score, table_color, True, sampled, beyond)
     cues = [name for name, f in (("width", wide), ("colour", coloured))
