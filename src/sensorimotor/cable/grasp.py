@@ -326,13 +326,14 @@ def _edge_along_kernel(score: np.ndarray, ox: float, oy: float, dx: float, dy: f
 
 
 @functools.lru_cache(maxsize=16)
-def _plane_design(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray]:
+def _plane_design(n_a: int, n_l: int, far: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The border pixels :func:`_table_residual` fits: (flat indices ``i L + j``,
     design (K, 3)) (flat: one ``take`` reads them, cheaper than indexing by rows and
-    columns)."""
+    columns); ``far``: the last three columns too."""
     border = np.zeros((n_a, n_l), dtype=bool)
     border[:3] = border[-3:] = True
-    border[:, -3:] = True
+    if far:
+        border[:, -3:] = True
     ii, jj = np.nonzero(border)
     design = np.stack([np.ones(ii.size), ii / n_a, jj / n_l], axis=1)
     flat = ii * n_l + jj
@@ -350,14 +351,14 @@ def _plane_ramps(n_a: int, n_l: int) -> tuple[np.ndarray, np.ndarray]:
     return ramps
 
 
-def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, float]:
+def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None,
+                    far: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
     """How far a patch's colours lie from the table's, a plane per channel fitted to
     the patch's border.
 
-    Least squares over the patch's outer three rows on both sides and its last three
-    columns, once more without the samples more than three median deviations off
-    (another strand of cable, a plug crossing the border). A plane, not one colour:
+    Least squares over the patch's outer three rows on both sides and (``far``) its
+    last three columns, once more without the samples more than three median deviations
+    off (another strand of cable, a plug crossing the border). A plane, not one colour:
     the light, shadows and the table's own clouding vary over a patch several plug
     lengths across, by more than a faint plug stands out.
 
@@ -371,6 +372,8 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
         border are left out of the fit where at least a quarter of the border is left
         (a loop beside a plug may cover more than half of it, beyond what the median
         deviations reject).
+    far : bool
+        Fit the last three columns too (not where the patch may end on the plug).
 
     Returns
     -------
@@ -382,7 +385,7 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
         The median of ``dist`` over the border: how well the plane fits the table.
     """
     n_a, n_l = patch.shape[:2]
-    flat, design = _plane_design(n_a, n_l)
+    flat, design = _plane_design(n_a, n_l, far)
     if cable is not None:
         # (a count and a gather by index: the same pixels in the same order as a boolean
         # mask's, at a fraction of the cost of boolean indexing of (K, 3) rows)
@@ -681,17 +684,24 @@ def _look_ahead(tx: float, ty: float, ax: float, ay: float, w: int, h: int, want
 
 def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: float,
                  opts: GraspOptions, cable_color: np.ndarray | None = None,
-                 mask: np.ndarray | None = None) -> ConnectorEstimate | None:
+                 mask: np.ndarray | None = None, beat: int = 0) -> ConnectorEstimate | None:
     """A plug that the cable's mask missed (e.g. dark where the cable is light), just
     beyond the tip along the end's axis: a stretch, starting at the tip, of pixels that
     differ from the table around them and span at least the cable's width across.
     The table around it is fitted off the cable's ``mask`` (dilated by 2 px) where given.
+    ``beat``: look once more, one side narrowed (:func:`_one_sided`), where that reaches
+    further than ``beat`` samples (a plug ran on to the end of a look-ahead that long).
     """
     want = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
     h, w = image.shape[:2]
     tx, ty, ax, ay = float(tip[0]), float(tip[1]), float(axis[0]), float(axis[1])
     half, below, length = _look_ahead(tx, ty, ax, ay, w, h, want, float(width),
                                       max(opts.min_connector_px, width) + 2)
+    if beat:
+        half, below, length = _one_sided(tx, ty, ax, ay, w, h, want,
+                                         math.ceil(2.0 * width) + 2, math.ceil(width) + 2)
+        if length <= beat:
+            return None
     if length < 0:
         return None
     nrm = np.array([-axis[1], axis[0]])
@@ -705,7 +715,9 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
                              (mask != 0).view(np.uint8), mx, my, cv2.INTER_NEAREST)
         cable = cv2.dilate(on_cable, np.ones((5, 5), np.uint8)).astype(bool)
     centre = below  # the row on the end's axis
-    dist, table, noise = _table_residual(patch, centre, cable)  # dist: (across, along)
+    # (a look-ahead cut short by the picture's border may end on the plug: its last
+    # columns are then no table)
+    dist, table, noise = _table_residual(patch, centre, cable, length >= want)
     noise += 1.0
     level = 0.25 * opts.connector_color_distance
     contrast = 0.0
@@ -728,9 +740,10 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # tip, cut across the patch at the low threshold, leaves a plug-like run at a high one)
     near = dist[centre, :math.ceil(shortest)]
     high = 0.5 * float(median(near)) if near.size and cable is not None else 0.0
+    ran_out = found = False  # ran_out: a plug-like run on to the look-ahead's end
     for again, threshold in enumerate((low, high)):
         if again and threshold <= low:
-            return None
+            break
         on = cv2.morphologyEx((dist > threshold).view(np.uint8), cv2.MORPH_CLOSE,
                               np.ones((gap, 1), np.uint8))
         # per column, the run through the axis: (lo, hi), or -1 where it is not plug-like
@@ -738,10 +751,17 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
         lo_all, hi_all = _axis_runs(on, centre, 0.6 * width)
         best, n_runs = _plug_columns(lo_all, seam)
         span = float(best) if n_runs else 0.0
+        ran_out = ran_out or (span >= shortest and best == len(lo_all))
         if span >= shortest and best < len(lo_all) and not (
                 again and _share(cable[centre, best - n_runs:best]) > 0.25):
+            found = True
             break  # (a far face, and not along the mask)
-    else:
+    if not found:
+        # none: where a run reached the end of a look-ahead cut short by the picture's
+        # border, a plug may lie beyond it, towards the border (with the plane's fit to
+        # the sides only, on bench seeds 0-15 one end mended, none broken)
+        if ran_out and not beat and length < want:
+            return _plug_beyond(image, tip, axis, width, opts, cable_color, mask, length)
         return None
     runs = list(zip(lo_all[best - n_runs:best].tolist(), hi_all[best - n_runs:best].tolist(),
                     strict=True))
