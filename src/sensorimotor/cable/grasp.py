@@ -695,15 +695,16 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     want = math.ceil(min(opts.max_connector_px, 5.0 * width + 10.0))
     h, w = image.shape[:2]
     tx, ty, ax, ay = float(tip[0]), float(tip[1]), float(axis[0]), float(axis[1])
-    half, below, length = _look_ahead(tx, ty, ax, ay, w, h, want, float(width),
-                                      max(opts.min_connector_px, width) + 2)
     if beat:
         half, below, length = _one_sided(tx, ty, ax, ay, w, h, want,
                                          math.ceil(2.0 * width) + 2, math.ceil(width) + 2)
         if length <= beat:
             return None
-    if length < 0:
-        return None
+    else:
+        half, below, length = _look_ahead(tx, ty, ax, ay, w, h, want, float(width),
+                                          max(opts.min_connector_px, width) + 2)
+        if length < 0:
+            return None
     nrm = np.array([-axis[1], axis[0]])
     mx, my, inside_all = _patch_grid(tx, ty, ax, ay, length, half, w, h, below)
     if not inside_all:
@@ -1369,16 +1370,16 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     # samples between wide ones, still of the plug's colour, are the plug)
     bridged = _bridge_gaps(wide & ok, coloured, max(3, round(0.75 * cable_width_px)))
     w_first, w_last, _ = _tip_run(bridged, s, window, shortest, opts.max_connector_px)
-    least = shortest
+    least = shortest  # the shortest connector, checked again once its faces are found
     if last == first and w_last == w_first:
         # a short plug on a thick cable (14 px long on a cable whose mask is 13 px wide)
         # is shorter than a width: where it is both wider and of another colour, 3/4 of
         # a width will do (a blurred end face is neither, a crossing not of another colour)
-        least = max(opts.min_connector_px, SHORT_PLUG_WIDTHS * cable_width_px)
-        first, last, _ = _tip_run(wide & coloured & ok, s, window, least,
-                                  opts.max_connector_px)
-    if last == first:
-        least = shortest  # (the shortest connector: checked once its faces are found)
+        short = max(opts.min_connector_px, SHORT_PLUG_WIDTHS * cable_width_px)
+        b_first, b_last, _ = _tip_run(wide & coloured & ok, s, window, short,
+                                      opts.max_connector_px)
+        if b_last > b_first:
+            first, last, least = b_first, b_last, short
     # (past a plug's shoulder its colour bleeds into the cable for a few pixels: blur,
     # JPEG's halved chroma; where the two runs differ by more than half a width, the
     # shoulder is where the plug ends)
