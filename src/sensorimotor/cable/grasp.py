@@ -16,7 +16,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
@@ -1335,6 +1335,35 @@ def _shade_edge(image: np.ndarray, pts: np.ndarray, tan: np.ndarray, colour: np.
 SHORT_PLUG_WIDTHS = 0.75
 
 
+class _Stretch(NamedTuple):
+    """An end's searched stretch sampled every pixel from the tip (:func:`_end_samples`)
+    and read across the mask (:func:`cross_sections`): the samples ``pts``, their arc
+    length ``s`` and tangents ``tan``; each section's offset ``off`` and ``width`` (NaN
+    where no run), ``ok`` where finite; the re-centred samples ``centres`` and the
+    colour there, ``colour`` (:func:`_centres_colours`)."""
+
+    pts: np.ndarray
+    s: np.ndarray
+    tan: np.ndarray
+    off: np.ndarray
+    width: np.ndarray
+    ok: np.ndarray
+    centres: np.ndarray
+    colour: np.ndarray
+
+
+class _Cues(NamedTuple):
+    """:func:`_connector_cues` of a :class:`_Stretch`: per sample, ``wide``, the
+    cable's ``local`` colour, the colour difference ``dcol`` from it, ``coloured`` and
+    ``flag`` (wide or coloured, on the mask)."""
+
+    wide: np.ndarray
+    local: np.ndarray
+    dcol: np.ndarray
+    coloured: np.ndarray
+    flag: np.ndarray
+
+
 def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     cable_width_px: float, cable_color: np.ndarray, opts: GraspOptions,
                     score: np.ndarray | None, table_color: np.ndarray | None,
@@ -1342,7 +1371,13 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                     beyond: bool = True) -> ConnectorEstimate:
     """:func:`find_connector`; ``bare``: take the end for one without a connector;
     ``sampled``: :func:`_end_samples` of ``from_end``; ``beyond``: look past the tip for
-    a plug the mask missed."""
+    a plug the mask missed.
+
+    In four steps: the stretch's samples and cues; the run of connector samples at the
+    tip (:func:`_connector_run`); the end's axis and the point where the tip is looked
+    for (:func:`_end_axis`); the tip along it, a plug past it the mask missed
+    (:func:`_plug_beyond`) and the plug's faces.
+    """
     pts, s, tan = sampled
     half = math.ceil(2.5 * cable_width_px) + 2
     off, width = cross_sections(mask, pts, tan, half)
@@ -1353,13 +1388,74 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     if len(pts) < 4 or np.count_nonzero(ok) < 3:
         return ConnectorEstimate(pts[0], nothing, 0.0, "")
     lead = int(ok.argmax())  # samples beyond the mask at the very tip carry nothing
-    if lead:
-        pts, s, tan, off, width = pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:]
-        ok, centres, colour = ok[lead:], centres[lead:], colour[lead:]
+    st = _Stretch(pts, s, tan, off, width, ok, centres, colour) if not lead else _Stretch(
+        pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:], ok[lead:], centres[lead:],
+        colour[lead:])
     step = colour_step(opts, cable_color, table_color)
-    wide, local, dcol, coloured, flag = _connector_cues(
-        colour, width, s, ok, opts.connector_width_factor * cable_width_px,
-        np.asarray(cable_color, dtype=np.float64), step)
+    cues = _Cues(*_connector_cues(st.colour, st.width, st.s, st.ok,
+                                  opts.connector_width_factor * cable_width_px,
+                                  np.asarray(cable_color, dtype=np.float64), step))
+    first, last, least = (0, 0, 0.0) if bare else _connector_run(
+        st, cues, image, cable_width_px, opts, step)
+    found = last > first
+    c, axis, base, centres = _end_axis(st, cues, first, last, mask, image, half,
+                                       cable_width_px, opts, step)
+    reach = _march_mask(mask, base, axis, st.s[-1] + 2.0 * cable_width_px)
+    if score is not None:
+        reach = _edge_along(score, base, axis, reach)
+    end = base + reach * axis
+    # a plug the mask missed beats a colour drift inside the mask; but no plug sits
+    # beyond one the mask holds, wider than the cable (the table's texture would pass)
+    in_mask = found and _share(cues.wide[first:last]) > 0.5
+    plug = None if in_mask or not beyond else _plug_beyond(image, end, axis, cable_width_px,
+                                                           opts, cable_color, mask)
+    colour, coloured, ok = st.colour, cues.coloured, st.ok
+    if plug is not None and found:
+        # the mask may hold the plug's inner part only (a plug whose colour stands out
+        # from the table in few channels comes out ragged): a plug beyond of the same
+        # colour as the run inside is the rest of it
+        t_out = np.arange(1.0, max(2.0, plug.length_px - 1.0), 1.0)
+        outside = _bilinear_colour(image, end + t_out[:, None] * axis)
+        inside = colour[first:last][coloured[first:last]] if coloured[first:last].any() \
+            else colour[first:last]
+        same = float(np.max(np.abs(median(outside, axis=0) - median(inside, axis=0))))
+        if same > step:
+            return plug
+        end = plug.end_uv
+    elif plug is not None:
+        return plug
+    if not found:
+        return ConnectorEstimate(end, nothing, 0.0, "")
+    if table_color is not None:
+        # the table beside the plug's end (light and shade vary over the picture)
+        plug_w = float(median(st.width[first:last][ok[first:last]])) if ok[first:last].any() \
+            else cable_width_px
+        nrm = np.array([-axis[1], axis[0]])
+        side = end + _SIDE_STEPS[:, :1] * axis + (_SIDE_STEPS[:, 1:] * (0.5 * plug_w + 3.0)) * nrm
+        local_table = median(_bilinear_colour(image, side), axis=0)
+        end = _plug_face(image, end, axis, colour[first:last][ok[first:last]],
+                         local_table, cable_width_px, step)
+    inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
+    length = float(np.dot(end - inner, axis))
+    if length < least:  # too short: a bare end
+        return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
+                               score, table_color, True, sampled, beyond)
+    cues_seen = [name for name, f in (("width", cues.wide), ("colour", coloured))
+                 if _share(f[first:last]) > 0.5]
+    return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues_seen) or "width")
+
+
+def _connector_run(st: _Stretch, cues: _Cues, image: np.ndarray, cable_width_px: float,
+                   opts: GraspOptions, step: float) -> tuple[int, int, float]:
+    """The samples of the connector at an end's tip, ``[first, last)`` of ``st`` (empty
+    where there is none), and the shortest it may be, pixels (checked again once its
+    faces are found): the run of the width or colour cue from the tip (``cues.flag``),
+    or of the width cue across a plug's split mask, or of a plug shorter than a width;
+    a run of colour alone only where it ends in a seam and is not a shade's edge; and
+    where neither cue held, a plug whose colour lies under ``step`` but ends in a sharp
+    fall to the cable's own."""
+    s, colour, width = st.s, st.colour, st.width
+    wide, local, dcol, coloured, flag = cues
     # the run starts at the tip, give or take the blurred end face (a slanted plug face
     # cuts the first cross-sections short for up to a width)
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
@@ -1368,15 +1464,15 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     rejected = False  # a run of the colour cue found to be the cable's own colour drifting
     # (a plug's lighter ridge or a hole in its mask splits its run across: a few narrow
     # samples between wide ones, still of the plug's colour, are the plug)
-    bridged = _bridge_gaps(wide & ok, coloured, max(3, round(0.75 * cable_width_px)))
+    bridged = _bridge_gaps(wide & st.ok, coloured, max(3, round(0.75 * cable_width_px)))
     w_first, w_last, _ = _tip_run(bridged, s, window, shortest, opts.max_connector_px)
-    least = shortest  # the shortest connector, checked again once its faces are found
+    least = shortest
     if last == first and w_last == w_first:
         # a short plug on a thick cable (14 px long on a cable whose mask is 13 px wide)
         # is shorter than a width: where it is both wider and of another colour, 3/4 of
         # a width will do (a blurred end face is neither, a crossing not of another colour)
         short = max(opts.min_connector_px, SHORT_PLUG_WIDTHS * cable_width_px)
-        b_first, b_last, _ = _tip_run(wide & coloured & ok, s, window, short,
+        b_first, b_last, _ = _tip_run(wide & coloured & st.ok, s, window, short,
                                       opts.max_connector_px)
         if b_last > b_first:
             first, last, least = b_first, b_last, short
@@ -1409,13 +1505,13 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                 rejected = True
             else:
                 last = seam
-        elif _shade_edge(image, pts, tan, colour, width, first, last, cable_width_px):
+        elif _shade_edge(image, st.pts, st.tan, colour, width, first, last, cable_width_px):
             # a shadow's edge across a bare end (its seam as sharp as a plug's): the table
             # beside the run is darker, or lighter, than beside the cable behind it, by
             # as much as the cable is; a plug leaves the table beside it as it is
             first = last = 0
             rejected = True
-    if last == first and not bare and not rejected:
+    if last == first and not rejected:
         # neither cue held (nor was a run of colour rejected): a plug whose colour lies
         # under the step from the cable's, by up to half of it (under strong light both
         # wash out towards white: a grey plug on a white cable differs by 25-35 levels)
@@ -1435,8 +1531,19 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
                                              and cut - 1 >= 1.5 * cable_width_px)) \
                         and float(run[run.size // 10]) >= 0.6 * level:
                     first, last = 0, cut
-    if bare:
-        first = last = 0
+    return first, last, least
+
+
+def _end_axis(st: _Stretch, cues: _Cues, first: int, last: int, mask: np.ndarray,
+              image: np.ndarray, half: int, cable_width_px: float, opts: GraspOptions,
+              step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """An end's axis, pointing out of the cable, with the connector's samples
+    ``[first, last)`` of ``st`` (none: a bare end): ``(c, axis, base, centres)``, a point
+    ``c`` on the axis, the point ``base`` from which the tip is looked for along it, and
+    the re-centred samples used (``st.centres``, or a copy with the wide samples of a
+    short stub past a crossing put back on the trace)."""
+    pts, s, tan, ok, centres, colour = st.pts, st.s, st.tan, st.ok, st.centres, st.colour
+    wide = cues.wide
     found = last > first
     # the end's axis: the direction of the plain cable just behind the connector (a
     # plug is often nearly square, its own samples fix its axis poorly), through the
@@ -1445,7 +1552,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         sel = np.arange(first, last)
         behind = np.flatnonzero((s >= s[min(last, len(s) - 1)] + 1.0)
                                 & (s <= s[min(last, len(s) - 1)] + 3.0 * cable_width_px)
-                                & ok & ~flag)
+                                & ok & ~cues.flag)
     else:
         # away from the end face, where slanted sections are cut short
         sel = np.flatnonzero((s >= s[0] + 0.75 * cable_width_px)
@@ -1536,48 +1643,7 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
             base = c + t0 * axis + (q2 * t0 * t0 + q1 * t0 + q0) * nrm
             d = axis + (2.0 * q2 * t0 + q1) * nrm
             axis = d / math.hypot(d[0], d[1])
-    reach = _march_mask(mask, base, axis, s[-1] + 2.0 * cable_width_px)
-    if score is not None:
-        reach = _edge_along(score, base, axis, reach)
-    end = base + reach * axis
-    # a plug the mask missed beats a colour drift inside the mask; but no plug sits
-    # beyond one the mask holds, wider than the cable (the table's texture would pass)
-    in_mask = found and _share(wide[first:last]) > 0.5
-    plug = None if in_mask or not beyond else _plug_beyond(image, end, axis, cable_width_px,
-                                                           opts, cable_color, mask)
-    if plug is not None and found:
-        # the mask may hold the plug's inner part only (a plug whose colour stands out
-        # from the table in few channels comes out ragged): a plug beyond of the same
-        # colour as the run inside is the rest of it
-        t_out = np.arange(1.0, max(2.0, plug.length_px - 1.0), 1.0)
-        beyond = _bilinear_colour(image, end + t_out[:, None] * axis)
-        inside = colour[first:last][coloured[first:last]] if coloured[first:last].any() \
-            else colour[first:last]
-        same = float(np.max(np.abs(median(beyond, axis=0) - median(inside, axis=0))))
-        if same > step:
-            return plug
-        end = plug.end_uv
-    elif plug is not None:
-        return plug
-    if not found:
-        return ConnectorEstimate(end, nothing, 0.0, "")
-    if table_color is not None:
-        # the table beside the plug's end (light and shade vary over the picture)
-        plug_w = float(median(width[first:last][ok[first:last]])) if ok[first:last].any() \
-            else cable_width_px
-        nrm = np.array([-axis[1], axis[0]])
-        side = end + _SIDE_STEPS[:, :1] * axis + (_SIDE_STEPS[:, 1:] * (0.5 * plug_w + 3.0)) * nrm
-        local_table = median(_bilinear_colour(image, side), axis=0)
-        end = _plug_face(image, end, axis, colour[first:last][ok[first:last]],
-                         local_table, cable_width_px, step)
-    inner = c + np.dot(centres[min(last, len(centres) - 1)] - c, axis) * axis
-    length = float(np.dot(end - inner, axis))
-    if length < least:  # too short: a bare end
-        return _find_connector(mask, image, from_end, cable_width_px, cable_color, opts,
-                               score, table_color, True, sampled, beyond)
-    cues = [name for name, f in (("width", wide), ("colour", coloured))
-            if _share(f[first:last]) > 0.5]
-    return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues) or "width")
+    return c, axis, base, centres
 
 
 def _closed_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray, half: int,
