@@ -1400,8 +1400,13 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     found = last > first
     c, axis, base, centres = _end_axis(st, cues, first, last, mask, image, half,
                                        cable_width_px, opts, step)
-    reach = _march_mask(mask, base, axis, st.s[-1] + 2.0 * cable_width_px)
-    if score is not None:
+    limit = st.s[-1] + 2.0 * cable_width_px
+    reach = _march_mask(mask, base, axis, limit)
+    prongs = _past_slit(mask, score, base, axis, reach, limit, cable_width_px) if found \
+        else None
+    if prongs is not None:
+        reach = prongs
+    elif score is not None:
         reach = _edge_along(score, base, axis, reach)
     end = base + reach * axis
     # a plug the mask missed beats a colour drift inside the mask; but no plug sits
@@ -1443,6 +1448,71 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     cues_seen = [name for name, f in (("width", cues.wide), ("colour", coloured))
                  if _share(f[first:last]) > 0.5]
     return ConnectorEstimate(end, 0.5 * (end + inner), length, "+".join(cues_seen) or "width")
+
+
+SLIT_WIDTHS = 0.35  # a slit along a plug's axis: off-mask up to this far (cable widths)
+# either side of the axis, with the mask on beyond on both sides (the two prongs)
+SLIT_REACH_WIDTHS = 1.5  # the prongs past the slit's end reach at most this far further
+
+
+def _past_slit(mask: np.ndarray, score: np.ndarray | None, base: np.ndarray,
+               axis: np.ndarray, reach: float, limit: float, cable_width_px: float
+               ) -> float | None:
+    """Where a plug split along its axis ends, past the slit: the reach along ``axis``
+    from ``base`` (as :func:`_march_mask`'s), or None where the march did not stop in a
+    slit.
+
+    A plug's lighter middle stripe, as light as the table, cuts a slit into its mask
+    from the far face along the axis; the march along the axis stops where the slit
+    begins, half a plug short of the face, and the plug reads too short (a bare end).
+    Where the mask is on within ``SLIT_WIDTHS`` cable widths on both sides of the axis
+    just past that stop, each prong is marched along the axis (a quarter width beyond the
+    slit's side), its end refined on ``score``; the face lies half way between the two
+    (square to the axis, it crosses it there).
+    """
+    nrm = np.array([-axis[1], axis[0]])
+    beyond = base + (reach + 1.0) * axis
+    sides = _slit_sides(_mask_bytes(mask), float(beyond[0]), float(beyond[1]),
+                        float(nrm[0]), float(nrm[1]), max(2.0, SLIT_WIDTHS * cable_width_px))
+    if sides is None:
+        return None
+    ends = []
+    for sign, d in zip((1.0, -1.0), sides, strict=True):
+        origin = base + sign * (d + 0.25 * cable_width_px) * nrm
+        t = _march_mask(mask, origin, axis, limit)
+        if score is not None:
+            t = _edge_along(score, origin, axis, t)
+        ends.append(t)
+    out = 0.5 * (ends[0] + ends[1])
+    if min(ends) <= reach + 1.0 or out > reach + SLIT_REACH_WIDTHS * cable_width_px:
+        return None
+    return out
+
+
+@njit(cache=True)
+def _slit_sides(mask: np.ndarray, x: float, y: float, nx: float, ny: float,
+                most: float) -> tuple[float, float] | None:
+    """The distances along ``(nx, ny)`` and against it from (x, y), off the uint8
+    ``mask``, to the first pixel on (0.5 px steps, up to ``most``); None where (x, y) is
+    on or either side holds none that near."""
+    h, w = mask.shape
+    u, v = math.floor(x + 0.5), math.floor(y + 0.5)
+    if not (0 <= u < w and 0 <= v < h) or mask[v, u] != 0:
+        return None
+    found = np.full(2, -1.0)
+    for k in range(2):
+        sign = 1.0 if k == 0 else -1.0
+        t = 0.5
+        while t <= most:
+            u = math.floor(x + sign * t * nx + 0.5)
+            v = math.floor(y + sign * t * ny + 0.5)
+            if 0 <= u < w and 0 <= v < h and mask[v, u] != 0:
+                found[k] = t
+                break
+            t += 0.5
+        if found[k] < 0:
+            return None
+    return found[0], found[1]
 
 
 def _connector_run(st: _Stretch, cues: _Cues, image: np.ndarray, cable_width_px: float,
