@@ -1060,7 +1060,7 @@ def colour_step(opts: GraspOptions, cable_color: np.ndarray,
 
 
 def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
-             longest: float) -> tuple[int, int, bool]:
+             longest: float, face: np.ndarray | None = None) -> tuple[int, int, bool]:
     """The run of flagged samples (majority of three) that starts within ``window``
     samples of the tip: ``(first, last + 1, too_long)``; ``(0, 0, too_long)`` where none
     is between ``shortest`` and ``longest`` pixels long (``too_long``: one ran past
@@ -1068,13 +1068,24 @@ def _tip_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
 
     A blip (on the tip's last sliver) shorter than ``shortest`` that ends inside the
     window is skipped: the next run within the window may be the plug.
+
+    ``face``: the samples' widths. A plug's face slanted to its axis cuts the sections
+    next to the tip short, narrower than the cable even, and they widen steadily up to
+    the plug's width: the run's length is then counted from where that widening began
+    (by at least half a pixel a sample, towards the run), the face being part of the
+    plug (a bare tip's sections stop widening at the cable's width).
     """
-    return _first_run(flag, s, window, shortest, longest)
+    return _first_run(flag, s, window, shortest, longest,
+                      _NO_FACE if face is None else np.ascontiguousarray(face, np.float64))
+
+
+_NO_FACE = np.zeros(0)
+FACE_RISE_PX = 0.5  # a slanted face's sections widen by at least this much a sample
 
 
 @njit(cache=True)
 def _first_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
-               longest: float) -> tuple[int, int, bool]:
+               longest: float, face: np.ndarray) -> tuple[int, int, bool]:
     """:func:`_tip_run` (flags non-empty).
 
     Compiled: a run is a few samples long and found within a few of the tip; NumPy
@@ -1102,6 +1113,12 @@ def _first_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
             continue
         if span > longest or last >= n:
             return 0, 0, True
+        if span < shortest and len(face):
+            # (widths: from where a slanted face's sections start widening)
+            lead = first
+            while lead > 0 and face[lead] - face[lead - 1] >= FACE_RISE_PX:
+                lead -= 1
+            span = s[last - 1] - s[lead] + 1.0
         if span < shortest:
             return 0, 0, False
         return first, last, False
@@ -1531,6 +1548,13 @@ def _connector_run(st: _Stretch, cues: _Cues, image: np.ndarray, cable_width_px:
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
     shortest = max(opts.min_connector_px, cable_width_px)
     first, last, reaches = _tip_run(flag, s, window, shortest, opts.max_connector_px)
+    if last == first and not reaches:
+        # a wide plug whose face is slanted to its axis: the sections next to the tip,
+        # cut short, widen steadily up to the plug's width, and its run counts from there
+        f_first, f_last, _ = _tip_run(flag, s, window, shortest, opts.max_connector_px,
+                                      width)
+        if f_last > f_first and _share(wide[f_first:f_last]) > 0.5:
+            first, last = f_first, f_last
     rejected = False  # a run of the colour cue found to be the cable's own colour drifting
     # (a plug's lighter ridge or a hole in its mask splits its run across: a few narrow
     # samples between wide ones, still of the plug's colour, are the plug)
