@@ -946,6 +946,12 @@ def find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
         if norm > 0 and float(np.dot(plain.end_uv - joined.end_uv, outward)) > \
                 0.5 * cable_width_px * norm:
             return plain
+        # a strand lying beside the plug's inner part, joined to it by the closing: the
+        # tip stays, and the run reads on along the strand past the plain mask's plug by
+        # over a width (where the closing moved the tip out, it joined a plug's prongs)
+        if joined.length_px > plain.length_px + cable_width_px and math.hypot(
+                *(plain.end_uv - joined.end_uv)) <= 0.5 * cable_width_px:
+            return plain
     return joined if joined.found or not plain.found else plain
 
 
