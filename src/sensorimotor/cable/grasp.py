@@ -1543,6 +1543,7 @@ def _connector_run(st: _Stretch, cues: _Cues, image: np.ndarray, cable_width_px:
     """The samples of the connector at an end's tip, ``[first, last)`` of ``st`` (empty
     where there is none), and the shortest it may be, pixels (checked again once its
     faces are found): the run of the width or colour cue from the tip (``cues.flag``),
+    counted from where a slanted face's sections start widening where it is mostly wide,
     or of the width cue across a plug's split mask, or of a plug shorter than a width;
     a run of colour alone only where it ends in a seam and is not a shade's edge; and
     where neither cue held, a plug whose colour lies under ``step`` but ends in a sharp
