@@ -26,9 +26,9 @@ from sensorimotor.cable.ellipse import (
     Tangent,
     TangentOptions,
     _half_turn,
+    _principal_direction,
     _rms,
     fit_line,
-    principal_direction,
     tangent_at,
 )
 from sensorimotor.cable.trace import (
@@ -36,6 +36,7 @@ from sensorimotor.cable.trace import (
     _mask_bytes,
     _median_columns,
     _median_value,
+    _nearest_runs,
     arc_length,
     cross_sections,
     median,
@@ -196,31 +197,43 @@ def _march(mask: np.ndarray, x: float, y: float, dx: float, dy: float,
     return t[-1]
 
 
+@njit(cache=True, nogil=True)
+def _det3(a: float, b: float, c: float, d: float, e: float, f: float, g: float, h: float,
+          i: float) -> float:
+    """The determinant of the rows (a, b, c), (d, e, f), (g, h, i)."""
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+@njit(cache=True, nogil=True)
 def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     """Least-squares ``n = q2 t^2 + q1 t + q0`` (``np.polyfit(t, n, 2)`` by its normal
-    equations on ``t`` scaled to [-1, 1])."""
-    scale = float(np.abs(t).max()) or 1.0
-    x = t / scale
-    x2 = x * x
-    # the normal equations' sums, solved by Cramer's rule
-    s0, s1, s2 = float(x.size), float(x.sum()), float(x2.sum())
-    s3, s4 = float(x2 @ x), float(x2 @ x2)
-    b0, b1, b2 = float(n.sum()), float(x @ n), float(x2 @ n)
-
-    def det3(a: float, b: float, c: float, d: float, e: float, f: float, g: float,
-             h: float, i: float) -> float:  # of the rows (a, b, c), (d, e, f), (g, h, i)
-        return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-
+    equations on ``t`` scaled to [-1, 1], solved by Cramer's rule)."""
+    scale = np.abs(t).max() or 1.0
+    s0 = float(t.size)
+    s1 = s2 = s3 = s4 = b0 = b1 = b2 = 0.0
+    for k in range(t.size):
+        x = t[k] / scale
+        x2 = x * x
+        s1 += x
+        s2 += x2
+        s3 += x2 * x
+        s4 += x2 * x2
+        b0 += n[k]
+        b1 += x * n[k]
+        b2 += x2 * n[k]
     # the matrix ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0)); each unknown's determinant
     # with the right-hand side (b2, b1, b0) in its column
-    det = det3(s4, s3, s2, s3, s2, s1, s2, s1, s0)
+    det = _det3(s4, s3, s2, s3, s2, s1, s2, s1, s0)
     if abs(det) < 1e-12 * max(1.0, s4) ** 3:  # fewer than three distinct t
-        a = np.stack([x2, x, np.ones_like(x)], axis=1)
-        q = np.linalg.lstsq(a, n, rcond=None)[0]
-        return float(q[0]) / scale ** 2, float(q[1]) / scale, float(q[2])
-    q2 = det3(b2, s3, s2, b1, s2, s1, b0, s1, s0) / det
-    q1 = det3(s4, b2, s2, s3, b1, s1, s2, b0, s0) / det
-    q0 = det3(s4, s3, b2, s3, s2, b1, s2, s1, b0) / det
+        a = np.empty((t.size, 3))
+        for k in range(t.size):
+            x = t[k] / scale
+            a[k, 0], a[k, 1], a[k, 2] = x * x, x, 1.0
+        q = np.linalg.lstsq(a, n.astype(np.float64))[0]
+        return q[0] / scale ** 2, q[1] / scale, q[2]
+    q2 = _det3(b2, s3, s2, b1, s2, s1, b0, s1, s0) / det
+    q1 = _det3(s4, b2, s2, s3, b1, s1, s2, b0, s0) / det
+    q0 = _det3(s4, s3, b2, s3, s2, b1, s2, s1, b0) / det
     return q2 / scale ** 2, q1 / scale, q0
 
 
@@ -1642,22 +1655,95 @@ def _end_axis(st: _Stretch, cues: _Cues, first: int, last: int, mask: np.ndarray
     ``[first, last)`` of ``st`` (none: a bare end): ``(c, axis, base, centres)``, a point
     ``c`` on the axis, the point ``base`` from which the tip is looked for along it, and
     the re-centred samples used (``st.centres``, or a copy with the wide samples of a
-    short stub past a crossing put back on the trace)."""
-    pts, s, tan, ok, centres, colour = st.pts, st.s, st.tan, st.ok, st.centres, st.colour
-    wide = cues.wide
+    short stub past a crossing put back on the trace).
+
+    The axis is the direction of the plain cable just behind the connector (a plug is
+    often nearly square, its own samples fix its axis poorly), through the connector's
+    re-centred samples and then the middle of chords square to it across the plug
+    (:func:`_axis_line`); for a bare end, the last two widths of cable, bent by a
+    parabola up to the tip (:func:`_axis_base`). Compiled but for the rare check of a
+    plug split along its length: in NumPy it was some forty calls on a few dozen samples.
+    """
     found = last > first
-    # the end's axis: the direction of the plain cable just behind the connector (a
-    # plug is often nearly square, its own samples fix its axis poorly), through the
-    # connector's re-centred samples; for a bare end, the last two widths of cable
+    c, axis, sel, centres, chords, along, shift = _axis_line(
+        _mask_bytes(mask), st.pts, st.s, st.tan, st.ok, cues.flag, cues.wide, st.centres,
+        first, last, half, cable_width_px, opts.connector_width_factor * cable_width_px)
+    if found and chords.shape[0] and not math.isfinite(shift) \
+            and _share(cues.wide[first:last]) <= 0.5:
+        # a plug seen by its colour whose lighter ridge matches the table: the mask splits
+        # it along its length into two strips (a fork), the trace follows one, and the
+        # chords read one strip; across the slit closed (both strips are of the plug's
+        # colour: a strand of cable beside a plug whose mask is a thin line, closed onto
+        # it, is not)
+        off_c, wid_c = _closed_sections(mask, chords, along, half, cable_width_px)
+        wide_c = np.isfinite(off_c) & (wid_c > opts.connector_width_factor * cable_width_px)
+        if np.count_nonzero(wide_c) >= 3:
+            nrm = np.array([-axis[1], axis[0]])
+            on_plug = chords[wide_c]
+            mid = on_plug[len(on_plug) // 2]
+            o, q = float(median(off_c[wide_c])), 0.25 * float(median(wid_c[wide_c]))
+            strips = _bilinear_colour(image, np.array([mid + (o - q) * nrm,
+                                                       mid + (o + q) * nrm]))
+            plug_colour = median(st.colour[first:last], axis=0)
+            if float(np.max(np.abs(strips - plug_colour))) <= step:
+                shift = float(median(off_c[wide_c]))
+    if math.isfinite(shift):
+        c = c + shift * np.array([-axis[1], axis[0]])
+    base, axis = _axis_base(c, axis, centres, sel, found, cable_width_px)
+    return c, axis, base, centres
+
+
+@njit(cache=True, nogil=True)
+def _mean_rows(points: np.ndarray, idx: np.ndarray) -> tuple[float, float]:
+    """The mean of the rows ``idx`` of (N, 2) points, by a running sum (as NumPy's
+    ``sum(axis=0)`` over rows)."""
+    cu = cv = 0.0
+    for i in idx:
+        cu += points[i, 0]
+        cv += points[i, 1]
+    return cu / len(idx), cv / len(idx)
+
+
+@njit(cache=True, nogil=True)
+def _principal_of(points: np.ndarray, idx: np.ndarray, cu: float, cv: float) -> np.ndarray:
+    """:func:`principal_direction` of the rows ``idx`` of (N, 2) points about
+    ``(cu, cv)``."""
+    q = np.empty((len(idx), 2))
+    for k in range(len(idx)):
+        q[k, 0] = points[idx[k], 0] - cu
+        q[k, 1] = points[idx[k], 1] - cv
+    return _principal_direction(q)
+
+
+@njit(cache=True, nogil=True)
+def _along_rows(points: np.ndarray, idx: np.ndarray, cu: float, cv: float, du: float,
+                dv: float) -> np.ndarray:
+    """``(points[idx] - (cu, cv)) @ (du, dv)``."""
+    out = np.empty(len(idx))
+    for k in range(len(idx)):
+        out[k] = (points[idx[k], 0] - cu) * du + (points[idx[k], 1] - cv) * dv
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _axis_line(mask: np.ndarray, pts: np.ndarray, s: np.ndarray, tan: np.ndarray,
+               ok: np.ndarray, flag: np.ndarray, wide: np.ndarray, centres: np.ndarray,
+               first: int, last: int, half: int, width: float, wide_px: float):
+    """The axis of :func:`_end_axis` before its look at a split plug and its tip:
+    ``(c, axis, sel, centres, chords, along, shift)``, the point ``c`` on the axis, the
+    connector's (or the bare end's) samples ``sel`` on the mask, the re-centred samples,
+    and where a connector was found the chords across it (their centres and directions)
+    with ``shift``, the median :func:`cross_sections` offset of those that read wider
+    than ``wide_px`` (NaN where fewer than three: ``c`` is then not moved across)."""
+    n = len(s)
+    found = last > first
     if found:
         sel = np.arange(first, last)
-        behind = np.flatnonzero((s >= s[min(last, len(s) - 1)] + 1.0)
-                                & (s <= s[min(last, len(s) - 1)] + 3.0 * cable_width_px)
-                                & ok & ~cues.flag)
+        ref = s[min(last, n - 1)]
+        behind = np.flatnonzero((s >= ref + 1.0) & (s <= ref + 3.0 * width) & ok & ~flag)
     else:
         # away from the end face, where slanted sections are cut short
-        sel = np.flatnonzero((s >= s[0] + 0.75 * cable_width_px)
-                             & (s <= s[0] + max(3.0 * cable_width_px, 6.0)))
+        sel = np.flatnonzero((s >= s[0] + 0.75 * width) & (s <= s[0] + max(3.0 * width, 6.0)))
         behind = sel
         if wide[sel].any():
             # a short stub past a crossing (the trace came through it to a bare tip, or
@@ -1666,21 +1752,24 @@ def _end_axis(st: _Stretch, cues: _Cues, first: int, last: int, mask: np.ndarray
             # other strand; the trace's own points stand in for them there (through a
             # crossing the windows go straight on)
             centres = centres.copy()
-            centres[wide] = pts[wide]
+            for i in range(n):
+                if wide[i]:
+                    centres[i, 0], centres[i, 1] = pts[i, 0], pts[i, 1]
     sel = sel[ok[sel]]
+    bu = bv = 0.0
     if behind.size >= 3:
-        on_behind = centres[behind]
-        cb = _centroid(on_behind)
-        axis = principal_direction(on_behind - cb)
-        c = cb
+        bu, bv = _mean_rows(centres, behind)
+        axis = _principal_of(centres, behind, bu, bv)
+        cu, cv = bu, bv
         if sel.size:  # the connector's samples fix the axis's position across
-            nrm = np.array([-axis[1], axis[0]])
-            c = cb + median((centres[sel] - cb) @ nrm) * nrm
+            m = _median_value(_along_rows(centres, sel, bu, bv, -axis[1], axis[0]))
+            cu, cv = bu + m * -axis[1], bv + m * axis[0]
     elif sel.size >= 3:
-        c = _centroid(centres[sel])
-        axis = principal_direction(centres[sel] - c)
+        cu, cv = _mean_rows(centres, sel)
+        axis = _principal_of(centres, sel, cu, cv)
     else:
-        c = centres[int(np.argmax(ok))]
+        at = int(np.argmax(ok))
+        cu, cv = centres[at, 0], centres[at, 1]
         axis = tan[0].copy()
     # outwards: from the cable a few widths in to the tip (the tangent at the tip itself
     # follows the trace's last, shortest step, which may point anywhere); past a
@@ -1688,63 +1777,67 @@ def _end_axis(st: _Stretch, cues: _Cues, first: int, last: int, mask: np.ndarray
     # round inside a wide plug, out to a corner of its face or a spur of its mask there,
     # and its tip then lies aside of the axis or even behind the connector's centre)
     if found and behind.size >= 3 and sel.size:
-        outward = _centroid(centres[sel]) - cb
+        su, sv = _mean_rows(centres, sel)
+        ou, ov = su - bu, sv - bv
     else:
-        on_cable = np.flatnonzero(ok)  # (two rows by index: no boolean copy of them all)
-        back = centres[on_cable[min(len(on_cable) - 1, max(2, int(3.0 * cable_width_px)))]]
-        outward = centres[on_cable[0]] - back
-    if not (outward[0] or outward[1]):
-        outward = -tan[0]
-    if np.dot(axis, outward) < 0:
+        on_cable = np.flatnonzero(ok)
+        back = on_cable[min(len(on_cable) - 1, max(2, int(3.0 * width)))]
+        ou = centres[on_cable[0], 0] - centres[back, 0]
+        ov = centres[on_cable[0], 1] - centres[back, 1]
+    if not (ou or ov):
+        ou, ov = -tan[0, 0], -tan[0, 1]
+    if axis[0] * ou + axis[1] * ov < 0:
         axis = -axis
+    chords = np.empty((0, 2))
+    along = np.empty((0, 2))
+    shift = np.nan
     if found and sel.size >= 3:
         # the axis across: chords square to the axis through the plug's middle (the
         # trace may run slanted through a plug wider than its windows, and slanted
         # chords near the end face lean towards a corner)
-        t_sel = (centres[sel] - c) @ axis
-        ts = np.arange(float(t_sel.min()) + 2.0, float(t_sel.max()) - 2.0 + 1e-9, 1.0)
-        if ts.size >= 3:
-            chords = c + ts[:, None] * axis
-            along = np.empty((ts.size, 2))  # (np.tile's wrapper costs several times more)
-            along[:] = axis
-            off_ax, wid_ax = cross_sections(mask, chords, along, half)
-            plug_wide = np.isfinite(off_ax) & (
-                wid_ax > opts.connector_width_factor * cable_width_px)
-            if np.count_nonzero(plug_wide) < 3 and _share(wide[first:last]) <= 0.5:
-                # a plug seen by its colour whose lighter ridge matches the table: the
-                # mask splits it along its length into two strips (a fork), the trace
-                # follows one, and the chords read one strip; across the slit closed
-                # (both strips are of the plug's colour: a strand of cable beside a plug
-                # whose mask is a thin line, closed onto it, is not)
-                off_c, wid_c = _closed_sections(mask, chords, along, half, cable_width_px)
-                wide_c = np.isfinite(off_c) & (
-                    wid_c > opts.connector_width_factor * cable_width_px)
-                if np.count_nonzero(wide_c) >= 3:
-                    nrm = np.array([-axis[1], axis[0]])
-                    on_plug = chords[wide_c]
-                    mid = on_plug[len(on_plug) // 2]
-                    o, q = float(median(off_c[wide_c])), 0.25 * float(median(wid_c[wide_c]))
-                    strips = _bilinear_colour(image, np.array([mid + (o - q) * nrm,
-                                                               mid + (o + q) * nrm]))
-                    plug_colour = median(colour[first:last], axis=0)
-                    if float(np.max(np.abs(strips - plug_colour))) <= step:
-                        off_ax, plug_wide = off_c, wide_c
+        t_sel = _along_rows(centres, sel, cu, cv, axis[0], axis[1])
+        start, stop = t_sel.min() + 2.0, t_sel.max() - 2.0 + 1e-9
+        k = max(0, math.ceil(stop - start))  # (np.arange's count and values, step 1)
+        if k >= 3:
+            chords = np.empty((k, 2))
+            along = np.empty((k, 2))
+            for i in range(k):
+                t = start + i
+                chords[i, 0], chords[i, 1] = cu + t * axis[0], cv + t * axis[1]
+                along[i, 0], along[i, 1] = axis[0], axis[1]
+            off, wid = _nearest_runs(mask, chords, along, half)
+            plug_wide = np.isfinite(off) & (wid > wide_px)
             if np.count_nonzero(plug_wide) >= 3:
-                c = c + float(median(off_ax[plug_wide])) * np.array([-axis[1], axis[0]])
-    base = c + np.dot(centres[sel[-1] if sel.size else 0] - c, axis) * axis
-    if not found and sel.size >= 5:
-        # a bare end may bend right up to its tip: a parabola across the axis through
-        # the re-centred samples, followed from the one nearest the tip along its tangent
-        nrm = np.array([-axis[1], axis[0]])
-        t = (centres[sel] - c) @ axis
-        n = (centres[sel] - c) @ nrm
-        t0 = float(t.max())
-        if t0 - float(t.min()) > cable_width_px:  # (np.ptp, without its wrapper)
-            q2, q1, q0 = _fit_parabola(t, n)
-            base = c + t0 * axis + (q2 * t0 * t0 + q1 * t0 + q0) * nrm
-            d = axis + (2.0 * q2 * t0 + q1) * nrm
-            axis = d / math.hypot(d[0], d[1])
-    return c, axis, base, centres
+                shift = _median_value(off[plug_wide])
+    return np.array([cu, cv]), axis, sel, centres, chords, along, shift
+
+
+@njit(cache=True, nogil=True)
+def _axis_base(c: np.ndarray, axis: np.ndarray, centres: np.ndarray, sel: np.ndarray,
+               found: bool, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """The point from which :func:`_end_axis` looks for the tip, and the axis there.
+
+    From the last of the samples ``sel``, projected on the axis; a bare end may bend right
+    up to its tip: a parabola across the axis through its re-centred samples, followed
+    from the one nearest the tip along its tangent."""
+    at = centres[sel[-1]] if sel.size else centres[0]
+    along = (at[0] - c[0]) * axis[0] + (at[1] - c[1]) * axis[1]
+    base = c + along * axis
+    if found or sel.size < 5:
+        return base, axis
+    nu, nv = -axis[1], axis[0]
+    t = _along_rows(centres, sel, c[0], c[1], axis[0], axis[1])
+    n = _along_rows(centres, sel, c[0], c[1], nu, nv)
+    t0 = t.max()
+    if t0 - t.min() <= width:
+        return base, axis
+    q2, q1, q0 = _fit_parabola(t, n)
+    bend = q2 * t0 * t0 + q1 * t0 + q0
+    base = np.array([c[0] + t0 * axis[0] + bend * nu, c[1] + t0 * axis[1] + bend * nv])
+    slope = 2.0 * q2 * t0 + q1
+    du, dv = axis[0] + slope * nu, axis[1] + slope * nv
+    norm = math.hypot(du, dv)
+    return base, np.array([du / norm, dv / norm])
 
 
 def _closed_sections(mask: np.ndarray, points: np.ndarray, tangents: np.ndarray, half: int,
