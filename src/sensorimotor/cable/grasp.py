@@ -25,18 +25,19 @@ from numba import njit
 from sensorimotor.cable.ellipse import (
     Tangent,
     TangentOptions,
+    _fit_line,
     _half_turn,
     _principal_direction,
-    _rms,
-    fit_line,
     tangent_at,
 )
 from sensorimotor.cable.trace import (
+    _arc_length,
     _kth_smallest,
     _mask_bytes,
     _median_columns,
     _median_value,
     _nearest_runs,
+    _resample,
     arc_length,
     cross_sections,
     median,
@@ -1893,17 +1894,27 @@ def recentre_near_end(mask: np.ndarray, from_end: np.ndarray, upto_px: float,
     ndarray of shape (M, 2)
         The centerline from the same tip.
     """
-    cum = arc_length(from_end)
-    upto = min(float(upto_px), float(cum[-1]))
-    first = max(float(from_px), 0.0) + spacing_px
+    line = np.ascontiguousarray(from_end, dtype=np.float64)
+    out = _recentre(_mask_bytes(mask), line, float(upto_px), float(cable_width_px),
+                    float(spacing_px), float(from_px))
+    return from_end if out is line else out  # (unmoved: the caller's own array)
+
+
+@njit(cache=True, nogil=True)
+def _recentre(mask: np.ndarray, from_end: np.ndarray, upto_px: float, cable_width_px: float,
+              spacing_px: float, from_px: float) -> np.ndarray:
+    """:func:`recentre_near_end` on a uint8 mask (:func:`_mask_bytes`) and float64
+    points (compiled: it runs twice an end, in :func:`_grasp_samples`)."""
+    cum = _arc_length(from_end)
+    upto = min(upto_px, cum[-1])
+    first = max(from_px, 0.0) + spacing_px
     if upto < first + spacing_px:
         return from_end
-    pts, s, tan = resample_polyline(from_end, spacing_px, (first, upto))
+    pts, s, tan = _resample(from_end, spacing_px, first, upto)
     half = math.ceil(1.5 * cable_width_px) + 1
-    off, width = cross_sections(mask, pts, tan, half)
-    moved, line = _recentred(np.ascontiguousarray(from_end, dtype=np.float64), cum, pts,
-                             s[-1], tan, off, width, float(cable_width_px), half,
-                             mask.shape[1], mask.shape[0], first, float(spacing_px))
+    off, width = _nearest_runs(mask, pts, tan, half)
+    moved, line = _recentred(from_end, cum, pts, s[-1], tan, off, width, cable_width_px, half,
+                             mask.shape[1], mask.shape[0], first, spacing_px)
     return line if moved else from_end
 
 
@@ -1992,36 +2003,70 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         or None where too few samples are left.
     """
     opts = options or GraspOptions()
-    for _ in range(opts.recentre_passes):
-        from_end = recentre_near_end(mask, from_end, s_grasp + opts.fit_radius_px,
-                                     cable_width_px, opts.sample_spacing_px, connector_px)
-    total = float(arc_length(from_end)[-1])
-    s_grasp = min(s_grasp, total)
-    lo, hi = s_grasp - opts.fit_radius_px, s_grasp + opts.fit_radius_px
-    pts, s, tan = resample_polyline(from_end, opts.sample_spacing_px, (lo, hi))
-    half = math.ceil(1.5 * cable_width_px) + 1
-    off, width = cross_sections(mask, pts, tan, half)
-    good, clean = _clean_samples(off, width, s, cable_width_px, s_grasp,
-                                 opts.single_width_factor)
-    if np.count_nonzero(good) < 5:
-        return None
-    idx = np.flatnonzero(good)  # (gathers by index: cheaper than four boolean indexings)
-    centred = pts.take(idx, axis=0) + off.take(idx)[:, None] * _normals(tan.take(idx, axis=0))
-    sg = s.take(idx)
-    grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
-                         np.interp(s_grasp, sg, centred[:, 1])])
     t_opts = tangent_options or TangentOptions()
-    near = np.abs(sg - s_grasp) <= opts.curved_fit_radius_px
-    if 5 <= np.count_nonzero(near) < len(sg):
-        _, _, res = fit_line(centred)
-        if _rms(res) >= t_opts.straight_tol_px:  # it bends
-            centred, sg = centred[near], sg[near]
+    found, grasp_uv, centred, sg, clean, s_grasp = _grasp_samples(
+        _mask_bytes(mask), np.ascontiguousarray(from_end, dtype=np.float64), float(s_grasp),
+        float(cable_width_px), float(connector_px), opts.recentre_passes,
+        float(opts.fit_radius_px), float(opts.sample_spacing_px),
+        float(opts.single_width_factor), float(opts.curved_fit_radius_px),
+        float(t_opts.straight_tol_px))
+    if not found:
+        return None
     tangent = tangent_at(centred, sg, s_grasp, grasp_uv, t_opts,
                          min_radius_px=0.5 * cable_width_px)
     # ``tangent_at`` points along increasing s (away from the tip): turn it round
     tangent = Tangent(tangent.point, -tangent.direction, tangent.method, tangent.residual_px,
                       tangent.ellipse, tangent.arc_span_deg, tangent.note)
     return grasp_uv, tangent, clean
+
+
+@njit(cache=True, nogil=True)
+def _grasp_samples(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
+                   cable_width_px: float, connector_px: float, passes: int,
+                   fit_radius_px: float, spacing_px: float, single_width_factor: float,
+                   curved_fit_radius_px: float, straight_tol_px: float):
+    """The samples :func:`grasp_tangent` fits its tangent to: ``(found, grasp_uv,
+    centred, s, clean, s_grasp)``, whether five or more are left, the grasp point, the
+    re-centred samples and their arc lengths (only those within ``curved_fit_radius_px``
+    of the grasp point where the stretch bends: its line fit's RMS residual reaches
+    ``straight_tol_px``), the share of clean ones (:func:`_clean_samples`) and the grasp
+    point's arc length (clamped to the centerline).
+
+    Compiled: the re-centring passes, the resampling, the cross-sections and the choice
+    of samples made some thirty NumPy calls an end between their compiled kernels.
+    """
+    for _ in range(passes):
+        from_end = _recentre(mask, from_end, s_grasp + fit_radius_px, cable_width_px,
+                             spacing_px, connector_px)
+    s_grasp = min(s_grasp, _arc_length(from_end)[-1])
+    pts, s, tan = _resample(from_end, spacing_px, s_grasp - fit_radius_px,
+                            s_grasp + fit_radius_px)
+    off, width = _nearest_runs(mask, pts, tan, math.ceil(1.5 * cable_width_px) + 1)
+    good, clean = _clean_samples(off, width, s, cable_width_px, s_grasp, single_width_factor)
+    idx = np.flatnonzero(good)
+    if len(idx) < 5:
+        return False, np.zeros(2), np.zeros((0, 2)), np.zeros(0), clean, s_grasp
+    centred = np.empty((len(idx), 2))
+    sg = np.empty(len(idx))
+    n_near = 0
+    for k in range(len(idx)):
+        i = idx[k]  # moved across by the run's offset, along the normal (-t_v, t_u)
+        centred[k, 0] = pts[i, 0] + off[i] * -tan[i, 1]
+        centred[k, 1] = pts[i, 1] + off[i] * tan[i, 0]
+        sg[k] = s[i]
+        n_near += abs(s[i] - s_grasp) <= curved_fit_radius_px
+    grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
+                         np.interp(s_grasp, sg, centred[:, 1])])
+    if 5 <= n_near < len(sg):
+        _, q, d = _fit_line(centred)
+        acc = 0.0
+        for k in range(len(sg)):
+            r = q[k, 0] * -d[1] + q[k, 1] * d[0]
+            acc += r * r
+        if math.sqrt(acc / len(sg)) >= straight_tol_px:  # it bends
+            near = np.abs(sg - s_grasp) <= curved_fit_radius_px
+            centred, sg = centred[near], sg[near]
+    return True, grasp_uv, centred, sg, clean, s_grasp
 
 
 @njit(cache=True, nogil=True)
