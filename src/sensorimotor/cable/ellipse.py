@@ -729,13 +729,13 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 5:
         raise ValueError(f"points: need shape (N>=5, 2), got {p.shape}")
     query = np.asarray(query, dtype=np.float64).reshape(2)
-    i = min(max(int(np.asarray(s).searchsorted(s0)), 1), len(p) - 1)
-    forward = p[min(i + 1, len(p) - 1)] - p[max(i - 2, 0)]  # the local sense of s
-    c, d_line, res_line = fit_line(p)
-    if np.dot(d_line, forward) < 0:
-        d_line = -d_line
-    line = Tangent(point=c + np.dot(query - c, d_line) * d_line, direction=d_line,
-                   method="line", residual_px=_rms(res_line))
+    direct = opts.ellipse_method == "direct" and opts.mode in ("auto", "ellipse")
+    (lu, lv, du, dv, res_line, fu, fv, found, cu, cv, ea, eb, angle, rms, span, extent, au,
+     av, tu, tv, radius) = _line_and_ellipse(p, np.ascontiguousarray(s, dtype=np.float64),
+                                             float(s0), float(query[0]), float(query[1]),
+                                             direct)
+    line = Tangent(point=np.array([lu, lv]), direction=np.array([du, dv]), method="line",
+                   residual_px=res_line)
 
     def spline(note: str, ell: Ellipse | None = None, span: float = float("nan")) -> Tangent:
         try:
@@ -752,8 +752,7 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
     if opts.mode == "auto" and line.residual_px < opts.straight_tol_px:
         return Tangent(line.point, line.direction, "line", line.residual_px,
                        note="straight")
-    if opts.ellipse_method == "direct":  # (the compiled fit, without its wrapper)
-        found, cu, cv, ea, eb, angle = _direct_fit(p)
+    if direct:  # (the compiled fit, without its wrapper)
         ell = Ellipse(center=np.array([cu, cv]), axes=np.array([ea, eb]), angle=angle) \
             if found else None
     else:
@@ -762,12 +761,13 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
         return spline("no ellipse") if opts.mode == "auto" else \
             Tangent(line.point, line.direction, "line", line.residual_px, None,
                     note="no ellipse")
-    # residual by Sampson's first-order distance |F| / |grad F| and the arc span by the
-    # points' eccentric anomaly: both closed-form (Eberly's bisection is for the query)
-    rms, span, extent, au, av, tu, tv, radius = _ellipse_stats(
-        p, float(ell.center[0]), float(ell.center[1]),
-        float(ell.axes[0]), float(ell.axes[1]), float(ell.angle), float(query[0]),
-        float(query[1]))
+    if not direct:
+        # residual by Sampson's first-order distance |F| / |grad F| and the arc span by
+        # the points' eccentric anomaly: both closed-form (Eberly's bisection is for the
+        # query)
+        rms, span, extent, au, av, tu, tv, radius = _ellipse_stats(
+            p, float(ell.center[0]), float(ell.center[1]), float(ell.axes[0]),
+            float(ell.axes[1]), float(ell.angle), float(query[0]), float(query[1]))
     if opts.mode == "auto":
         problems = []
         if ell.axes[0] > opts.max_axis_ratio * ell.axes[1]:
@@ -783,10 +783,46 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
         if problems:
             return spline("ill-conditioned ellipse: " + ", ".join(problems), ell, span)
     t = np.array([tu, tv])
-    if np.dot(t, forward) < 0:
+    if tu * fu + tv * fv < 0:  # along the local sense of s
         t = -t
     return Tangent(point=np.array([au, av]), direction=t, method="ellipse", residual_px=rms,
                    ellipse=ell, arc_span_deg=span)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _line_and_ellipse(p: np.ndarray, s: np.ndarray, s0: float, qu: float, qv: float,
+                      direct: bool):
+    """The fits :func:`tangent_at` chooses from, for points (N, 2) with arc lengths ``s``
+    and the query ``(qu, qv)`` at ``s0``: the line's point nearest the query, its unit
+    direction along the local sense of ``s`` and its RMS residual; that local sense
+    ``(fu, fv)``, from the point before ``s0`` to the one after; and with ``direct`` the
+    direct ellipse fit (:func:`_direct_fit`: found, centre, semi-axes, angle) with its
+    :func:`_ellipse_stats`, NaN where none was fitted. Compiled: in NumPy a dozen calls
+    on a few dozen points, twice an image per end."""
+    n = len(p)
+    i = min(max(np.searchsorted(s, s0), 1), n - 1)
+    fu = p[min(i + 1, n - 1), 0] - p[max(i - 2, 0), 0]
+    fv = p[min(i + 1, n - 1), 1] - p[max(i - 2, 0), 1]
+    c, q, d = _fit_line(p)
+    acc = 0.0
+    for k in range(n):
+        r = q[k, 0] * -d[1] + q[k, 1] * d[0]
+        acc += r * r
+    du, dv = d[0], d[1]
+    if du * fu + dv * fv < 0:
+        du, dv = -du, -dv
+    t = (qu - c[0]) * du + (qv - c[1]) * dv
+    line = (c[0] + t * du, c[1] + t * dv, du, dv, math.sqrt(acc / n), fu, fv)
+    nan = math.nan
+    if not direct:
+        return (*line, False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
+                nan)
+    found, cu, cv, ea, eb, angle = _direct_fit(p)
+    if not found:
+        return (*line, False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
+                nan)
+    return (*line, True, cu, cv, ea, eb, angle,
+            *_ellipse_stats(p, cu, cv, ea, eb, angle, qu, qv))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
