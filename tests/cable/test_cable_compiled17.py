@@ -1,6 +1,7 @@
-"""The end's axis (:func:`_end_axis`), compiled, gives what its NumPy code gave (to
-rounding: OpenBLAS's matrix-vector products fuse multiply and add) on the ends of bench
-scenes, and its parabola is NumPy's ``polyfit``."""
+"""The glue compiled at this stop gives what its NumPy code gave: the end's axis
+(:func:`_end_axis`, to rounding: OpenBLAS's matrix-vector products fuse multiply and add)
+on the ends of bench scenes, its parabola NumPy's ``polyfit``, and the tangent's line and
+direct ellipse fit (:func:`_line_and_ellipse`) those of the functions it calls."""
 
 from __future__ import annotations
 
@@ -11,7 +12,13 @@ import pytest
 
 import sensorimotor.cable.grasp as grasp
 from sensorimotor.cable import estimate_grasps
-from sensorimotor.cable.ellipse import principal_direction
+from sensorimotor.cable.ellipse import (
+    _direct_fit,
+    _ellipse_stats,
+    _line_and_ellipse,
+    fit_line,
+    principal_direction,
+)
 from sensorimotor.cable.grasp import (
     _bilinear_colour,
     _centroid,
@@ -213,3 +220,37 @@ def test_a_bare_end_bending_up_to_its_tip_follows_the_parabola():
     assert np.allclose(axis, np.array([1.0, 0.5]) / math.hypot(1.0, 0.5), atol=0.005)
     want = _end_axis_numpy(st, cues, 0, 0, mask, image, 17, 6.0, grasp.GraspOptions(), 10.0)
     assert np.allclose(base, want[2]) and np.allclose(axis, want[1])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_line_and_ellipse_is_the_fits_it_calls(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        n = int(rng.integers(5, 40))
+        t = np.sort(rng.uniform(0.0, rng.uniform(0.2, 3.0), n))
+        a, b = rng.uniform(20, 200), rng.uniform(5, 20)
+        p = np.stack([a * np.cos(t), b * np.sin(t)], axis=1) + rng.normal(0, 0.3, (n, 2))
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+        i = int(rng.integers(0, n))
+        q = p[i] + rng.normal(0, 1.0, 2)
+        got = _line_and_ellipse(p, s, float(s[i]), float(q[0]), float(q[1]), True)
+        c, d, res = fit_line(p)
+        k = min(max(int(np.searchsorted(s, s[i])), 1), n - 1)
+        forward = p[min(k + 1, n - 1)] - p[max(k - 2, 0)]
+        if np.dot(d, forward) < 0:
+            d = -d
+        point = c + np.dot(q - c, d) * d
+        assert np.allclose(got[:4], [*point, *d], atol=1e-9)
+        assert math.isclose(got[4], float(np.sqrt(np.mean(res ** 2))), rel_tol=1e-9,
+                            abs_tol=1e-12)
+        assert np.allclose(got[5:7], forward)
+        found, cu, cv, ea, eb, angle = _direct_fit(p)
+        assert got[7] == found
+        if found:
+            want = (cu, cv, ea, eb, angle, *_ellipse_stats(p, cu, cv, ea, eb, angle,
+                                                          float(q[0]), float(q[1])))
+            assert np.allclose(got[8:], want, rtol=1e-12, atol=1e-12)
+        else:
+            assert np.isnan(got[8:]).all()
+        assert np.isnan(_line_and_ellipse(p, s, float(s[i]), float(q[0]), float(q[1]),
+                                          False)[8:]).all()
