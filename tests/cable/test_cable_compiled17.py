@@ -26,6 +26,7 @@ from sensorimotor.cable.grasp import (
     _Cues,
     _end_axis,
     _fit_parabola,
+    _interp_rows,
     _share,
     _Stretch,
 )
@@ -156,15 +157,12 @@ def test_parabola_is_polyfits(seed):
         assert np.allclose(_fit_parabola(t, n), _parabola_numpy(t, n), rtol=1e-7, atol=1e-9)
 
 
-def test_parabola_through_two_distinct_abscissae_is_the_least_norm_fit():
+def test_parabola_through_two_distinct_abscissae_is_the_least_squares_line():
     t = np.array([1.0, 1.0, 1.0, 3.0, 3.0])
-    n = np.array([0.0, 0.2, -0.2, 2.0, 2.0])
-    scale = 3.0
-    x = t / scale
-    want = np.linalg.lstsq(np.stack([x * x, x, np.ones_like(x)], axis=1), n, rcond=None)[0]
-    got = _fit_parabola(t, n)
-    assert np.allclose(got, [want[0] / scale ** 2, want[1] / scale, want[2]], atol=1e-9)
-    assert np.isfinite(got).all()
+    n = np.array([0.0, 0.2, -0.2, 2.0, 2.0])  # means 0 at t = 1 and 2 at t = 3
+    q2, q1, q0 = _fit_parabola(t, n)
+    assert q2 == 0.0 and math.isclose(q1, 1.0) and math.isclose(q0, -1.0, abs_tol=1e-12)
+    assert _fit_parabola(np.full(5, 2.0), np.arange(5.0)) == (0.0, 0.0, 2.0)  # one t
 
 
 def _captured_axes(n_scenes: int) -> list[tuple]:
@@ -254,3 +252,14 @@ def test_line_and_ellipse_is_the_fits_it_calls(seed):
             assert np.isnan(got[8:]).all()
         assert np.isnan(_line_and_ellipse(p, s, float(s[i]), float(q[0]), float(q[1]),
                                           False)[8:]).all()
+
+
+def test_interp_rows_is_numpys_interp():
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        n = int(rng.integers(2, 30))
+        xp = np.sort(rng.uniform(0, 50, n))
+        fp = rng.normal(size=(n, 2)) * 100
+        for x in (float(rng.uniform(-5, 55)), float(xp[rng.integers(0, n)])):
+            want = [np.interp(x, xp, fp[:, 0]), np.interp(x, xp, fp[:, 1])]
+            assert np.array_equal(_interp_rows(x, xp, fp), want)

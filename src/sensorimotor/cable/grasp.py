@@ -208,7 +208,8 @@ def _det3(a: float, b: float, c: float, d: float, e: float, f: float, g: float, 
 @njit(cache=True, nogil=True)
 def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     """Least-squares ``n = q2 t^2 + q1 t + q0`` (``np.polyfit(t, n, 2)`` by its normal
-    equations on ``t`` scaled to [-1, 1], solved by Cramer's rule)."""
+    equations on ``t`` scaled to [-1, 1], solved by Cramer's rule); through fewer than
+    three distinct ``t``, the least-squares line (``q2 = 0``)."""
     scale = np.abs(t).max() or 1.0
     s0 = float(t.size)
     s1 = s2 = s3 = s4 = b0 = b1 = b2 = 0.0
@@ -225,13 +226,14 @@ def _fit_parabola(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
     # the matrix ((s4, s3, s2), (s3, s2, s1), (s2, s1, s0)); each unknown's determinant
     # with the right-hand side (b2, b1, b0) in its column
     det = _det3(s4, s3, s2, s3, s2, s1, s2, s1, s0)
-    if abs(det) < 1e-12 * max(1.0, s4) ** 3:  # fewer than three distinct t
-        a = np.empty((t.size, 3))
-        for k in range(t.size):
-            x = t[k] / scale
-            a[k, 0], a[k, 1], a[k, 2] = x * x, x, 1.0
-        q = np.linalg.lstsq(a, n.astype(np.float64))[0]
-        return q[0] / scale ** 2, q[1] / scale, q[2]
+    if abs(det) < 1e-12 * max(1.0, s4) ** 3:
+        # fewer than three distinct t: no parabola is fixed, the least-squares line is
+        # (NumPy's polyfit gave LAPACK's least-norm parabola, whose solver costs Numba
+        # seconds to compile)
+        den = s0 * s2 - s1 * s1
+        if den <= 1e-12 * max(1.0, s2) * s0:  # one t: a constant
+            return 0.0, 0.0, b0 / s0
+        return 0.0, (s0 * b1 - s1 * b0) / den / scale, (s2 * b0 - s1 * b1) / den
     q2 = _det3(b2, s3, s2, b1, s2, s1, b0, s1, s0) / det
     q1 = _det3(s4, b2, s2, s3, b1, s1, s2, b0, s0) / det
     q0 = _det3(s4, s3, b2, s3, s2, b1, s2, s1, b0) / det
@@ -1695,6 +1697,41 @@ def _end_axis(st: _Stretch, cues: _Cues, first: int, last: int, mask: np.ndarray
 
 
 @njit(cache=True, nogil=True)
+def _between(s: np.ndarray, lo: float, hi: float, ok: np.ndarray | None,
+             flag: np.ndarray | None) -> np.ndarray:
+    """The indices where ``lo <= s <= hi`` (and, given them, ``ok`` and not ``flag``)
+    (loops: Numba compiles array expressions for seconds)."""
+    out = np.empty(len(s), np.int64)
+    m = 0
+    for i in range(len(s)):
+        if lo <= s[i] <= hi and (ok is None or (ok[i] and not flag[i])):
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def _kept(idx: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """The indices ``idx`` where ``keep``, in order."""
+    out = np.empty(len(idx), np.int64)
+    m = 0
+    for i in idx:
+        if keep[i]:
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def _any_of(flags: np.ndarray, idx: np.ndarray) -> bool:
+    """Whether any of ``flags[idx]``."""
+    for i in idx:  # noqa: SIM110 (compiled: a loop, not a generator)
+        if flags[i]:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
 def _mean_rows(points: np.ndarray, idx: np.ndarray) -> tuple[float, float]:
     """The mean of the rows ``idx`` of (N, 2) points, by a running sum (as NumPy's
     ``sum(axis=0)`` over rows)."""
@@ -1740,13 +1777,13 @@ def _axis_line(mask: np.ndarray, pts: np.ndarray, s: np.ndarray, tan: np.ndarray
     found = last > first
     if found:
         sel = np.arange(first, last)
-        ref = s[min(last, n - 1)]
-        behind = np.flatnonzero((s >= ref + 1.0) & (s <= ref + 3.0 * width) & ok & ~flag)
+        lo, hi = s[min(last, n - 1)] + 1.0, s[min(last, n - 1)] + 3.0 * width
+        behind = _between(s, lo, hi, ok, flag)
     else:
         # away from the end face, where slanted sections are cut short
-        sel = np.flatnonzero((s >= s[0] + 0.75 * width) & (s <= s[0] + max(3.0 * width, 6.0)))
+        sel = _between(s, s[0] + 0.75 * width, s[0] + max(3.0 * width, 6.0), None, None)
         behind = sel
-        if wide[sel].any():
+        if _any_of(wide, sel):
             # a short stub past a crossing (the trace came through it to a bare tip, or
             # to a plug the mask missed): the crossing's runs are wide, their centres lie
             # off the end's axis, and its axis and bend read from them point along the
@@ -1756,7 +1793,7 @@ def _axis_line(mask: np.ndarray, pts: np.ndarray, s: np.ndarray, tan: np.ndarray
             for i in range(n):
                 if wide[i]:
                     centres[i, 0], centres[i, 1] = pts[i, 0], pts[i, 1]
-    sel = sel[ok[sel]]
+    sel = _kept(sel, ok)
     bu = bv = 0.0
     if behind.size >= 3:
         bu, bv = _mean_rows(centres, behind)
@@ -1807,9 +1844,14 @@ def _axis_line(mask: np.ndarray, pts: np.ndarray, s: np.ndarray, tan: np.ndarray
                 chords[i, 0], chords[i, 1] = cu + t * axis[0], cv + t * axis[1]
                 along[i, 0], along[i, 1] = axis[0], axis[1]
             off, wid = _nearest_runs(mask, chords, along, half)
-            plug_wide = np.isfinite(off) & (wid > wide_px)
-            if np.count_nonzero(plug_wide) >= 3:
-                shift = _median_value(off[plug_wide])
+            on_plug = np.empty(k)
+            m = 0
+            for i in range(k):
+                if math.isfinite(off[i]) and wid[i] > wide_px:
+                    on_plug[m] = off[i]
+                    m += 1
+            if m >= 3:
+                shift = _median_value(on_plug[:m])
     return np.array([cu, cv]), axis, sel, centres, chords, along, shift
 
 
@@ -2021,6 +2063,26 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
 
 
 @njit(cache=True, nogil=True)
+def _interp_rows(x: float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp(x, xp, fp[:, k])`` for both columns of (N, 2) ``fp``, ``xp`` rising,
+    by NumPy's own arithmetic (the end values outside ``xp``, the sample's own value on
+    one). By hand: Numba's ``np.interp`` takes seconds to compile."""
+    n = len(xp)
+    if x <= xp[0]:
+        return fp[0].copy()
+    if x >= xp[n - 1]:
+        return fp[n - 1].copy()
+    j = np.searchsorted(xp, x, side="right") - 1
+    if xp[j] == x:
+        return fp[j].copy()
+    out = np.empty(2)
+    for k in range(2):
+        slope = (fp[j + 1, k] - fp[j, k]) / (xp[j + 1] - xp[j])
+        out[k] = slope * (x - xp[j]) + fp[j, k]
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _grasp_samples(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
                    cable_width_px: float, connector_px: float, passes: int,
                    fit_radius_px: float, spacing_px: float, single_width_factor: float,
@@ -2055,8 +2117,7 @@ def _grasp_samples(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         centred[k, 1] = pts[i, 1] + off[i] * tan[i, 0]
         sg[k] = s[i]
         n_near += abs(s[i] - s_grasp) <= curved_fit_radius_px
-    grasp_uv = np.array([np.interp(s_grasp, sg, centred[:, 0]),
-                         np.interp(s_grasp, sg, centred[:, 1])])
+    grasp_uv = _interp_rows(s_grasp, sg, centred)
     if 5 <= n_near < len(sg):
         _, q, d = _fit_line(centred)
         acc = 0.0
@@ -2064,8 +2125,13 @@ def _grasp_samples(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
             r = q[k, 0] * -d[1] + q[k, 1] * d[0]
             acc += r * r
         if math.sqrt(acc / len(sg)) >= straight_tol_px:  # it bends
-            near = np.abs(sg - s_grasp) <= curved_fit_radius_px
-            centred, sg = centred[near], sg[near]
+            keep_c, keep_s = np.empty((n_near, 2)), np.empty(n_near)
+            m = 0
+            for k in range(len(sg)):
+                if abs(sg[k] - s_grasp) <= curved_fit_radius_px:
+                    keep_c[m, 0], keep_c[m, 1], keep_s[m] = centred[k, 0], centred[k, 1], sg[k]
+                    m += 1
+            centred, sg = keep_c, keep_s
     return True, grasp_uv, centred, sg, clean, s_grasp
 
 
