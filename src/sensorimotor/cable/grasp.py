@@ -1689,7 +1689,7 @@ def _end_axis(st: _Stretch, cues: _Cues, first: int, last: int, mask: np.ndarray
                                                        mid + (o + q) * nrm]))
             plug_colour = median(st.colour[first:last], axis=0)
             if float(np.max(np.abs(strips - plug_colour))) <= step:
-                shift = float(median(off_c[wide_c]))
+                shift = o  # (the closed chords' median offset)
     if math.isfinite(shift):
         c = c + shift * np.array([-axis[1], axis[0]])
     base, axis = _axis_base(c, axis, centres, sel, found, cable_width_px)
