@@ -21,17 +21,19 @@ from sensorimotor.cable.ellipse import (
 )
 from sensorimotor.cable.grasp import (
     _bilinear_colour,
-    _centroid,
     _closed_sections,
     _Cues,
     _end_axis,
     _fit_parabola,
-    _interp_rows,
     _share,
     _Stretch,
 )
-from sensorimotor.cable.trace import cross_sections, median
+from sensorimotor.cable.trace import _interp_at, cross_sections, median
 from sensorimotor.sim.cables import CableSceneOptions, simulate_cable_scene
+
+
+def _centroid(points: np.ndarray) -> np.ndarray:
+    return points.sum(axis=0) / len(points)
 
 
 def _parabola_numpy(t: np.ndarray, n: np.ndarray) -> tuple[float, float, float]:
@@ -254,7 +256,7 @@ def test_line_and_ellipse_is_the_fits_it_calls(seed):
                                           False)[8:]).all()
 
 
-def test_interp_rows_is_numpys_interp():
+def test_interp_at_off_zero_is_numpys_interp():
     rng = np.random.default_rng(7)
     for _ in range(2000):
         n = int(rng.integers(2, 30))
@@ -262,4 +264,4 @@ def test_interp_rows_is_numpys_interp():
         fp = rng.normal(size=(n, 2)) * 100
         for x in (float(rng.uniform(-5, 55)), float(xp[rng.integers(0, n)])):
             want = [np.interp(x, xp, fp[:, 0]), np.interp(x, xp, fp[:, 1])]
-            assert np.array_equal(_interp_rows(x, xp, fp), want)
+            assert np.array_equal(_interp_at(fp, xp, x), want)

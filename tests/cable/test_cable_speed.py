@@ -21,7 +21,6 @@ from sensorimotor.cable.grasp import (
     _edge_along,
     _look_ahead,
     _march_mask,
-    _normals,
     _plane_design,
     _sharp_step,
     _solve3,
@@ -398,6 +397,11 @@ def test_connector_cues_match_the_numpy_formulas():
         for got, want in ((wide, w0), (local, l0), (dcol, d0), (coloured, c0),
                           (flag, (w0 | c0) & ok)):
             np.testing.assert_array_equal(got, want, err_msg=str(trial))
+
+
+def _normals(tangents: np.ndarray) -> np.ndarray:
+    """The normals ``(-t_v, t_u)`` of unit tangents (N, 2)."""
+    return tangents[:, ::-1] * np.array([-1.0, 1.0])
 
 
 def _recentre_plain(mask, from_end, upto_px, width_px, spacing_px, from_px=0.0):

@@ -32,6 +32,7 @@ from sensorimotor.cable.ellipse import (
 )
 from sensorimotor.cable.trace import (
     _arc_length,
+    _interp_at,
     _kth_smallest,
     _mask_bytes,
     _median_columns,
@@ -250,20 +251,6 @@ def _largest_gap(a: np.ndarray, b: np.ndarray) -> float:
     """``np.max(np.abs(a - b))`` of two colours (3 channels) in Python floats: the same
     float64 arithmetic, without NumPy's per-call cost on three values."""
     return max(abs(x - y) for x, y in zip(a.tolist(), b.tolist(), strict=True))
-
-
-def _centroid(points: np.ndarray) -> np.ndarray:
-    """``points.mean(axis=0)`` bit for bit (the same sum over the count) for (N, 2)."""
-    return points.sum(axis=0) / len(points)
-
-
-_SWAP_SIGNS = np.array([-1.0, 1.0])  # (-t_v, t_u) from the reversed (t_v, t_u)
-
-
-def _normals(tangents: np.ndarray) -> np.ndarray:
-    """The normals ``(-t_v, t_u)`` of unit tangents (N, 2) (one product; ``np.stack`` of
-    the two columns took three calls)."""
-    return tangents[:, ::-1] * _SWAP_SIGNS
 
 
 def _channel_max(values: np.ndarray) -> np.ndarray:
@@ -2063,26 +2050,6 @@ def grasp_tangent(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
 
 
 @njit(cache=True, nogil=True)
-def _interp_rows(x: float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
-    """``np.interp(x, xp, fp[:, k])`` for both columns of (N, 2) ``fp``, ``xp`` rising,
-    by NumPy's own arithmetic (the end values outside ``xp``, the sample's own value on
-    one). By hand: Numba's ``np.interp`` takes seconds to compile."""
-    n = len(xp)
-    if x <= xp[0]:
-        return fp[0].copy()
-    if x >= xp[n - 1]:
-        return fp[n - 1].copy()
-    j = np.searchsorted(xp, x, side="right") - 1
-    if xp[j] == x:
-        return fp[j].copy()
-    out = np.empty(2)
-    for k in range(2):
-        slope = (fp[j + 1, k] - fp[j, k]) / (xp[j + 1] - xp[j])
-        out[k] = slope * (x - xp[j]) + fp[j, k]
-    return out
-
-
-@njit(cache=True, nogil=True)
 def _grasp_samples(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
                    cable_width_px: float, connector_px: float, passes: int,
                    fit_radius_px: float, spacing_px: float, single_width_factor: float,
@@ -2117,7 +2084,7 @@ def _grasp_samples(mask: np.ndarray, from_end: np.ndarray, s_grasp: float,
         centred[k, 1] = pts[i, 1] + off[i] * tan[i, 0]
         sg[k] = s[i]
         n_near += abs(s[i] - s_grasp) <= curved_fit_radius_px
-    grasp_uv = _interp_rows(s_grasp, sg, centred)
+    grasp_uv = np.array(_interp_at(centred, sg, s_grasp))  # (np.interp, per column)
     if 5 <= n_near < len(sg):
         _, q, d = _fit_line(centred)
         acc = 0.0

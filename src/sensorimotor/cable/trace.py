@@ -1377,9 +1377,10 @@ def resample_polyline(points: np.ndarray, spacing: float,
 
 @njit(cache=True, nogil=True)
 def _interp_at(points: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
-    """The point at arc length ``s`` (clamped), as ``np.interp`` on each coordinate
-    gives it: from the last vertex at or before ``s``, to the last one."""
-    s = min(max(s, 0.0), cum[-1])
+    """The point at arc length ``s`` (clamped to ``cum``'s range), as ``np.interp`` on
+    each coordinate gives it: from the last vertex at or before ``s``, to the last one
+    (``cum`` rising; it need not start at 0)."""
+    s = min(max(s, cum[0]), cum[-1])
     j = np.searchsorted(cum, s, side="right") - 1
     if j >= len(cum) - 1 or cum[j] == s:
         return points[j, 0], points[j, 1]
