@@ -389,6 +389,21 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
     """
     n_a, n_l = patch.shape[:2]
     flat, design = _plane_design(n_a, n_l, far)
+    if patch.dtype != np.uint8:  # (the compiled path reads the pipeline's 8-bit patches)
+        return _table_residual_arrays(patch, row, cable, flat, design)
+    has_cable = cable is not None
+    on_cable = np.ascontiguousarray(cable, dtype=np.bool_) if has_cable else \
+        np.zeros((1, 1), np.bool_)
+    return _residual_to_plane(np.ascontiguousarray(patch), row, on_cable, has_cable, flat,
+                              design, *_plane_ramps(n_a, n_l))
+
+
+def _table_residual_arrays(patch: np.ndarray, row: int, cable: np.ndarray | None,
+                           flat: np.ndarray, design: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`_table_residual` of a patch of another type than uint8, by NumPy around the
+    kernels."""
+    n_a, n_l = patch.shape[:2]
     if cable is not None:
         # (a count and a gather by index: the same pixels in the same order as a boolean
         # mask's, at a fraction of the cost of boolean indexing of (K, 3) rows)
@@ -403,6 +418,53 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
     dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
     table = coef[0] + (row / n_a) * coef[1]
     return dist, table, float(median(dist.reshape(-1).take(flat)))
+
+
+@njit(cache=True, nogil=True)
+def _residual_to_plane(patch: np.ndarray, row: int, cable: np.ndarray, has_cable: bool,
+                       flat: np.ndarray, design: np.ndarray, ramp_a: np.ndarray,
+                       ramp_l: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`_table_residual` of an 8-bit patch (A, L, 3), C-ordered; ``cable`` (A, L)
+    where ``has_cable``. The border pixels off the cable in the order of ``flat``, the
+    planes (:func:`_plane_fit`), the distance (:func:`_plane_distance`) and the median
+    of it over the pixels fitted: as the NumPy code around those kernels gave them.
+
+    Compiled: the gathers and the calls between the kernels cost 50 us a patch.
+    """
+    n_a, n_l = patch.shape[:2]
+    k = len(flat)
+    keep = np.ones(k, np.bool_)
+    n_table = k
+    if has_cable:
+        for i in range(k):
+            keep[i] = not cable[flat[i] // n_l, flat[i] % n_l]
+        n_table = 0
+        for i in range(k):
+            n_table += keep[i]
+        if not (0.25 * k <= n_table < k):
+            keep[:] = True
+            n_table = k
+    used = np.empty(n_table, np.int64)
+    rows = np.empty((n_table, 3))
+    values = np.empty((n_table, 3), np.uint8)
+    m = 0
+    for i in range(k):
+        if keep[i]:
+            used[m] = flat[i]
+            a, b = flat[i] // n_l, flat[i] % n_l
+            for c in range(3):
+                rows[m, c] = design[i, c]
+                values[m, c] = patch[a, b, c]
+            m += 1
+    coef = _plane_fit(values, rows)
+    dist = _plane_distance(patch, coef.astype(np.float32), ramp_a, ramp_l)
+    table = np.empty(3)
+    for c in range(3):
+        table[c] = coef[0, c] + (row / n_a) * coef[1, c]
+    border = np.empty(n_table, np.float32)
+    for i in range(n_table):
+        border[i] = dist[used[i] // n_l, used[i] % n_l]
+    return dist, table, _median_value(border)
 
 
 @njit(cache=True, nogil=True)
@@ -450,16 +512,39 @@ def _plane_fit(values: np.ndarray, design: np.ndarray) -> np.ndarray:
     coef = np.zeros((3, 3))
     res = np.empty(n)
     keep = np.ones(n, dtype=np.bool_)
+    g = np.empty((3, 3))
+    r = np.empty((3, 3))
     for rnd in range(2):
-        g = np.zeros((3, 3))
-        r = np.zeros((3, 3))
+        # the sums in scalars (in the arrays, every += went through memory: three times
+        # the time); g is symmetric, each product the same either way round
+        g00 = g01 = g02 = g11 = g12 = g22 = 0.0
+        r00 = r01 = r02 = r10 = r11 = r12 = r20 = r21 = r22 = 0.0
         for i in range(n):
             if not keep[i]:
                 continue
-            for p in range(3):
-                for q in range(3):
-                    g[p, q] += design[i, p] * design[i, q]
-                    r[p, q] += design[i, p] * values[i, q]
+            a0, a1, a2 = design[i, 0], design[i, 1], design[i, 2]
+            v0, v1, v2 = float(values[i, 0]), float(values[i, 1]), float(values[i, 2])
+            g00 += a0 * a0
+            g01 += a0 * a1
+            g02 += a0 * a2
+            g11 += a1 * a1
+            g12 += a1 * a2
+            g22 += a2 * a2
+            r00 += a0 * v0
+            r01 += a0 * v1
+            r02 += a0 * v2
+            r10 += a1 * v0
+            r11 += a1 * v1
+            r12 += a1 * v2
+            r20 += a2 * v0
+            r21 += a2 * v1
+            r22 += a2 * v2
+        g[0, 0], g[0, 1], g[0, 2] = g00, g01, g02
+        g[1, 0], g[1, 1], g[1, 2] = g01, g11, g12
+        g[2, 0], g[2, 1], g[2, 2] = g02, g12, g22
+        r[0, 0], r[0, 1], r[0, 2] = r00, r01, r02
+        r[1, 0], r[1, 1], r[1, 2] = r10, r11, r12
+        r[2, 0], r[2, 1], r[2, 2] = r20, r21, r22
         coef = _solve3(g, r)
         if rnd == 1:
             break
@@ -581,6 +666,36 @@ def _patch_grid(x: float, y: float, ax: float, ay: float, length: int, half: int
             if mx[i, j] < 0 or mx[i, j] > w - 1 or my[i, j] < 0 or my[i, j] > h - 1:
                 inside = False
     return mx, my, inside
+
+
+@njit(cache=True, nogil=True)
+def _cable_near(mask: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+    """The 0/1 bytes ``mask`` at the nearest pixels of the grid ``mx, my`` (inside the
+    picture), dilated by a 5x5 square, as bool: ``cv2.dilate(cv2.remap(mask, mx, my,
+    cv2.INTER_NEAREST), np.ones((5, 5), np.uint8)).astype(bool)`` bit for bit (OpenCV 5
+    takes the rounded coordinate, half to even; the dilation's default border leaves
+    the pixels outside the patch out).
+
+    Compiled: the two OpenCV calls took some 30 us a patch, most of it their set-up.
+    (Its bilinear remap of the colours stays OpenCV's: one compiled here, converting
+    every sample to float, took longer.)
+    """
+    n_a, n_l = mx.shape
+    near = np.empty((n_a, n_l), np.uint8)
+    for i in range(n_a):
+        for j in range(n_l):
+            near[i, j] = mask[int(np.rint(my[i, j])), int(np.rint(mx[i, j]))]
+    along = np.zeros((n_a, n_l), np.uint8)  # the dilation, first along the rows
+    for i in range(n_a):
+        for j in range(n_l):
+            for k in range(max(0, j - 2), min(n_l, j + 3)):
+                along[i, j] |= near[i, k]
+    cable = np.zeros((n_a, n_l), np.bool_)
+    for i in range(n_a):
+        for k in range(max(0, i - 2), min(n_a, i + 3)):
+            for j in range(n_l):
+                cable[i, j] |= along[k, j] != 0
+    return cable
 
 
 @njit(cache=True, nogil=True)
@@ -715,9 +830,8 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     patch = cv2.remap(image, mx, my, cv2.INTER_LINEAR)  # (uint8: the residual converts)
     cable = None
     if mask is not None:
-        on_cable = cv2.remap(mask.view(np.uint8) if mask.dtype == np.bool_ else
-                             (mask != 0).view(np.uint8), mx, my, cv2.INTER_NEAREST)
-        cable = cv2.dilate(on_cable, np.ones((5, 5), np.uint8)).astype(bool)
+        cable = _cable_near(mask.view(np.uint8) if mask.dtype == np.bool_ else
+                            (mask != 0).view(np.uint8), mx, my)
     centre = below  # the row on the end's axis
     # (a look-ahead cut short by the picture's border may end on the plug: its last
     # columns are then no table)
@@ -744,22 +858,10 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # tip, cut across the patch at the low threshold, leaves a plug-like run at a high one)
     near = dist[centre, :math.ceil(shortest)]
     high = 0.5 * float(median(near)) if near.size and cable is not None else 0.0
-    ran_out = found = False  # ran_out: a plug-like run on to the look-ahead's end
-    for again, threshold in enumerate((low, high)):
-        if again and threshold <= low:
-            break
-        on = cv2.morphologyEx((dist > threshold).view(np.uint8), cv2.MORPH_CLOSE,
-                              np.ones((gap, 1), np.uint8))
-        # per column, the run through the axis: (lo, hi), or -1 where it is not plug-like
-        # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
-        lo_all, hi_all = _axis_runs(on, centre, 0.6 * width)
-        best, n_runs = _plug_columns(lo_all, seam)
-        span = float(best) if n_runs else 0.0
-        ran_out = ran_out or (span >= shortest and best == len(lo_all))
-        if span >= shortest and best < len(lo_all) and not (
-                again and _share(cable[centre, best - n_runs:best]) > 0.25):
-            found = True
-            break  # (a far face, and not along the mask)
+    # ran_out: a plug-like run on to the look-ahead's end
+    found, ran_out, best, n_runs, lo_all, hi_all = _plug_run(
+        dist, centre, cable if cable is not None else np.zeros((1, 1), np.bool_),
+        low, high, gap, 0.6 * width, seam, shortest)
     if not found:
         # none: where a run reached the end of a look-ahead cut short by the picture's
         # border, a plug may lie beyond it, towards the border (with the plane's fit to
@@ -806,9 +908,7 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     # also takes in the table's clouding beside a plug on a noisy table, and a run a
     # plug's width wider on one side shifts its middle (columns with no such run, a
     # ridge on the axis as light as the table, keep theirs)
-    half_on = cv2.morphologyEx((dist > 0.5 * plateau).view(np.uint8), cv2.MORPH_CLOSE,
-                               np.ones((gap, 1), np.uint8))
-    lo_h, hi_h = _axis_runs(half_on, centre, 0.6 * width)
+    lo_h, hi_h = _closed_runs(dist, 0.5 * plateau, gap, centre, 0.6 * width)
     first_col = best - len(runs)
     runs = [(int(lo_h[first_col + i]), int(hi_h[first_col + i])) if lo_h[first_col + i] >= 0
             else run for i, run in enumerate(runs)]
@@ -830,6 +930,79 @@ def _plug_beyond(image: np.ndarray, tip: np.ndarray, axis: np.ndarray, width: fl
     end = tip + span * axis + far * nrm
     centre_uv = tip + 0.5 * span * axis + lateral * nrm
     return ConnectorEstimate(end, centre_uv, span, "colour")
+
+
+@njit(cache=True, nogil=True)
+def _plug_run(dist: np.ndarray, centre: int, cable: np.ndarray, low: float, high: float,
+              gap: int, least: float, seam: int, shortest: float
+              ) -> tuple[bool, bool, int, int, np.ndarray, np.ndarray]:
+    """The plug of :func:`_plug_beyond` in its residual ``dist``: at the ``low``
+    threshold, then at the ``high`` one where that is higher (``cable``, the patch's
+    dilated mask, is then read: a run along it is no plug). ``(found, ran_out, best,
+    n_runs, lo_all, hi_all)``: whether a run of plug-like columns (:func:`_closed_runs`)
+    at least ``shortest`` long starting within the ``seam`` ends before the patch's end
+    (:func:`_plug_columns`), whether one ran on to that end at either threshold, and the
+    last threshold's columns.
+
+    Compiled: the thresholds, closings and runs took some 40 us a patch in NumPy and
+    OpenCV calls.
+    """
+    ran_out = False
+    lo_all, hi_all = _closed_runs(dist, low, gap, centre, least)
+    best, n_runs = 0, 0
+    for again in range(2):
+        if again:
+            if high <= low:
+                break
+            lo_all, hi_all = _closed_runs(dist, high, gap, centre, least)
+        # per column, the run through the axis: (lo, hi), or -1 where it is not plug-like
+        # (off the axis, narrower than 0.6 widths, or reaching the patch's side: the table)
+        best, n_runs = _plug_columns(lo_all, seam)
+        span = float(best) if n_runs else 0.0
+        ran_out = ran_out or (span >= shortest and best == len(lo_all))
+        if span >= shortest and best < len(lo_all):
+            if again:  # (not along the mask: the share of the run's columns on it)
+                on = 0
+                for j in range(best - n_runs, best):
+                    on += cable[centre, j]
+                if on / n_runs > 0.25:
+                    continue
+            return True, ran_out, best, n_runs, lo_all, hi_all  # (a far face)
+    return False, ran_out, best, n_runs, lo_all, hi_all
+
+
+@njit(cache=True, nogil=True)
+def _closed_runs(dist: np.ndarray, threshold: float, gap: int, centre: int, least: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_axis_runs` of ``cv2.morphologyEx((dist > threshold).view(np.uint8),
+    cv2.MORPH_CLOSE, np.ones((gap, 1), np.uint8))`` for an odd ``gap``, bit for bit.
+
+    The threshold is compared in float32, as NumPy 2 compares a float32 array with a
+    Python float. The closing runs along each column (a dilation, then an erosion,
+    over the ``gap`` rows centred on each; OpenCV's default border leaves the rows
+    outside the patch out of both).
+    """
+    n_a, n_l = dist.shape
+    t = np.float32(threshold)
+    r = gap // 2
+    on = np.empty((n_a, n_l), np.uint8)
+    for i in range(n_a):
+        for j in range(n_l):
+            on[i, j] = dist[i, j] > t
+    grown = np.empty((n_a, n_l), np.uint8)
+    for i in range(n_a):
+        for j in range(n_l):
+            grown[i, j] = 0
+        for k in range(max(0, i - r), min(n_a, i + r + 1)):
+            for j in range(n_l):
+                grown[i, j] |= on[k, j]
+    for i in range(n_a):
+        for j in range(n_l):
+            on[i, j] = 1
+        for k in range(max(0, i - r), min(n_a, i + r + 1)):
+            for j in range(n_l):
+                on[i, j] &= grown[k, j]
+    return _axis_runs(on, centre, least)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

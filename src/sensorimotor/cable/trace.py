@@ -933,12 +933,22 @@ def _trace_both(m: _Mask, x0: float, y0: float, dx: float, dy: float, width: flo
 def _side_length(m: _Mask, points: np.ndarray | list, x0: float,
                  y0: float) -> float:
     """Length of a side's polyline from the start (x0, y0) on the mask: steps to a point
-    off it (a trace drifting beside the cable) do not count; the tip's does."""
+    off it (a trace drifting beside the cable) do not count; the tip's does
+    (:func:`_on_mask_length`)."""
+    return _on_mask_length(_reader(m), np.asarray(points, dtype=np.float64).reshape(-1, 2),
+                           float(x0), float(y0))
+
+
+@njit(cache=True, nogil=True)
+def _on_mask_length(mk: tuple, points: np.ndarray, x0: float, y0: float) -> float:
+    """:func:`_side_length` over (N, 2) ``points``. (Compiled: a mask read per point from
+    Python took 0.1 ms a side; the steps by CPython's hypot, :func:`_hypot`.)"""
     total, px, py = 0.0, x0, y0
     last = len(points) - 1
-    for k, (x, y) in enumerate(np.asarray(points, dtype=np.float64).tolist()):
-        if k == last or m.at(x, y):
-            total += math.hypot(x - px, y - py)
+    for k in range(len(points)):
+        x, y = points[k, 0], points[k, 1]
+        if k == last or _at(mk, x, y):
+            total += _hypot(x - px, y - py)
         px, py = x, y
     return total
 

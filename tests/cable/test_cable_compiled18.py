@@ -1,0 +1,223 @@
+"""The look past a tip (:func:`_plug_beyond`) and the trace's length on the mask, compiled
+at this stop, give what their NumPy and OpenCV code gave, bit for bit: the table's plane
+and residual (:func:`_residual_to_plane`), the thresholded and closed runs
+(:func:`_closed_runs`, :func:`_plug_run`), the mask near the patch (:func:`_cable_near`)
+and the side's length (:func:`_on_mask_length`)."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from sensorimotor.cable.grasp import (
+    _axis_runs,
+    _cable_near,
+    _closed_runs,
+    _patch_grid,
+    _plane_design,
+    _plane_fit,
+    _plug_columns,
+    _plug_run,
+    _share,
+    _table_residual,
+    _table_residual_arrays,
+)
+from sensorimotor.cable.trace import _Mask, _side_length
+
+
+def _side_length_python(m: _Mask, points: np.ndarray, x0: float, y0: float) -> float:
+    """:func:`_side_length` as it was, a mask read per point from Python."""
+    total, px, py = 0.0, x0, y0
+    last = len(points) - 1
+    for k, (x, y) in enumerate(np.asarray(points, dtype=np.float64).tolist()):
+        if k == last or m.at(x, y):
+            total += math.hypot(x - px, y - py)
+        px, py = x, y
+    return total
+
+
+def _plane_fit_arrays(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+    """:func:`_plane_fit` as it was, its sums in 3x3 arrays."""
+    n = values.shape[0]
+    keep = np.ones(n, dtype=bool)
+    coef = np.zeros((3, 3))
+    for rnd in range(2):
+        g = np.zeros((3, 3))
+        r = np.zeros((3, 3))
+        for i in range(n):
+            if keep[i]:
+                for p in range(3):
+                    for q in range(3):
+                        g[p, q] += design[i, p] * design[i, q]
+                        r[p, q] += design[i, p] * float(values[i, q])
+        coef = np.linalg.solve(g, r)
+        if rnd == 1:
+            break
+        res = np.abs(values - design @ coef).max(axis=1)
+        keep = res <= 3.0 * (np.median(res) + 0.5)
+    return coef
+
+
+def _plug_run_python(dist: np.ndarray, centre: int, cable: np.ndarray | None, low: float,
+                     high: float, gap: int, least: float, seam: int, shortest: float
+                     ) -> tuple:
+    """The threshold loop of :func:`_plug_beyond` as it was (OpenCV's closing)."""
+    ran_out = found = False
+    lo_all = hi_all = None
+    best = n_runs = 0
+    for again, threshold in enumerate((low, high)):
+        if again and threshold <= low:
+            break
+        on = cv2.morphologyEx((dist > threshold).view(np.uint8), cv2.MORPH_CLOSE,
+                              np.ones((gap, 1), np.uint8))
+        lo_all, hi_all = _axis_runs(on, centre, least)
+        best, n_runs = _plug_columns(lo_all, seam)
+        span = float(best) if n_runs else 0.0
+        ran_out = ran_out or (span >= shortest and best == len(lo_all))
+        if span >= shortest and best < len(lo_all) and not (
+                again and _share(cable[centre, best - n_runs:best]) > 0.25):
+            found = True
+            break
+    return found, ran_out, best, n_runs, lo_all, hi_all
+
+
+def _patch_dist(rng: np.random.Generator, n_a: int, n_l: int, centre: int) -> np.ndarray:
+    """A residual patch: the table's noise, a plug-like bright run along the axis of
+    random length and width, and a few strays."""
+    dist = rng.gamma(2.0, 2.0, (n_a, n_l)).astype(np.float32)
+    half = int(rng.integers(2, max(3, centre - 1)))
+    length = int(rng.integers(3, n_l + 1))
+    dist[centre - half:centre + half + 1, :length] += np.float32(rng.uniform(10, 60))
+    gaps = rng.random((n_a, n_l)) < 0.1  # a ridge as light as the table, here and there
+    dist[gaps] = np.float32(0.5)
+    return dist
+
+
+def test_side_length_compiled_equals_the_python_loop() -> None:
+    rng = np.random.default_rng(3)
+    mask = np.zeros((120, 160), bool)
+    cv2.circle(mask.view(np.uint8), (80, 60), 40, 1, thickness=9)
+    m = _Mask(mask, 12)
+    for _ in range(200):
+        n = int(rng.integers(0, 40))
+        x0, y0 = rng.uniform(0, 160), rng.uniform(0, 120)
+        steps = rng.normal(0.0, 4.0, (n, 2))
+        points = np.array([x0, y0]) + np.cumsum(steps, axis=0)
+        got = _side_length(m, points, x0, y0)
+        assert got == _side_length_python(m, points, x0, y0)
+    # a list of points, and none
+    assert _side_length(m, [(120.0, 60.0), (121.0, 60.0)], 119.0, 60.0) == 2.0
+    assert _side_length(m, np.zeros((0, 2)), 1.0, 1.0) == 0.0
+
+
+def test_plane_fit_scalar_sums_equal_the_array_sums() -> None:
+    rng = np.random.default_rng(4)
+    for n_a, n_l in ((21, 30), (41, 61), (9, 12)):
+        flat, design = _plane_design(n_a, n_l, True)
+        for _ in range(20):
+            patch = rng.integers(0, 256, (n_a * n_l, 3)).astype(np.uint8)
+            values = patch.take(flat, axis=0)
+            got = _plane_fit(values, np.ascontiguousarray(design))
+            # the solve differs from LAPACK's by rounding: the sums fixed the planes
+            np.testing.assert_allclose(got, _plane_fit_arrays(values, design), rtol=1e-9,
+                                       atol=1e-9)
+
+
+@pytest.mark.parametrize("far", [True, False])
+def test_table_residual_compiled_equals_its_numpy_path(far: bool) -> None:
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        n_a, n_l = int(rng.integers(7, 45)), int(rng.integers(8, 70))
+        base = rng.uniform(30, 200, 3)
+        ramp = rng.normal(0, 0.3, (2, 3))
+        ii, jj = np.mgrid[:n_a, :n_l]
+        patch = base + ii[..., None] * ramp[0] + jj[..., None] * ramp[1] \
+            + rng.normal(0, 3, (n_a, n_l, 3))
+        patch[n_a // 3:n_a // 2, : n_l // 2] += 60  # a plug on the axis
+        patch = np.clip(patch, 0, 255).astype(np.uint8)
+        cable = None
+        if trial % 3:
+            cable = np.zeros((n_a, n_l), bool)
+            cable[: int(rng.integers(0, n_a)), : int(rng.integers(0, n_l))] = True
+        row = int(rng.integers(0, n_a))
+        got = _table_residual(patch, row, cable, far)
+        flat, design = _plane_design(n_a, n_l, far)
+        want = _table_residual_arrays(patch, row, cable, flat, design)
+        assert np.array_equal(got[0], want[0])
+        assert np.array_equal(got[1], want[1])
+        assert got[2] == want[2]
+    # a float patch takes the NumPy path, to the same
+    patch32 = patch.astype(np.float32)
+    np.testing.assert_array_equal(_table_residual(patch32, 0, None, far)[0],
+                                  _table_residual(patch, 0, None, far)[0])
+
+
+def test_closed_runs_equal_opencvs_closing_and_the_runs() -> None:
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        n_a, n_l = 2 * int(rng.integers(4, 20)) + 1, int(rng.integers(5, 70))
+        centre = n_a // 2
+        dist = _patch_dist(rng, n_a, n_l, centre)
+        gap = 2 * int(rng.integers(1, 5)) + 1
+        # a threshold on a float32 value of the patch and one a hair below it: NumPy 2
+        # compares a float32 array with a Python float in float32
+        t = float(dist[centre, 0]) - (1e-9 if rng.random() < 0.5 else 0.0)
+        least = float(rng.uniform(1.0, 8.0))
+        on = cv2.morphologyEx((dist > t).view(np.uint8), cv2.MORPH_CLOSE,
+                              np.ones((gap, 1), np.uint8))
+        want = _axis_runs(on, centre, least)
+        got = _closed_runs(dist, t, gap, centre, least)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+
+def test_plug_run_equals_the_threshold_loop() -> None:
+    rng = np.random.default_rng(7)
+    outcomes = set()
+    for trial in range(400):
+        n_a, n_l = 2 * int(rng.integers(4, 16)) + 1, int(rng.integers(6, 60))
+        centre = n_a // 2
+        dist = _patch_dist(rng, n_a, n_l, centre)
+        cable = rng.random((n_a, n_l)) < rng.uniform(0.0, 0.6) if trial % 2 else None
+        low = float(rng.uniform(2.0, 20.0))
+        high = float(rng.uniform(0.0, 40.0)) if cable is not None else 0.0
+        gap, seam = 2 * int(rng.integers(1, 4)) + 1, int(rng.integers(3, 8))
+        least, shortest = float(rng.uniform(1.0, 6.0)), float(rng.uniform(2.0, 15.0))
+        want = _plug_run_python(dist, centre, cable, low, high, gap, least, seam, shortest)
+        got = _plug_run(dist, centre, cable if cable is not None else np.zeros((1, 1), bool),
+                        low, high, gap, least, seam, shortest)
+        assert got[:4] == want[:4]
+        assert np.array_equal(got[4], want[4]) and np.array_equal(got[5], want[5])
+        outcomes.add(want[:2])
+    # found and not, and runs on to the patch's end: every way out of the loop taken
+    assert {(True, False), (False, True), (False, False)} <= outcomes
+
+
+def test_cable_near_equals_opencvs_nearest_remap_and_dilation() -> None:
+    rng = np.random.default_rng(8)
+    mask = np.zeros((480, 640), np.uint8)
+    for _ in range(30):
+        cv2.line(mask, tuple(int(v) for v in rng.integers(0, 640, 2)),
+                 tuple(int(v) for v in rng.integers(0, 480, 2)), 1,
+                 thickness=int(rng.integers(1, 12)))
+    for _ in range(100):
+        angle = rng.uniform(0, 2 * math.pi)
+        ax, ay = math.cos(angle), math.sin(angle)
+        tx, ty = rng.uniform(60, 580), rng.uniform(60, 420)
+        half, below, length = (int(v) for v in rng.integers(3, 30, 3))
+        mx, my, inside = _patch_grid(tx, ty, ax, ay, length, half, 640, 480, below)
+        if not inside:
+            continue
+        want = cv2.dilate(cv2.remap(mask, mx, my, cv2.INTER_NEAREST),
+                          np.ones((5, 5), np.uint8)).astype(bool)
+        assert np.array_equal(_cable_near(mask, mx, my), want)
+    # grid points half way between pixels round half to even, as OpenCV's
+    mx = np.array([[0.5, 1.5, 2.5, 3.5]], np.float32)
+    my = np.full_like(mx, 0.0)
+    row = np.array([[1, 0, 0, 0, 1]], np.uint8)
+    got = _cable_near(np.vstack([row, row]), mx, my)
+    assert got.tolist() == cv2.dilate(cv2.remap(np.vstack([row, row]), mx, my,
+                                                cv2.INTER_NEAREST),
+                                      np.ones((5, 5), np.uint8)).astype(bool).tolist()
