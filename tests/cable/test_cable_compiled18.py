@@ -2,7 +2,8 @@
 at this stop, give what their NumPy and OpenCV code gave, bit for bit: the table's plane
 and residual (:func:`_residual_to_plane`), the thresholded and closed runs
 (:func:`_closed_runs`, :func:`_plug_run`), the mask near the patch (:func:`_cable_near`)
-and the side's length (:func:`_on_mask_length`)."""
+the side's length (:func:`_on_mask_length`) and the runs at a tip that a connector's
+run starts from (:func:`_tip_runs`)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import pytest
 
 from sensorimotor.cable.grasp import (
     _axis_runs,
+    _bridge_gaps,
     _cable_near,
     _closed_runs,
     _patch_grid,
@@ -24,6 +26,8 @@ from sensorimotor.cable.grasp import (
     _share,
     _table_residual,
     _table_residual_arrays,
+    _tip_run,
+    _tip_runs,
 )
 from sensorimotor.cable.trace import _Mask, _side_length
 
@@ -221,3 +225,50 @@ def test_cable_near_equals_opencvs_nearest_remap_and_dilation() -> None:
     assert got.tolist() == cv2.dilate(cv2.remap(np.vstack([row, row]), mx, my,
                                                 cv2.INTER_NEAREST),
                                       np.ones((5, 5), np.uint8)).astype(bool).tolist()
+
+
+def _tip_runs_python(flag: np.ndarray, wide: np.ndarray, ok: np.ndarray,
+                     coloured: np.ndarray, s: np.ndarray, width: np.ndarray, window: int,
+                     shortest: float, longest: float, gap: int, short: float) -> tuple:
+    """The start of :func:`_connector_run` as it was, from Python."""
+    first, last, reaches = _tip_run(flag, s, window, shortest, longest)
+    if last == first and not reaches:
+        f_first, f_last, _ = _tip_run(flag, s, window, shortest, longest, width)
+        if f_last > f_first and _share(wide[f_first:f_last]) > 0.5:
+            first, last = f_first, f_last
+    bridged = _bridge_gaps(wide & ok, coloured, gap)
+    w_first, w_last, _ = _tip_run(bridged, s, window, shortest, longest)
+    least = shortest
+    if last == first and w_last == w_first:
+        b_first, b_last, _ = _tip_run(wide & coloured & ok, s, window, short, longest)
+        if b_last > b_first:
+            first, last, least = b_first, b_last, short
+    return first, last, reaches, w_first, w_last, least
+
+
+def test_tip_runs_compiled_equal_the_calls_from_python() -> None:
+    rng = np.random.default_rng(9)
+    kinds = set()
+    for _ in range(2000):
+        n = int(rng.integers(4, 60))
+        s = np.cumsum(rng.uniform(0.8, 1.2, n)) - 1.0
+        plug = int(rng.integers(0, n))
+        wide = np.zeros(n, bool)
+        wide[:plug] = rng.random(plug) < 0.9
+        coloured = np.zeros(n, bool)
+        coloured[: int(rng.integers(0, n))] = True
+        coloured ^= rng.random(n) < 0.1
+        ok = rng.random(n) < 0.95
+        flag = wide | (coloured & (rng.random(n) < 0.7))
+        width = np.concatenate([np.linspace(2.0, 12.0, int(rng.integers(1, 6))),
+                                np.full(n, 12.0)])[:n] + rng.normal(0, 0.3, n)
+        window, gap = int(rng.integers(3, 10)), int(rng.integers(3, 8))
+        shortest = float(rng.uniform(3.0, 12.0))
+        short, longest = 0.75 * shortest, float(rng.uniform(20.0, 60.0))
+        want = _tip_runs_python(flag, wide, ok, coloured, s, width, window, shortest,
+                                longest, gap, short)
+        got = _tip_runs(flag, wide, ok, coloured, s, width, window, shortest, longest, gap,
+                        short)
+        assert got == want
+        kinds.add((want[1] > want[0], want[2], want[4] > want[3], want[5] == short))
+    assert len(kinds) >= 6  # runs found and not, too long, bridged, short plugs

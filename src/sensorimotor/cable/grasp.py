@@ -1306,6 +1306,53 @@ def _first_run(flag: np.ndarray, s: np.ndarray, window: int, shortest: float,
         return first, last, False
 
 
+@njit(cache=True, nogil=True)
+def _tip_runs(flag: np.ndarray, wide: np.ndarray, ok: np.ndarray, coloured: np.ndarray,
+              s: np.ndarray, width: np.ndarray, window: int, shortest: float,
+              longest: float, gap: int, short: float
+              ) -> tuple[int, int, bool, int, int, float]:
+    """The runs at the tip that :func:`_connector_run` starts from: ``(first, last,
+    reaches, w_first, w_last, least)``.
+
+    The run of either cue (``flag``, :func:`_tip_run`), and whether one ran too long;
+    where none, of a wide plug whose face is slanted to its axis (the sections next to
+    the tip, cut short, widen steadily up to the plug's width, and its run counts from
+    there), where mostly wide. The run of the width cue with gaps of up to ``gap``
+    samples of the plug's colour bridged (a plug's lighter ridge or a hole in its mask
+    splits its run across: a few narrow samples between wide ones, still of the plug's
+    colour, are the plug), ``w_first, w_last``. Where neither, a short plug on a thick
+    cable (14 px long on a cable whose mask is 13 px wide) is shorter than a width:
+    where it is both wider and of another colour, ``short`` will do (a blurred end face
+    is neither, a crossing not of another colour); ``least`` is the length the run
+    kept must have.
+
+    Compiled: four runs and three masks from Python took some 40 us an end.
+    """
+    first, last, reaches = _first_run(flag, s, window, shortest, longest, _NO_FACE)
+    if last == first and not reaches:
+        f_first, f_last, _ = _first_run(flag, s, window, shortest, longest, width)
+        if f_last > f_first:
+            n_wide = 0
+            for i in range(f_first, f_last):
+                n_wide += wide[i]
+            if n_wide / (f_last - f_first) > 0.5:
+                first, last = f_first, f_last
+    n = len(flag)
+    plain = np.empty(n, np.bool_)
+    for i in range(n):
+        plain[i] = wide[i] and ok[i]
+    bridged = _bridge_gaps(plain, coloured, gap)
+    w_first, w_last, _ = _first_run(bridged, s, window, shortest, longest, _NO_FACE)
+    least = shortest
+    if last == first and w_last == w_first:
+        for i in range(n):
+            plain[i] = wide[i] and coloured[i] and ok[i]
+        b_first, b_last, _ = _first_run(plain, s, window, short, longest, _NO_FACE)
+        if b_last > b_first:
+            first, last, least = b_first, b_last, short
+    return first, last, reaches, w_first, w_last, least
+
+
 @njit(cache=True)
 def _bridge_gaps(flags: np.ndarray, through: np.ndarray, longest: int) -> np.ndarray:
     """``flags`` (a copy) with each gap of at most ``longest`` unflagged samples between
@@ -1730,29 +1777,11 @@ def _connector_run(st: _Stretch, cues: _Cues, image: np.ndarray, cable_width_px:
     # cuts the first cross-sections short for up to a width)
     window = max(3, int(opts.min_connector_px), round(1.0 * cable_width_px))
     shortest = max(opts.min_connector_px, cable_width_px)
-    first, last, reaches = _tip_run(flag, s, window, shortest, opts.max_connector_px)
-    if last == first and not reaches:
-        # a wide plug whose face is slanted to its axis: the sections next to the tip,
-        # cut short, widen steadily up to the plug's width, and its run counts from there
-        f_first, f_last, _ = _tip_run(flag, s, window, shortest, opts.max_connector_px,
-                                      width)
-        if f_last > f_first and _share(wide[f_first:f_last]) > 0.5:
-            first, last = f_first, f_last
+    first, last, reaches, w_first, w_last, least = _tip_runs(
+        flag, wide, st.ok, coloured, s, np.ascontiguousarray(width, np.float64), window,
+        shortest, opts.max_connector_px, max(3, round(0.75 * cable_width_px)),
+        max(opts.min_connector_px, SHORT_PLUG_WIDTHS * cable_width_px))
     rejected = False  # a run of the colour cue found to be the cable's own colour drifting
-    # (a plug's lighter ridge or a hole in its mask splits its run across: a few narrow
-    # samples between wide ones, still of the plug's colour, are the plug)
-    bridged = _bridge_gaps(wide & st.ok, coloured, max(3, round(0.75 * cable_width_px)))
-    w_first, w_last, _ = _tip_run(bridged, s, window, shortest, opts.max_connector_px)
-    least = shortest
-    if last == first and w_last == w_first:
-        # a short plug on a thick cable (14 px long on a cable whose mask is 13 px wide)
-        # is shorter than a width: where it is both wider and of another colour, 3/4 of
-        # a width will do (a blurred end face is neither, a crossing not of another colour)
-        short = max(opts.min_connector_px, SHORT_PLUG_WIDTHS * cable_width_px)
-        b_first, b_last, _ = _tip_run(wide & coloured & st.ok, s, window, short,
-                                      opts.max_connector_px)
-        if b_last > b_first:
-            first, last, least = b_first, b_last, short
     # (past a plug's shoulder its colour bleeds into the cable for a few pixels: blur,
     # JPEG's halved chroma; where the two runs differ by more than half a width, the
     # shoulder is where the plug ends)
