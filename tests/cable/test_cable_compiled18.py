@@ -1,9 +1,10 @@
 """The look past a tip (:func:`_plug_beyond`) and the trace's length on the mask, compiled
 at this stop, give what their NumPy and OpenCV code gave, bit for bit: the table's plane
 and residual (:func:`_residual_to_plane`), the thresholded and closed runs
-(:func:`_closed_runs`, :func:`_plug_run`), the mask near the patch (:func:`_cable_near`)
-the side's length (:func:`_on_mask_length`) and the runs at a tip that a connector's
-run starts from (:func:`_tip_runs`)."""
+(:func:`_closed_runs`, :func:`_plug_run`), the mask near the patch (:func:`_cable_near`),
+the side's length (:func:`_on_mask_length`), the runs at a tip that a connector's run
+starts from (:func:`_tip_runs`), the bilinear colour samples (:func:`_remap_colour`,
+OpenCV 5's remap) and the plug's far face (:func:`_plug_end`)."""
 
 from __future__ import annotations
 
@@ -13,8 +14,12 @@ import cv2
 import numpy as np
 import pytest
 
+import sensorimotor.cable.grasp as grasp
+from sensorimotor.cable import estimate_grasps
 from sensorimotor.cable.grasp import (
+    _SIDE_STEPS,
     _axis_runs,
+    _bilinear_colour,
     _bridge_gaps,
     _cable_near,
     _closed_runs,
@@ -22,14 +27,18 @@ from sensorimotor.cable.grasp import (
     _plane_design,
     _plane_fit,
     _plug_columns,
+    _plug_end,
     _plug_run,
+    _remap_colour,
+    _remap_colour_opencv,
     _share,
     _table_residual,
     _table_residual_arrays,
     _tip_run,
     _tip_runs,
 )
-from sensorimotor.cable.trace import _Mask, _side_length
+from sensorimotor.cable.trace import _Mask, _side_length, median
+from sensorimotor.sim.cables import simulate_cable_scene
 
 
 def _side_length_python(m: _Mask, points: np.ndarray, x0: float, y0: float) -> float:
@@ -272,3 +281,80 @@ def test_tip_runs_compiled_equal_the_calls_from_python() -> None:
         assert got == want
         kinds.add((want[1] > want[0], want[2], want[4] > want[3], want[5] == short))
     assert len(kinds) >= 6  # runs found and not, too long, bridged, short plugs
+
+
+def test_remap_colour_equals_opencvs_bilinear_remap() -> None:
+    rng = np.random.default_rng(10)
+    for sigma in (0.8, 2.0):
+        image = cv2.GaussianBlur(rng.integers(0, 256, (120, 160, 3)).astype(np.uint8),
+                                 (0, 0), sigma)
+        pts = np.column_stack([rng.uniform(-6, 166, 20000), rng.uniform(-6, 126, 20000)])
+        pts[::7] = np.round(pts[::7])  # whole pixels, on the border and past it too
+        pts[::11] += 0.5
+        got, done = _remap_colour(image, pts)
+        assert done
+        np.testing.assert_array_equal(got, _remap_colour_opencv(image, pts))
+    # NaN or far out: left to OpenCV
+    bad = np.array([[np.nan, 3.0], [2e7, 1.0]])
+    assert not _remap_colour(image, bad[:1])[1] and not _remap_colour(image, bad[1:])[1]
+    np.testing.assert_array_equal(_bilinear_colour(image, bad),
+                                  _remap_colour_opencv(image, bad))
+
+
+def _plug_face_numpy(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
+                     plug_colours: np.ndarray, table: np.ndarray, width: float,
+                     min_contrast: float) -> np.ndarray:
+    """:func:`_plug_face` as it was in NumPy, sampled by OpenCV."""
+    if len(plug_colours) < 3:
+        return end
+    plug = median(plug_colours, axis=0)
+    if np.max(np.abs(plug - table)) < min_contrast:
+        return end
+    t = np.arange(0.0, max(4.0, width) + 0.5, 0.5)
+    cols = _remap_colour_opencv(image, end + t[:, None] * axis)
+    d_plug = np.abs(cols - plug).max(axis=1)
+    off = np.abs(cols - table).max(axis=1)
+    beyond = float(np.max(np.abs(cols[-1] - plug)))
+    if beyond >= 0.5 * min_contrast:
+        off = np.minimum(off, 0.5 * beyond)
+    k = int((d_plug >= off).argmax())
+    if k <= 1:
+        return end
+    g0, g1 = off[k - 1] - d_plug[k - 1], off[k] - d_plug[k]
+    f = g0 / (g0 - g1) if g0 != g1 else 0.0
+    return end + (t[k - 1] + f * (t[k] - t[k - 1])) * axis
+
+
+def _plug_end_numpy(image: np.ndarray, end: np.ndarray, axis: np.ndarray, width: np.ndarray,
+                    colour: np.ndarray, ok: np.ndarray, first: int, last: int,
+                    cable_width_px: float, step: float) -> np.ndarray:
+    """The far face of :func:`_find_connector` as it was in NumPy (:func:`_plug_end`)."""
+    plug_w = float(median(width[first:last][ok[first:last]])) if ok[first:last].any() \
+        else cable_width_px
+    nrm = np.array([-axis[1], axis[0]])
+    side = end + _SIDE_STEPS[:, :1] * axis + (_SIDE_STEPS[:, 1:] * (0.5 * plug_w + 3.0)) * nrm
+    local_table = median(_remap_colour_opencv(image, side), axis=0)
+    return _plug_face_numpy(image, end, axis, colour[first:last][ok[first:last]],
+                            local_table, cable_width_px, step)
+
+
+def test_plug_end_equals_its_numpy_code_on_bench_scenes(monkeypatch) -> None:
+    calls = []
+
+    def record(*args):
+        calls.append(tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args))
+        return _plug_end(*args)
+
+    monkeypatch.setattr(grasp, "_plug_end", record)
+    rng = np.random.default_rng(11)
+    for _ in range(25):
+        estimate_grasps(simulate_cable_scene(rng).image)
+    monkeypatch.undo()
+    assert len(calls) >= 15
+    moved = 0
+    for args in calls:
+        got = _plug_end(*args)
+        want = _plug_end_numpy(*args)
+        np.testing.assert_array_equal(got, want)
+        moved += not np.array_equal(got, args[1])
+    assert moved >= 1  # a face found past the mask's end, not only ends left as they were
