@@ -4,7 +4,8 @@ and residual (:func:`_residual_to_plane`), the thresholded and closed runs
 (:func:`_closed_runs`, :func:`_plug_run`), the mask near the patch (:func:`_cable_near`),
 the side's length (:func:`_on_mask_length`), the runs at a tip that a connector's run
 starts from (:func:`_tip_runs`), the bilinear colour samples (:func:`_remap_colour`,
-OpenCV 5's remap) and the plug's far face (:func:`_plug_end`)."""
+OpenCV 5's remap), the plug's far face (:func:`_plug_end`) and the samples and cues a
+connector is found from (:func:`_stretch_cues`)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ from sensorimotor.cable.grasp import (
     _bilinear_colour,
     _bridge_gaps,
     _cable_near,
+    _centres_colours,
     _closed_runs,
+    _connector_cues,
     _patch_grid,
     _plane_design,
     _plane_fit,
@@ -32,12 +35,13 @@ from sensorimotor.cable.grasp import (
     _remap_colour,
     _remap_colour_opencv,
     _share,
+    _stretch_cues,
     _table_residual,
     _table_residual_arrays,
     _tip_run,
     _tip_runs,
 )
-from sensorimotor.cable.trace import _Mask, _side_length, median
+from sensorimotor.cable.trace import _Mask, _side_length, cross_sections, median
 from sensorimotor.sim.cables import simulate_cable_scene
 
 
@@ -358,3 +362,44 @@ def test_plug_end_equals_its_numpy_code_on_bench_scenes(monkeypatch) -> None:
         np.testing.assert_array_equal(got, want)
         moved += not np.array_equal(got, args[1])
     assert moved >= 1  # a face found past the mask's end, not only ends left as they were
+
+
+def test_stretch_cues_equal_the_calls_they_replace(monkeypatch) -> None:
+    calls = []
+
+    def record(*args):
+        calls.append(tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args))
+        return _stretch_cues(*args)
+
+    monkeypatch.setattr(grasp, "_stretch_cues", record)
+    rng = np.random.default_rng(12)
+    for _ in range(12):
+        estimate_grasps(simulate_cable_scene(rng).image)
+    monkeypatch.undo()
+    assert len(calls) >= 20
+    # and a stretch off the mask but for two samples: no cues
+    mask, image, pts, s, tan, half, wide_above, cable_color, step = calls[0]
+    few = np.zeros_like(mask)
+    few[np.rint(pts[:2, 1]).astype(int), np.rint(pts[:2, 0]).astype(int)] = 1
+    calls.append((few, image, pts, s, tan, half, wide_above, cable_color, step))
+    leads = set()
+    for mask, image, pts, s, tan, half, wide_above, cable_color, step in calls:
+        got = _stretch_cues(mask, image, pts, s, tan, half, wide_above, cable_color, step)
+        off, width = cross_sections(mask, pts, tan, half)
+        ok = np.isfinite(off)
+        centres, colour = _centres_colours(pts, tan, off, width, image, mask.shape[1],
+                                           mask.shape[0])
+        for a, b in zip(got[:5], (off, width, ok, centres, colour), strict=True):
+            assert np.array_equal(a, b, equal_nan=True)
+        if len(pts) < 4 or np.count_nonzero(ok) < 3:
+            assert got[5] == -1
+            leads.add(-1)
+            continue
+        lead = int(ok.argmax())
+        assert got[5] == lead
+        leads.add(min(lead, 1))
+        want = _connector_cues(colour[lead:], width[lead:], s[lead:], ok[lead:], wide_above,
+                               cable_color, step)
+        for a, b in zip(got[6:], want, strict=True):
+            assert np.array_equal(a, b)
+    assert -1 in leads and 0 in leads

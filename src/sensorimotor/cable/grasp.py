@@ -1635,6 +1635,40 @@ def _connector_cues(colour: np.ndarray, width: np.ndarray, s: np.ndarray, ok: np
     return wide, local, dcol, coloured, flag
 
 
+@njit(cache=True, nogil=True)
+def _stretch_cues(mask: np.ndarray, image: np.ndarray, pts: np.ndarray, s: np.ndarray,
+                  tan: np.ndarray, half: int, wide_above: float, cable_color: np.ndarray,
+                  step: float) -> tuple:
+    """The samples and cues that :func:`_find_connector` starts from: ``(off, width, ok,
+    centres, colour, lead, wide, local, dcol, coloured, flag)``, the sections across
+    the mask (:func:`cross_sections`, ``ok`` where a run was seen), the re-centred
+    samples and their colours (:func:`_centres_colours`), the first sample on the mask
+    ``lead`` (samples beyond the mask at the very tip carry nothing), and the cues from
+    there on (:func:`_connector_cues`); ``lead`` -1 and no cues where the stretch holds
+    fewer than 4 samples or 3 on the mask.
+
+    Compiled: the five calls and the slicing between them took some 30 us an end.
+    """
+    h, w = mask.shape
+    off, width = _nearest_runs(mask, pts, tan, half)
+    n = len(off)
+    ok = np.empty(n, np.bool_)
+    n_ok = 0
+    lead = -1
+    for i in range(n):
+        ok[i] = math.isfinite(off[i])
+        n_ok += ok[i]
+        if ok[i] and lead < 0:
+            lead = i
+    centres, colour = _centres_colours(pts, tan, off, width, image, w, h)
+    none = np.zeros(0, np.bool_)
+    if n < 4 or n_ok < 3:
+        return off, width, ok, centres, colour, -1, none, np.zeros(3), np.zeros(0), none, none
+    wide, local, dcol, coloured, flag = _connector_cues(
+        colour[lead:], width[lead:], s[lead:], ok[lead:], wide_above, cable_color, step)
+    return off, width, ok, centres, colour, lead, wide, local, dcol, coloured, flag
+
+
 # the points beside a plug's end where the table is read: (along the axis, across in
 # half plug widths plus 3 px), six of them
 _SIDE_STEPS = np.array([(a, b) for a in (-6.0, -4.0, -2.0) for b in (-1.0, 1.0)])
@@ -1734,21 +1768,18 @@ def _find_connector(mask: np.ndarray, image: np.ndarray, from_end: np.ndarray,
     """
     pts, s, tan = sampled
     half = math.ceil(2.5 * cable_width_px) + 2
-    off, width = cross_sections(mask, pts, tan, half)
-    ok = np.isfinite(off)
-    centres, colour = _centres_colours(pts, tan, off, width, np.ascontiguousarray(image),
-                                       mask.shape[1], mask.shape[0])
+    step = colour_step(opts, cable_color, table_color)
+    off, width, ok, centres, colour, lead, *cues = _stretch_cues(
+        _mask_bytes(mask), np.ascontiguousarray(image), pts, s, tan, half,
+        opts.connector_width_factor * cable_width_px,
+        np.asarray(cable_color, dtype=np.float64), step)
     nothing = np.array([np.nan, np.nan])  # (np.full's wrapper costs several times more)
-    if len(pts) < 4 or np.count_nonzero(ok) < 3:
+    if lead < 0:
         return ConnectorEstimate(pts[0], nothing, 0.0, "")
-    lead = int(ok.argmax())  # samples beyond the mask at the very tip carry nothing
     st = _Stretch(pts, s, tan, off, width, ok, centres, colour) if not lead else _Stretch(
         pts[lead:], s[lead:], tan[lead:], off[lead:], width[lead:], ok[lead:], centres[lead:],
         colour[lead:])
-    step = colour_step(opts, cable_color, table_color)
-    cues = _Cues(*_connector_cues(st.colour, st.width, st.s, st.ok,
-                                  opts.connector_width_factor * cable_width_px,
-                                  np.asarray(cable_color, dtype=np.float64), step))
+    cues = _Cues(*cues)
     first, last, least = (0, 0, 0.0) if bare else _connector_run(
         st, cues, image, cable_width_px, opts, step)
     found = last > first
