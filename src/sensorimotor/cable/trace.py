@@ -34,6 +34,7 @@ byte buffer of the mask, where NumPy's per-call overhead would dominate
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -889,6 +890,27 @@ def _trace_side_kernel(mk: tuple, x: float, y: float, dx: float, dy: float, widt
     return n_pts, n_win, truncated, n_vis
 
 
+@functools.lru_cache(maxsize=8)
+def _turns(max_turn: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """The turns a window tries, in order: ``(cos, sin, step fraction, n_tries, n_far)``,
+    first the ``n_tries`` of a plain step (straight on, then half and all of
+    ``max_turn`` either way, each at a whole and a half step), then the ``n_far`` looks
+    further ahead after a crossing, before calling it an end (read-only: shared
+    between calls)."""
+    tries = [(0.0, 1.0), (0.0, 0.5)]
+    for frac in (0.5, 1.0):
+        tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
+                  (frac * max_turn, 0.5), (-frac * max_turn, 0.5)]
+    far = [(0.0, 1.5), (0.0, 2.0), (0.25 * max_turn, 1.5), (-0.25 * max_turn, 1.5),
+           (0.5 * max_turn, 2.0), (-0.5 * max_turn, 2.0)]
+    turn_cos = np.array([math.cos(a) for a, _ in tries + far])
+    turn_sin = np.array([math.sin(a) for a, _ in tries + far])
+    fracs = np.array([f for _, f in tries + far])
+    for a in (turn_cos, turn_sin, fracs):
+        a.setflags(write=False)
+    return turn_cos, turn_sin, fracs, len(tries), len(far)
+
+
 def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float,
                 opts: TraceOptions, max_steps: int, visited: _Visited,
                 side: int = 0, halve: bool = False) -> tuple:
@@ -900,16 +922,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     step = max(opts.min_step_px, opts.step_per_width * width)
     r = math.ceil(opts.window_per_width * width) + 1
     max_turn = math.radians(opts.max_turn_deg)
-    tries = [(0.0, 1.0), (0.0, 0.5)]
-    for frac in (0.5, 1.0):
-        tries += [(frac * max_turn, 1.0), (-frac * max_turn, 1.0),
-                  (frac * max_turn, 0.5), (-frac * max_turn, 0.5)]
-    # after a crossing, look further ahead before calling it an end
-    far = [(0.0, 1.5), (0.0, 2.0), (0.25 * max_turn, 1.5), (-0.25 * max_turn, 1.5),
-           (0.5 * max_turn, 2.0), (-0.5 * max_turn, 2.0)]
-    turn_cos = np.array([math.cos(a) for a, _ in tries + far])
-    turn_sin = np.array([math.sin(a) for a, _ in tries + far])
-    fracs = np.array([f for _, f in tries + far])
+    turn_cos, turn_sin, fracs, n_tries, n_far = _turns(max_turn)
     room = 2 * max_steps + 4
     visited.reserve(room)
     pts, wids = np.empty((room, 2)), np.empty(room)
@@ -917,7 +930,7 @@ def _trace_side(m: _Mask, x: float, y: float, dx: float, dy: float, width: float
     n_pts, n_win, truncated, visited.n = _trace_side_kernel(
         _reader(m), x, y, dx, dy, width, step, r, opts.rows, opts.wide_factor, max_turn,
         opts.slant_bends, max_steps, visited.points, visited.n, visited.radius2, side,
-        halve, turn_cos, turn_sin, fracs, len(tries), len(far), pts, wids, wides, wins)
+        halve, turn_cos, turn_sin, fracs, n_tries, n_far, pts, wids, wides, wins)
     return pts[:n_pts], wids[:n_pts], wides[:n_pts], wins[:n_win], bool(truncated)
 
 
