@@ -403,3 +403,26 @@ def test_stretch_cues_equal_the_calls_they_replace(monkeypatch) -> None:
         for a, b in zip(got[6:], want, strict=True):
             assert np.array_equal(a, b)
     assert -1 in leads and 0 in leads
+
+
+def test_one_mask_grid_serves_the_start_search_and_the_traces() -> None:
+    from sensorimotor.cable.segment import segment_cable
+    from sensorimotor.cable.trace import _mask_grid, _padded, find_start, trace_cable
+
+    rng = np.random.default_rng(13)
+    for _ in range(6):
+        seg = segment_cable(simulate_cable_scene(rng).image)
+        grid = _mask_grid(seg.mask, seg.width_px, None, seg.bbox)
+        start = find_start(seg.mask, seg.contour, seg.width_px, box=seg.bbox)
+        assert start is not None
+        with_grid = find_start(seg.mask, seg.contour, seg.width_px, box=seg.bbox, grid=grid)
+        assert all(np.array_equal(a, b) for a, b in zip(start, with_grid, strict=True))
+        plain = trace_cable(seg.mask, *start, seg.width_px, box=seg.bbox)
+        shared = trace_cable(seg.mask, *start, seg.width_px, box=seg.bbox, grid=grid)
+        assert np.array_equal(plain.centerline, shared.centerline)
+        assert np.array_equal(plain.widths, shared.widths)
+    # a grid of another mask, or with too narrow a border, is not read
+    other = seg.mask.copy()
+    assert _padded(other, 4, seg.bbox, grid) is not grid
+    assert _padded(seg.mask, grid.pad + 1, seg.bbox, grid) is not grid
+    assert _padded(seg.mask, grid.pad, seg.bbox, grid) is grid

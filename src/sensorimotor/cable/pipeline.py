@@ -44,6 +44,7 @@ from sensorimotor.cable.trace import (
     TraceOptions,
     _arc_length,
     _interp_at,
+    _mask_grid,
     _median_columns,
     _project,
     arc_length,
@@ -1126,12 +1127,15 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     timings["segment"] = t1 - t0
     if not seg:
         return NoCable(seg.reason, "segment", timings)
-    start = find_start(seg.mask, seg.contour, seg.width_px, opts.trace, box=seg.bbox)
+    # (the mask as the start search and the traces read it, built once for them all)
+    grid = _mask_grid(seg.mask, seg.width_px, opts.trace, seg.bbox)
+    start = find_start(seg.mask, seg.contour, seg.width_px, opts.trace, box=seg.bbox,
+                       grid=grid)
     if start is None:
         timings["trace"] = time.perf_counter() - t1
         return NoCable("no plain stretch of cable to start the trace from", "start", timings)
     trace = trace_cable(seg.mask, start[0], start[1], seg.width_px, opts.trace,
-                        seg.length_px, box=seg.bbox)
+                        seg.length_px, box=seg.bbox, grid=grid)
     # a trace much shorter than the blob got stuck (a start next to a tight loop): try
     # again from starts away from the traces so far
     starts = [trace]
@@ -1139,11 +1143,11 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     lengths = [float(arc_length(trace.centerline)[-1])]
     while max(lengths) < 0.7 * seg.length_px and len(starts) < 3:
         again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
-                           [t.centerline for t in starts], box=seg.bbox)
+                           [t.centerline for t in starts], box=seg.bbox, grid=grid)
         if again is None:
             break
         starts.append(trace_cable(seg.mask, again[0], again[1], seg.width_px, opts.trace,
-                                  seg.length_px, box=seg.bbox))
+                                  seg.length_px, box=seg.bbox, grid=grid))
         traces.append(starts[-1])
         lengths.append(float(arc_length(starts[-1].centerline)[-1]))
     if max(lengths) < 0.7 * seg.length_px and not opts.trace.slant_bends:
@@ -1151,7 +1155,7 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
         # more from the first start, taking hard-bent wide runs for slanted cuts
         traces.append(trace_cable(seg.mask, start[0], start[1], seg.width_px,
                                   replace(opts.trace, slant_bends=True), seg.length_px,
-                                  box=seg.bbox))
+                                  box=seg.bbox, grid=grid))
         lengths.append(float(arc_length(traces[-1].centerline)[-1]))
     # the longest trace wins, unless it leaves a long thin strand of the mask out (it
     # ended in a crossing it did not get through) and another does not; where the one
@@ -1163,10 +1167,10 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     if left[int(np.argmax(lengths))] >= STRAND_WIDTHS and len(starts) < 3 \
             and min(left) >= STRAND_WIDTHS:
         again = find_start(seg.mask, seg.contour, seg.width_px, opts.trace,
-                           [t.centerline for t in starts], box=seg.bbox)
+                           [t.centerline for t in starts], box=seg.bbox, grid=grid)
         if again is not None:
             traces.append(trace_cable(seg.mask, again[0], again[1], seg.width_px,
-                                      opts.trace, seg.length_px, box=seg.bbox))
+                                      opts.trace, seg.length_px, box=seg.bbox, grid=grid))
             lengths.append(float(arc_length(traces[-1].centerline)[-1]))
             bare.append(_uncovered(seg.mask, traces[-1].centerline, seg.width_px,
                                    seg.bbox))

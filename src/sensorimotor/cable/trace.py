@@ -141,12 +141,13 @@ class _Mask:
     and padding a whole 640x480 mask took longer than a trace's reads.)
     """
 
-    __slots__ = ("bytes", "flat", "h", "ox", "oy", "ph", "pw", "w")
+    __slots__ = ("bytes", "flat", "h", "mask", "ox", "oy", "pad", "ph", "pw", "w")
 
     def __init__(self, mask: np.ndarray, pad: int = 0,
                  box: tuple[int, int, int, int] | None = None) -> None:
         self.h, self.w = mask.shape
         pad = int(pad)
+        self.mask, self.pad = mask, pad  # (the caller's mask and border: see _padded)
         bytes_ = _mask_bytes(mask)
         self.bytes = bytes_  # the mask as bytes, non-zero on, (H, W)
         # (the caller's box of the on-pixels spares a scan of the whole mask, 50 us)
@@ -161,6 +162,15 @@ class _Mask:
     def at(self, x: float, y: float) -> bool:
         """Whether the pixel nearest (x, y) is on (:func:`_at`)."""
         return _at(_reader(self), x, y)
+
+
+def _padded(mask: np.ndarray, pad: int, box: tuple[int, int, int, int] | None,
+            grid: _Mask | None) -> _Mask:
+    """``grid`` where it pads ``mask`` by ``pad`` or more (a caller's, built once for
+    several stages: a wider border of zeros reads the same), else a new :class:`_Mask`."""
+    if grid is not None and grid.mask is mask and grid.pad >= pad:
+        return grid
+    return _Mask(mask, pad, box)
 
 
 def _clipped(box: tuple[int, int, int, int], shape: tuple[int, int]
@@ -983,10 +993,31 @@ def _off_mask(mk: tuple, points: np.ndarray) -> int:
     return off
 
 
+def _start_pad(width_px: float, opts: TraceOptions) -> int:
+    """The border :func:`find_start` reads past the mask's box."""
+    r = math.ceil(opts.window_per_width * width_px) + 1
+    return r + math.ceil(3.0 * width_px + opts.min_step_px) + 4
+
+
+def _trace_pad(width_px: float, opts: TraceOptions) -> int:
+    """The border :func:`trace_cable` reads past the mask's box."""
+    step = max(opts.min_step_px, opts.step_per_width * width_px)
+    return math.ceil(opts.window_per_width * width_px + 3.0 * step) + 4
+
+
+def _mask_grid(mask: np.ndarray, width_px: float, options: TraceOptions | None = None,
+              box: tuple[int, int, int, int] | None = None) -> _Mask:
+    """``mask`` as the compiled start search and trace read it, for a cable ``width_px``
+    wide, to pass to several calls of :func:`find_start` and :func:`trace_cable` (its
+    box padded once: a copy of the mask's box each call took some 30 us)."""
+    opts = options or TraceOptions()
+    return _Mask(mask, max(_start_pad(width_px, opts), _trace_pad(width_px, opts)), box)
+
+
 def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
                options: TraceOptions | None = None,
                avoid: list[np.ndarray] | None = None, *,
-               box: tuple[int, int, int, int] | None = None
+               box: tuple[int, int, int, int] | None = None, grid: _Mask | None = None
                ) -> tuple[np.ndarray, np.ndarray] | None:
     """Stage 2: a start point on the cable's centre line and the direction there.
 
@@ -1014,6 +1045,9 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     box : tuple of int, optional
         ``(u0, v0, width, height)`` holding every on-pixel of the mask (the
         segmentation's ``bbox``); found by a scan of the mask if not given.
+    grid : _Mask, optional
+        ``mask`` as the compiled code reads it (:func:`_mask_grid`; internal), built
+        once for several calls.
 
     Returns
     -------
@@ -1023,7 +1057,7 @@ def find_start(mask: np.ndarray, contour: np.ndarray, width_px: float,
     opts = options or TraceOptions()
     k = max(2, round(width_px))
     r = math.ceil(opts.window_per_width * width_px) + 1
-    m = _Mask(mask, r + math.ceil(3.0 * width_px + opts.min_step_px) + 4, box)
+    m = _padded(mask, _start_pad(width_px, opts), box, grid)
     n = len(contour)
     if n < 8:
         return None
@@ -1100,7 +1134,8 @@ def _start_search(mk: tuple, c: np.ndarray, k: int, r: int, rows: int, width: fl
 def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
                 width_px: float, options: TraceOptions | None = None,
                 length_px: float | None = None, *,
-                box: tuple[int, int, int, int] | None = None) -> Trace:
+                box: tuple[int, int, int, int] | None = None,
+                grid: _Mask | None = None) -> Trace:
     """Stage 3: trace the cable both ways from ``start_uv`` with sliding windows.
 
     Parameters
@@ -1117,6 +1152,9 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     box : tuple of int, optional
         ``(u0, v0, width, height)`` holding every on-pixel of the mask (the
         segmentation's ``bbox``); found by a scan of the mask if not given.
+    grid : _Mask, optional
+        ``mask`` as the compiled code reads it (:func:`_mask_grid`; internal), built
+        once for several calls.
 
     Returns
     -------
@@ -1131,7 +1169,7 @@ def trace_cable(mask: np.ndarray, start_uv: np.ndarray, direction: np.ndarray,
     d = np.asarray(direction, dtype=np.float64).reshape(2)
     d = d / np.linalg.norm(d)
     step = max(opts.min_step_px, opts.step_per_width * width_px)
-    m = _Mask(mask, math.ceil(opts.window_per_width * width_px + 3.0 * step) + 4, box)
+    m = _padded(mask, _trace_pad(width_px, opts), box, grid)
     length = float(length_px) if length_px else float(math.hypot(m.w, m.h))
     max_steps = int(opts.max_length_factor * length / step) + 10
     x0, y0 = float(start[0]), float(start[1])
