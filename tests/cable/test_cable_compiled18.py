@@ -426,3 +426,14 @@ def test_one_mask_grid_serves_the_start_search_and_the_traces() -> None:
     assert _padded(other, 4, seg.bbox, grid) is not grid
     assert _padded(seg.mask, grid.pad + 1, seg.bbox, grid) is not grid
     assert _padded(seg.mask, grid.pad, seg.bbox, grid) is grid
+
+
+def test_median_colour_reads_a_strided_view_as_its_copy() -> None:
+    from sensorimotor.cable.pipeline import _median_colour
+
+    rng = np.random.default_rng(14)
+    image = rng.integers(0, 256, (480, 640, 3)).astype(np.uint8)
+    for step in (1, 3, 8):
+        view = image[::step, ::step]
+        assert np.array_equal(_median_colour(view), _median_colour(np.ascontiguousarray(view)))
+        assert np.array_equal(_median_colour(view), np.median(view.reshape(-1, 3), axis=0))

@@ -329,8 +329,9 @@ def _colour_along(image: np.ndarray, line: np.ndarray, cum: np.ndarray) -> np.nd
 
 @njit(cache=True, nogil=True)
 def _median_colour(image: np.ndarray) -> np.ndarray:
-    """The median BGR colour of an 8-bit image, shape (3,), from per-channel histograms
-    (compiled: three histograms in one pass, where three calcHist calls took 60 us)."""
+    """The median BGR colour of an 8-bit image (any strides), shape (3,), from
+    per-channel histograms (compiled: three histograms in one pass, where three calcHist
+    calls took 60 us)."""
     n = image.shape[0] * image.shape[1]
     hist = np.zeros((3, 256), np.int64)
     for i in range(image.shape[0]):
@@ -1195,7 +1196,8 @@ def estimate_grasps(image: np.ndarray, options: CableOptions | None = None, *,
     width = float(median(plain)) if plain.size else seg.width_px
     colour = _cable_colour(bgr, trace.centerline)
     step = max(1, int(math.sqrt(bgr.shape[0] * bgr.shape[1] / 4096)))
-    table = _median_colour(np.ascontiguousarray(bgr[::step, ::step]))  # most of the picture
+    # (most of the picture, read in place: NumPy's copy of the strided view took 0.1 ms)
+    table = _median_colour(bgr[::step, ::step])
     step_colour = colour_step(opts.grasp, colour, table)  # (as find_connector's)
     ends = []
     line, widths, wide = trace.centerline, trace.widths, trace.wide
