@@ -342,18 +342,26 @@ def _plug_end_numpy(image: np.ndarray, end: np.ndarray, axis: np.ndarray, width:
                             local_table, cable_width_px, step)
 
 
-def test_plug_end_equals_its_numpy_code_on_bench_scenes(monkeypatch) -> None:
+def _captured(monkeypatch, name: str, seed: int, n_scenes: int) -> list[tuple]:
+    """The arguments (copies) of every call of ``grasp.<name>`` while the pipeline runs
+    on ``n_scenes`` simulated scenes."""
     calls = []
+    kernel = getattr(grasp, name)
 
     def record(*args):
         calls.append(tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args))
-        return _plug_end(*args)
+        return kernel(*args)
 
-    monkeypatch.setattr(grasp, "_plug_end", record)
-    rng = np.random.default_rng(11)
-    for _ in range(25):
+    monkeypatch.setattr(grasp, name, record)
+    rng = np.random.default_rng(seed)
+    for _ in range(n_scenes):
         estimate_grasps(simulate_cable_scene(rng).image)
     monkeypatch.undo()
+    return calls
+
+
+def test_plug_end_equals_its_numpy_code_on_bench_scenes(monkeypatch) -> None:
+    calls = _captured(monkeypatch, "_plug_end", 11, 25)
     assert len(calls) >= 15
     moved = 0
     for args in calls:
@@ -365,17 +373,7 @@ def test_plug_end_equals_its_numpy_code_on_bench_scenes(monkeypatch) -> None:
 
 
 def test_stretch_cues_equal_the_calls_they_replace(monkeypatch) -> None:
-    calls = []
-
-    def record(*args):
-        calls.append(tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args))
-        return _stretch_cues(*args)
-
-    monkeypatch.setattr(grasp, "_stretch_cues", record)
-    rng = np.random.default_rng(12)
-    for _ in range(12):
-        estimate_grasps(simulate_cable_scene(rng).image)
-    monkeypatch.undo()
+    calls = _captured(monkeypatch, "_stretch_cues", 12, 12)
     assert len(calls) >= 20
     # and a stretch off the mask but for two samples: no cues
     mask, image, pts, s, tan, half, wide_above, cable_color, step = calls[0]
