@@ -5,7 +5,9 @@ and residual (:func:`_residual_to_plane`), the thresholded and closed runs
 the side's length (:func:`_on_mask_length`), the runs at a tip that a connector's run
 starts from (:func:`_tip_runs`), the bilinear colour samples (:func:`_remap_colour`,
 OpenCV 5's remap), the plug's far face (:func:`_plug_end`) and the samples and cues a
-connector is found from (:func:`_stretch_cues`)."""
+connector is found from (:func:`_stretch_cues`); and the mask padded once for the start
+search and the traces (:func:`_mask_grid`) and the table's median colour read in place
+give what a mask padded per call and a copy gave."""
 
 from __future__ import annotations
 
