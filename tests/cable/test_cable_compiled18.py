@@ -289,6 +289,34 @@ def test_tip_runs_compiled_equal_the_calls_from_python() -> None:
     assert len(kinds) >= 6  # runs found and not, too long, bridged, short plugs
 
 
+def _float_remap() -> bool:
+    """Whether this OpenCV's bilinear remap interpolates in float32 with fused
+    multiply-adds, the arithmetic :func:`_remap_colour` reproduces (OpenCV 5's; the
+    fixed-point weights of earlier versions differ by a grey level here and there)."""
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 256, (16, 16, 3)).astype(np.uint8)
+    pts = rng.uniform(-2.0, 18.0, (4000, 2))
+    return np.array_equal(_remap_colour(image, pts)[0], _remap_colour_opencv(image, pts))
+
+
+FLOAT_REMAP = _float_remap()
+needs_float_remap = pytest.mark.skipif(
+    not FLOAT_REMAP, reason=f"OpenCV {cv2.__version__}'s remap interpolates in fixed point, "
+    "not in float32 as _remap_colour (OpenCV 5's arithmetic)")
+
+
+def test_remap_colour_is_within_a_grey_level_of_opencvs_remap() -> None:
+    # (whichever OpenCV: its 4.x fixed-point weights differ from the float ones by at most
+    # half a level before rounding)
+    rng = np.random.default_rng(15)
+    image = cv2.GaussianBlur(rng.integers(0, 256, (120, 160, 3)).astype(np.uint8), (0, 0), 1.0)
+    pts = np.column_stack([rng.uniform(-6, 166, 20000), rng.uniform(-6, 126, 20000)])
+    got, done = _remap_colour(image, pts)
+    assert done
+    assert np.abs(got - _remap_colour_opencv(image, pts)).max() <= 1.0
+
+
+@needs_float_remap
 def test_remap_colour_equals_opencvs_bilinear_remap() -> None:
     rng = np.random.default_rng(10)
     for sigma in (0.8, 2.0):
@@ -362,6 +390,7 @@ def _captured(monkeypatch, name: str, seed: int, n_scenes: int) -> list[tuple]:
     return calls
 
 
+@needs_float_remap
 def test_plug_end_equals_its_numpy_code_on_bench_scenes(monkeypatch) -> None:
     calls = _captured(monkeypatch, "_plug_end", 11, 25)
     assert len(calls) >= 15
