@@ -30,7 +30,9 @@ from sensorimotor.cable.grasp import (
     _connector_cues,
     _patch_grid,
     _plane_design,
+    _plane_distance,
     _plane_fit,
+    _plane_ramps,
     _plug_columns,
     _plug_end,
     _plug_run,
@@ -39,7 +41,6 @@ from sensorimotor.cable.grasp import (
     _share,
     _stretch_cues,
     _table_residual,
-    _table_residual_arrays,
     _tip_run,
     _tip_runs,
 )
@@ -78,6 +79,25 @@ def _plane_fit_arrays(values: np.ndarray, design: np.ndarray) -> np.ndarray:
         res = np.abs(values - design @ coef).max(axis=1)
         keep = res <= 3.0 * (np.median(res) + 0.5)
     return coef
+
+
+def _table_residual_arrays(patch: np.ndarray, row: int, cable: np.ndarray | None,
+                           flat: np.ndarray, design: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`_table_residual` as it was, by NumPy around the kernels."""
+    n_a, n_l = patch.shape[:2]
+    if cable is not None:
+        on_cable = np.ascontiguousarray(cable).reshape(-1).take(flat)
+        n_table = flat.size - np.count_nonzero(on_cable)
+        if 0.25 * flat.size <= n_table < flat.size:
+            idx = np.flatnonzero(~on_cable)
+            flat, design = flat.take(idx), design.take(idx, axis=0)
+    values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
+    coef = _plane_fit(values, design)
+    ramp_a, ramp_l = _plane_ramps(n_a, n_l)
+    dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
+    table = coef[0] + (row / n_a) * coef[1]
+    return dist, table, float(median(dist.reshape(-1).take(flat)))
 
 
 def _plug_run_python(dist: np.ndarray, centre: int, cable: np.ndarray | None, low: float,
@@ -168,10 +188,15 @@ def test_table_residual_compiled_equals_its_numpy_path(far: bool) -> None:
         assert np.array_equal(got[0], want[0])
         assert np.array_equal(got[1], want[1])
         assert got[2] == want[2]
-    # a float patch takes the NumPy path, to the same
+    # a float patch too
     patch32 = patch.astype(np.float32)
     np.testing.assert_array_equal(_table_residual(patch32, 0, None, far)[0],
                                   _table_residual(patch, 0, None, far)[0])
+    flat, design = _plane_design(*patch32.shape[:2], far)
+    got, want = _table_residual(patch32, 3, cable, far), \
+        _table_residual_arrays(patch32, 3, cable, flat, design)
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert got[2] == want[2]
 
 
 def test_closed_runs_equal_opencvs_closing_and_the_runs() -> None:

@@ -434,8 +434,6 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
     """
     n_a, n_l = patch.shape[:2]
     flat, design = _plane_design(n_a, n_l, far)
-    if patch.dtype != np.uint8:  # (the compiled path reads the pipeline's 8-bit patches)
-        return _table_residual_arrays(patch, row, cable, flat, design)
     has_cable = cable is not None
     on_cable = np.ascontiguousarray(cable, dtype=np.bool_) if has_cable else \
         np.zeros((1, 1), np.bool_)
@@ -443,36 +441,15 @@ def _table_residual(patch: np.ndarray, row: int, cable: np.ndarray | None = None
                               design, *_plane_ramps(n_a, n_l))
 
 
-def _table_residual_arrays(patch: np.ndarray, row: int, cable: np.ndarray | None,
-                           flat: np.ndarray, design: np.ndarray
-                           ) -> tuple[np.ndarray, np.ndarray, float]:
-    """:func:`_table_residual` of a patch of another type than uint8, by NumPy around the
-    kernels."""
-    n_a, n_l = patch.shape[:2]
-    if cable is not None:
-        # (a count and a gather by index: the same pixels in the same order as a boolean
-        # mask's, at a fraction of the cost of boolean indexing of (K, 3) rows)
-        on_cable = np.ascontiguousarray(cable).reshape(-1).take(flat)
-        n_table = flat.size - np.count_nonzero(on_cable)
-        if 0.25 * flat.size <= n_table < flat.size:
-            idx = np.flatnonzero(~on_cable)
-            flat, design = flat.take(idx), design.take(idx, axis=0)
-    values = np.ascontiguousarray(patch).reshape(n_a * n_l, -1).take(flat, axis=0)
-    coef = _plane_fit(values, design)
-    ramp_a, ramp_l = _plane_ramps(n_a, n_l)
-    dist = _plane_distance(np.ascontiguousarray(patch), coef.astype(np.float32), ramp_a, ramp_l)
-    table = coef[0] + (row / n_a) * coef[1]
-    return dist, table, float(median(dist.reshape(-1).take(flat)))
-
-
 @njit(cache=True, nogil=True)
 def _residual_to_plane(patch: np.ndarray, row: int, cable: np.ndarray, has_cable: bool,
                        flat: np.ndarray, design: np.ndarray, ramp_a: np.ndarray,
                        ramp_l: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """:func:`_table_residual` of an 8-bit patch (A, L, 3), C-ordered; ``cable`` (A, L)
-    where ``has_cable``. The border pixels off the cable in the order of ``flat``, the
-    planes (:func:`_plane_fit`), the distance (:func:`_plane_distance`) and the median
-    of it over the pixels fitted: as the NumPy code around those kernels gave them.
+    """:func:`_table_residual` of a patch (A, L, 3), C-ordered, 8-bit or float;
+    ``cable`` (A, L) where ``has_cable``. The border pixels off the cable in the order of
+    ``flat``, the planes (:func:`_plane_fit`), the distance (:func:`_plane_distance`) and
+    the median of it over the pixels fitted: as the NumPy code around those kernels gave
+    them.
 
     Compiled: the gathers and the calls between the kernels cost 50 us a patch.
     """
@@ -491,7 +468,7 @@ def _residual_to_plane(patch: np.ndarray, row: int, cable: np.ndarray, has_cable
             n_table = k
     used = np.empty(n_table, np.int64)
     rows = np.empty((n_table, 3))
-    values = np.empty((n_table, 3), np.uint8)
+    values = np.empty((n_table, 3), patch.dtype)
     m = 0
     for i in range(k):
         if keep[i]:
@@ -1313,6 +1290,10 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     cols, done = _remap_colour(image, pts)
     if not done:
         return end
+    # off the plug: nearer the table's colour than the plug's, or, where the colour at
+    # the reach is clearly not the plug's but off the blend of plug and table (the table
+    # beyond a shadow's gradient, a shade the side samples missed), half way from the
+    # plug's colour to that one (on the blend the two are one)
     d_plug, off = np.empty(n), np.empty(n)
     for i in range(n):
         d_plug[i] = max(max(abs(cols[i, 0] - plug[0]), abs(cols[i, 1] - plug[1])),
@@ -1325,11 +1306,12 @@ def _plug_face(image: np.ndarray, end: np.ndarray, axis: np.ndarray,
     if beyond >= 0.5 * min_contrast:
         for i in range(n):
             off[i] = min(off[i], 0.5 * beyond)
-    k = 0
+    k = 0  # the first sample off it
     while k < n and not d_plug[k] >= off[k]:
         k += 1
     if k >= n or k <= 1:  # (none off it: beyond the reach)
         return end
+    # between the last plug-like sample and the first one off, where the two are equal
     g0, g1 = off[k - 1] - d_plug[k - 1], off[k] - d_plug[k]
     f = g0 / (g0 - g1) if g0 != g1 else 0.0
     at = t[k - 1] + f * (t[k] - t[k - 1])
