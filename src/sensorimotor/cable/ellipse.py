@@ -730,10 +730,11 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
         raise ValueError(f"points: need shape (N>=5, 2), got {p.shape}")
     query = np.asarray(query, dtype=np.float64).reshape(2)
     direct = opts.ellipse_method == "direct" and opts.mode in ("auto", "ellipse")
+    # (in auto mode a line that fits within the tolerance is taken: no ellipse is fitted)
     (lu, lv, du, dv, res_line, fu, fv, found, cu, cv, ea, eb, angle, rms, span, extent, au,
-     av, tu, tv, radius) = _line_and_ellipse(p, np.ascontiguousarray(s, dtype=np.float64),
-                                             float(s0), float(query[0]), float(query[1]),
-                                             direct)
+     av, tu, tv, radius) = _line_and_ellipse(
+        p, np.ascontiguousarray(s, dtype=np.float64), float(s0), float(query[0]),
+        float(query[1]), direct, float(opts.straight_tol_px) if opts.mode == "auto" else -1.0)
     line = Tangent(point=np.array([lu, lv]), direction=np.array([du, dv]), method="line",
                    residual_px=res_line)
 
@@ -791,14 +792,15 @@ def tangent_at(points: np.ndarray, s: np.ndarray, s0: float, query: np.ndarray,
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _line_and_ellipse(p: np.ndarray, s: np.ndarray, s0: float, qu: float, qv: float,
-                      direct: bool):
+                      direct: bool, straight_below: float = -1.0):
     """The fits :func:`tangent_at` chooses from, for points (N, 2) with arc lengths ``s``
     and the query ``(qu, qv)`` at ``s0``: the line's point nearest the query, its unit
     direction along the local sense of ``s`` and its RMS residual; that local sense
     ``(fu, fv)``, from the point before ``s0`` to the one after; and with ``direct`` the
     direct ellipse fit (:func:`_direct_fit`: found, centre, semi-axes, angle) with its
-    :func:`_ellipse_stats`, NaN where none was fitted. Compiled: in NumPy a dozen calls
-    on a few dozen points, twice an image per end."""
+    :func:`_ellipse_stats`, NaN where none was fitted (nor where the line's residual is
+    below ``straight_below``: the line is taken). Compiled: in NumPy a dozen calls on a
+    few dozen points, twice an image per end."""
     n = len(p)
     i = min(max(np.searchsorted(s, s0), 1), n - 1)
     fu = p[min(i + 1, n - 1), 0] - p[max(i - 2, 0), 0]
@@ -814,7 +816,7 @@ def _line_and_ellipse(p: np.ndarray, s: np.ndarray, s0: float, qu: float, qv: fl
     t = (qu - c[0]) * du + (qv - c[1]) * dv
     line = (c[0] + t * du, c[1] + t * dv, du, dv, math.sqrt(acc / n), fu, fv)
     nan = math.nan
-    if not direct:
+    if not direct or line[4] < straight_below:
         return (*line, False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
                 nan)
     found, cu, cv, ea, eb, angle = _direct_fit(p)
