@@ -47,3 +47,17 @@ def test_a_missing_file_is_named_without_errno_noise(capsys, tmp_path):
     assert main(["plan", str(missing)]) == 2
     err = capsys.readouterr().err.strip()
     assert str(missing) in err and "Errno" not in err and len(err.splitlines()) == 1
+
+
+def test_notice_if_slow_speaks_only_for_a_slow_block(capsys):
+    import time
+
+    from sensorimotor.cli import notice_if_slow
+
+    with notice_if_slow("still compiling", after_s=0.05):
+        time.sleep(0.4)
+    assert capsys.readouterr().err.strip() == "still compiling"
+    with notice_if_slow("still compiling", after_s=0.2):
+        pass
+    time.sleep(0.4)  # (a timer left running would print by now)
+    assert capsys.readouterr().err == ""

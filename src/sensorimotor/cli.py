@@ -13,16 +13,18 @@ traceback instead.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import importlib.util
 import json
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["EXIT_BAD_INPUT", "Commands", "emit", "main"]
+__all__ = ["EXIT_BAD_INPUT", "Commands", "emit", "main", "notice_if_slow"]
 
 EXIT_BAD_INPUT = 2
 
@@ -55,6 +57,21 @@ def emit(args: argparse.Namespace, result: Any, human: str) -> None:
         print(json.dumps(result, indent=None, default=_json_default))
     else:
         print(human)
+
+
+@contextlib.contextmanager
+def notice_if_slow(message: str, after_s: float = 5.0):
+    """Print ``message`` on stderr if the ``with`` block is still running ``after_s``
+    seconds after it began (a first run's one-off compile is otherwise minutes of silence;
+    stderr keeps ``--json`` output clean). Nothing is printed for a block that ends
+    sooner."""
+    timer = threading.Timer(after_s, lambda: print(message, file=sys.stderr, flush=True))
+    timer.daemon = True  # (never keeps the process alive)
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
 
 
 def _json_default(obj: Any) -> Any:

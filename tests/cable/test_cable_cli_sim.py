@@ -115,3 +115,29 @@ def test_simulator_is_deterministic_for_a_seed():
         simulate_cable_scene(5)
     with pytest.raises(ValueError, match="lighting"):
         CableSceneOptions(lighting="disco")
+
+
+def test_cli_says_so_when_the_first_image_is_slow_and_keeps_json_clean(
+        cable_png, monkeypatch, capsys):
+    """A first run that compiles the kernels is minutes of silence otherwise; the notice
+    goes to stderr, once, and stdout stays one JSON object per image."""
+    import time
+
+    import sensorimotor.cable.cli as cable_cli
+    import sensorimotor.cable.pipeline as pipeline
+
+    real = pipeline.estimate_grasps
+    calls = []
+
+    def slow_first(*a, **k):
+        calls.append(1)
+        if len(calls) == 1:
+            time.sleep(0.5)  # (as a compile would)
+        return real(*a, **k)
+
+    monkeypatch.setattr(pipeline, "estimate_grasps", slow_first)
+    monkeypatch.setattr(cable_cli, "COMPILE_NOTICE_AFTER_S", 0.05)
+    assert main(["cable", str(cable_png), str(cable_png), "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert err.count("compiling its kernels") == 1
+    assert [json.loads(x)["found"] for x in out.strip().splitlines()] == [True, True]

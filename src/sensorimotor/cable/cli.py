@@ -7,10 +7,18 @@ Only :mod:`argparse` is imported here; the work is imported inside the handlers 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 from pathlib import Path
 
 __all__ = ["register"]
+
+# the first image's wait after which the command says it is compiling its kernels (a warm
+# run takes milliseconds an image, and loads the cached kernels in a few seconds)
+COMPILE_NOTICE_AFTER_S = 8.0
+COMPILE_NOTICE = ("sensorimotor cable: compiling its kernels for this machine; this happens "
+                  "once (about 2 minutes on a 2-core test machine), later runs load them "
+                  "from the cache")
 
 
 def register(commands) -> None:
@@ -51,7 +59,7 @@ def _cable(args: argparse.Namespace) -> int:
 
     from sensorimotor.cable.pipeline import CableOptions, estimate_grasps
     from sensorimotor.camera import CameraModel, read_image
-    from sensorimotor.cli import emit
+    from sensorimotor.cli import emit, notice_if_slow
     from sensorimotor.errors import InputError
 
     if (args.camera is None) != (args.table_z is None):
@@ -77,10 +85,13 @@ def _cable(args: argparse.Namespace) -> int:
         existing = [str(t) for t in targets if t.exists()]
         if existing and not args.force:
             raise InputError(f"{existing[0]}: exists (use --force to overwrite)")
-    for path in args.images:
+    for i, path in enumerate(args.images):
         image = read_image(path, mode="unchanged")
-        result = estimate_grasps(image, options, camera=camera, table_z=args.table_z,
-                                 cam2world=cam2world)
+        # (the first call compiles the Numba kernels where their cache is empty)
+        with notice_if_slow(COMPILE_NOTICE, COMPILE_NOTICE_AFTER_S) if i == 0 \
+                else contextlib.nullcontext():
+            result = estimate_grasps(image, options, camera=camera, table_z=args.table_z,
+                                     cam2world=cam2world)
         record = {"image": str(path)}
         record.update(result.to_dict(centerline=True) if result else
                       {"found": False, "reason": str(result), "stage": result.stage})
