@@ -1,5 +1,5 @@
-"""The glue compiled at this stop gives what its NumPy code gave: the end's axis
-(:func:`_end_axis`, to rounding: OpenBLAS's matrix-vector products fuse multiply and add)
+"""The compiled glue of the end's axis and the tangent gives what its NumPy code gave: the
+end's axis (:func:`_end_axis`, to rounding: OpenBLAS's matrix-vector products fuse multiply and add)
 on the ends of bench scenes, its parabola NumPy's ``polyfit``, and the tangent's line and
 direct ellipse fit (:func:`_line_and_ellipse`) those of the functions it calls."""
 

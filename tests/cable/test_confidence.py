@@ -58,7 +58,7 @@ def test_an_end_against_its_own_strand_is_measured_in_widths():
 def test_the_wrong_ends_of_bench_scenes_get_a_low_confidence(index, end):
     # normal light, seed 0 (condition 0): the images with a failed end; each wrong end
     # lies against another strand or leaves mask uncovered beyond it (image 5's end A,
-    # once among them, is now right: tests/cable/test_cable_ownstrand12.py)
+    # once among them, is now right: tests/cable/ends/test_tip_on_own_trace.py)
     rng = np.random.default_rng([0, 0])
     for _ in range(index):
         simulate_cable_scene(rng, CableSceneOptions(lighting="normal"))

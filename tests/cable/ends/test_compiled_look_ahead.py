@@ -1,5 +1,5 @@
-"""The look past a tip (:func:`_plug_beyond`) and the trace's length on the mask, compiled
-at this stop, give what their NumPy and OpenCV code gave, bit for bit: the table's plane
+"""The look past a tip (:func:`_plug_beyond`) and the trace's length on the mask, compiled,
+give what their NumPy and OpenCV code gave, bit for bit: the table's plane
 and residual (:func:`_residual_to_plane`), the thresholded and closed runs
 (:func:`_closed_runs`, :func:`_plug_run`), the mask near the patch (:func:`_cable_near`),
 the side's length (:func:`_on_mask_length`), the runs at a tip that a connector's run
