@@ -44,7 +44,7 @@ def _shares(report: str) -> dict[str, float]:
     shares = dict.fromkeys([*_NAMES.values(), "other"], 0.0)
     for line in report.splitlines():
         parts = line.split()
-        if len(parts) < 2 or not parts[0].endswith("%") or line.lstrip().startswith("#"):
+        if len(parts) < 2 or not parts[0].endswith("%"):  # (headers, blank lines)
             continue
         share = float(parts[0].rstrip("%"))
         name = next((v for k, v in _NAMES.items() if k in line), "other")
